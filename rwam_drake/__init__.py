@@ -1,0 +1,13 @@
+"""rwam_drake: Rolling-WAM (rolling video-action denoising) as a Drake systems-diagram controller
+for a simulated Unitree G1 humanoid with Dex3 hands.
+
+Layout: ``rwam_drake.wam`` is the Drake-free torch core (schedule, sampler, model, loss);
+``rwam_drake.robots`` loads the G1 into Drake and Pinocchio; ``rwam_drake.systems`` holds the Drake
+LeafSystems; ``rwam_drake.tasks`` the task scenes; ``simulate`` / ``bench`` are command-line entry points.
+"""
+import os
+
+# Nothing leaves loopback: any LCM object pydrake creates stays in-process.
+os.environ.setdefault("LCM_DEFAULT_URL", "memq://")
+
+__version__ = "0.1.0"
