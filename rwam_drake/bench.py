@@ -1,0 +1,206 @@
+"""Steady-state replanning latency of Rolling-WAM vs Joint-WAM vs Fast-WAM (paper Sec. IV "Inference Efficiency").
+
+    python -m rwam_drake.bench [--json out.json] [--cycles 20] [--threads N] [--tiny] [--sweep-windows 1-8]
+
+A cycle is one ``WindowSampler.next_chunk`` call: observation/text/state encoding (once per cycle, cached
+K/V) plus the cycle's denoising steps. Initialization cycles and warm-up cycles are excluded. The methods
+are interleaved cycle by cycle (in a rotating order) so machine noise hits all of them alike. The window
+sweep follows the paper: W = 1..8 with N = W * floor(16 / W) for every method; Rolling-WAM predicts
+H = 16 W actions, the baselines H = 16.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from .wam.config import METHODS, WamConfig
+from .wam.model import MoTDenoiser, context_flops, denoiser_flops, set_torch_threads
+from .wam.sampler import Observation, WindowSampler
+
+__all__ = ["flops_per_cycle", "run_benchmark", "main"]
+
+
+def flops_per_cycle(cfg: WamConfig, method: str, window: int, num_steps: int) -> tuple[int, int]:
+    """(steady-state model evaluations, analytic FLOPs) of one replanning cycle of ``method``."""
+    if method == "rolling":
+        evals, chunks, video = num_steps // window, window, True
+    elif method == "joint":
+        evals, chunks, video = num_steps, 1, True
+    elif method == "fast":
+        evals, chunks, video = num_steps, 1, False
+    else:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    return evals, context_flops(cfg) + evals * denoiser_flops(cfg, chunks, with_video=video)
+
+
+def _cpu_name() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def _observations(cfg: WamConfig, n: int, seed: int) -> list[Observation]:
+    rng = np.random.default_rng(seed)
+    return [Observation(rng.standard_normal((cfg.video_tokens, cfg.video_dim)).astype(np.float32),
+                        rng.standard_normal(cfg.state_dim).astype(np.float32), "stack the plates on the table")
+            for _ in range(n)]
+
+
+def _time_methods(model, cfg, window, num_steps, cycles, warmup, seed, desc, quiet):
+    """Interleaved timing of all methods at one (W, N). Returns {method: stats}."""
+    samplers = {m: WindowSampler(model, method=m, seed=seed, window=window, num_steps=num_steps) for m in METHODS}
+    obs = _observations(cfg, cycles + warmup + 1, seed)
+    for s in samplers.values():  # initialization cycle (N steps for rolling) + warm-up: not timed
+        for i in range(warmup + 1):
+            s.next_chunk(obs[i])
+    times = {m: [] for m in METHODS}
+    evals = {m: set() for m in METHODS}
+    for i in tqdm(range(cycles), desc=desc, disable=quiet, leave=False, file=sys.stderr):
+        k = i % len(METHODS)
+        for m in METHODS[k:] + METHODS[:k]:  # rotate the order every cycle
+            t0 = time.perf_counter()
+            samplers[m].next_chunk(obs[warmup + 1 + i])
+            times[m].append((time.perf_counter() - t0) * 1e3)
+            evals[m].add(samplers[m].last_info["model_evals"])
+    out = {}
+    for m in METHODS:
+        if samplers[m].last_info["mode"] == "init":
+            raise RuntimeError("timed an initialization cycle")  # cannot happen: warm-up >= 1 cycle
+        n_evals, flops = flops_per_cycle(cfg, m, window if m == "rolling" else 1, num_steps)
+        assert evals[m] == {n_evals}, (m, evals[m], n_evals)
+        t = np.asarray(times[m])
+        out[m] = {"median_ms": float(np.median(t)), "p90_ms": float(np.percentile(t, 90)),
+                  "mean_ms": float(t.mean()), "min_ms": float(t.min()), "model_evals_per_cycle": n_evals,
+                  "flops_per_cycle": int(flops), "horizon_actions": (window if m == "rolling" else 1) * cfg.chunk_len,
+                  "cycles_timed": int(len(t))}
+    return out
+
+
+def _ratios(res: dict) -> dict:
+    r = {}
+    for m in ("joint", "fast"):
+        r[f"{m}_over_rolling"] = {
+            "measured_median": res[m]["median_ms"] / res["rolling"]["median_ms"],
+            "flop_predicted": res[m]["flops_per_cycle"] / res["rolling"]["flops_per_cycle"],
+            "evals": res[m]["model_evals_per_cycle"] / res["rolling"]["model_evals_per_cycle"],
+        }
+    return r
+
+
+def run_benchmark(cfg: WamConfig, cycles: int = 20, warmup: int = 3, threads: int = 2, seed: int = 0,
+                  sweep_windows=range(1, 9), sweep_cycles: int | None = None, quiet: bool = False) -> dict:
+    if cycles < 1:
+        raise ValueError(f"cycles must be >= 1, got {cycles}")
+    set_torch_threads(threads)
+    torch.manual_seed(seed)  # model init only; sampling noise uses the samplers' own generators
+    model = MoTDenoiser(cfg).eval()
+    with torch.no_grad():  # leave adaLN-Zero init: give every weight a generic value (timing-neutral)
+        g = torch.Generator().manual_seed(seed)
+        for p in model.parameters():
+            p.add_(0.02 * torch.randn(p.shape, generator=g))
+    load_before = os.getloadavg() if hasattr(os, "getloadavg") else None
+    t_start = time.time()
+    main_res = _time_methods(model, cfg, cfg.window, cfg.num_steps, cycles, warmup, seed, "default config", quiet)
+    result = {
+        "config": cfg.to_dict(),
+        "methods": main_res,
+        "ratios": _ratios(main_res),
+        "joint_over_rolling": main_res["joint"]["median_ms"] / main_res["rolling"]["median_ms"],
+        "fast_over_rolling": main_res["fast"]["median_ms"] / main_res["rolling"]["median_ms"],
+        "joint_over_rolling_flops": main_res["joint"]["flops_per_cycle"] / main_res["rolling"]["flops_per_cycle"],
+        "fast_over_rolling_flops": main_res["fast"]["flops_per_cycle"] / main_res["rolling"]["flops_per_cycle"],
+    }
+    sweep = []
+    for W in tqdm(list(sweep_windows), desc="window sweep", disable=quiet, file=sys.stderr):
+        N = W * (16 // W)
+        res = _time_methods(model, cfg, W, N, sweep_cycles or cycles, warmup, seed, f"W={W}", quiet)
+        sweep.append({"W": W, "N": N, "methods": res, "ratios": _ratios(res)})
+    result["window_sweep"] = sweep
+    result["machine"] = {
+        "cpu": _cpu_name(), "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
+        "torch": torch.__version__, "python": platform.python_version(), "platform": platform.platform(),
+        "loadavg_before": load_before, "loadavg_after": os.getloadavg() if hasattr(os, "getloadavg") else None,
+    }
+    result["protocol"] = {"cycles": cycles, "warmup_cycles": warmup, "sweep_cycles": sweep_cycles or cycles,
+                          "seed": seed, "interleaved": True, "excludes": "initialization + warm-up cycles",
+                          "wall_s": time.time() - t_start}
+    return result
+
+
+def format_table(result: dict) -> str:
+    lines = ["method   median_ms  p90_ms  evals/cycle  MFLOP/cycle  horizon",
+             "-------  ---------  ------  -----------  -----------  -------"]
+    for m, r in result["methods"].items():
+        lines.append(f"{m:<7}  {r['median_ms']:9.2f}  {r['p90_ms']:6.2f}  {r['model_evals_per_cycle']:11d}  "
+                     f"{r['flops_per_cycle'] / 1e6:11.1f}  {r['horizon_actions']:7d}")
+    ra = result["ratios"]
+    for k in ("joint_over_rolling", "fast_over_rolling"):
+        lines.append(f"{k}: measured {ra[k]['measured_median']:.2f}x, FLOP-predicted {ra[k]['flop_predicted']:.2f}x, "
+                     f"evals {ra[k]['evals']:.1f}x")
+    if result.get("window_sweep"):
+        lines += ["", "window sweep (N = W*floor(16/W)); median ms [evals/cycle]",
+                  " W   N   rolling        joint          fast           joint/roll  fast/roll"]
+        for s in result["window_sweep"]:
+            r = s["methods"]
+            cell = lambda m: f"{r[m]['median_ms']:7.2f} [{r[m]['model_evals_per_cycle']:2d}]"  # noqa: E731
+            lines.append(f"{s['W']:2d}  {s['N']:2d}   {cell('rolling')}   {cell('joint')}   {cell('fast')}   "
+                         f"{s['ratios']['joint_over_rolling']['measured_median']:9.2f}  "
+                         f"{s['ratios']['fast_over_rolling']['measured_median']:9.2f}")
+    return "\n".join(lines)
+
+
+def _parse_windows(text: str):
+    if text in ("", "none"):
+        return []
+    if "-" in text:
+        a, b = text.split("-")
+        return list(range(int(a), int(b) + 1))
+    return [int(x) for x in text.split(",")]
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(prog="python -m rwam_drake.bench", description=__doc__.split("\n")[0])
+    ap.add_argument("--json", help="write the results to this JSON file")
+    ap.add_argument("--cycles", type=int, default=20, help="timed steady-state cycles per method (default 20)")
+    ap.add_argument("--warmup", type=int, default=3, help="untimed cycles after initialization (default 3)")
+    ap.add_argument("--threads", type=int, default=2, help="torch intra-op threads (default 2)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--tiny", action="store_true", help="use WamConfig.tiny() (smoke test)")
+    ap.add_argument("--sweep-windows", default="1-8", help="window sweep, e.g. '1-8', '1,5' or 'none'")
+    ap.add_argument("--sweep-cycles", type=int, default=None, help="cycles per sweep point (default --cycles)")
+    ap.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = ap.parse_args(argv)
+    cfg = WamConfig.tiny() if args.tiny else WamConfig()
+    result = run_benchmark(cfg, cycles=args.cycles, warmup=args.warmup, threads=args.threads, seed=args.seed,
+                           sweep_windows=_parse_windows(args.sweep_windows), sweep_cycles=args.sweep_cycles,
+                           quiet=args.quiet)
+    m = result["machine"]
+    print(f"# {m['cpu']} ({m['cpu_count']} cores), torch {m['torch']}, {m['torch_threads']} threads, "
+          f"loadavg before/after {m['loadavg_before']} / {m['loadavg_after']}")
+    print(format_table(result))
+    if args.json:
+        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
+        tmp = args.json + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(result, f, indent=2)
+        os.replace(tmp, args.json)
+        print(f"wrote {args.json}")
+    return result
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,89 @@
+"""Checkpoints: ``model.safetensors`` + ``config.json`` in one directory, each written atomically."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+from safetensors.torch import load_file, save_file
+
+from .config import WamConfig
+from .model import MoTDenoiser
+
+__all__ = ["save_checkpoint", "load_checkpoint", "WEIGHTS_NAME", "CONFIG_NAME", "FORMAT_VERSION"]
+
+WEIGHTS_NAME = "model.safetensors"
+CONFIG_NAME = "config.json"
+FORMAT_VERSION = 1
+
+
+def _atomic_write(path: Path, write) -> None:
+    """Write via ``write(tmp_path)`` to a temporary file in the same directory, then os.replace."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def save_checkpoint(path_dir, model: MoTDenoiser, config: WamConfig | None = None, extra: dict | None = None) -> Path:
+    """Write ``path_dir/model.safetensors`` and ``path_dir/config.json`` (config + ``extra``, JSON-able)."""
+    config = config or model.config
+    d = Path(path_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    _atomic_write(d / WEIGHTS_NAME, lambda p: save_file(tensors, p, metadata={"format_version": str(FORMAT_VERSION)}))
+    meta = {"format_version": FORMAT_VERSION, "config": config.to_dict(), "extra": extra or {}}
+    text = json.dumps(meta, indent=2, sort_keys=True)
+
+    def write_json(p):
+        with open(p, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+
+    _atomic_write(d / CONFIG_NAME, write_json)
+    return d
+
+
+def load_checkpoint(path, expected_config: WamConfig | None = None, device="cpu"):
+    """Rebuild the model from a checkpoint directory. Returns (model (eval mode), config, extra).
+
+    ``expected_config``: if given, every architecture field must match (the error names the field).
+    """
+    d = Path(path)
+    cfg_path, w_path = d / CONFIG_NAME, d / WEIGHTS_NAME
+    for p in (cfg_path, w_path):
+        if not p.is_file():
+            raise FileNotFoundError(f"checkpoint file missing: {p}")
+    try:
+        meta = json.loads(cfg_path.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{cfg_path}: not valid JSON ({e})") from None
+    if "config" not in meta:
+        raise ValueError(f"{cfg_path}: missing field 'config'")
+    config = WamConfig.from_dict(meta["config"], source=str(cfg_path))
+    if expected_config is not None:
+        for name in WamConfig.ARCH_FIELDS:
+            a, b = getattr(config, name), getattr(expected_config, name)
+            if a != b:
+                raise ValueError(f"{cfg_path}: config field '{name}' is {a!r}, expected {b!r}")
+    model = MoTDenoiser(config)
+    state = load_file(str(w_path), device=str(device))
+    own = model.state_dict()
+    missing = sorted(set(own) - set(state))
+    unexpected = sorted(set(state) - set(own))
+    if missing or unexpected:
+        raise ValueError(f"{w_path}: tensors do not match {cfg_path}: missing {missing[:5]}, unexpected {unexpected[:5]}")
+    for k, v in state.items():
+        if tuple(v.shape) != tuple(own[k].shape):
+            raise ValueError(f"{w_path}: tensor '{k}' has shape {tuple(v.shape)}, config implies {tuple(own[k].shape)}")
+    model.load_state_dict(state)
+    model.to(device).eval()
+    return model, config, meta.get("extra", {})

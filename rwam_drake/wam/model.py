@@ -1,0 +1,424 @@
+"""Mixture-of-Transformers (MoT) denoiser of Rolling-WAM (paper Sec. III-D, Fig. 2a/2c).
+
+Two experts share ONE masked joint attention per layer:
+
+* the video expert (width d_v) runs DiT-style adaLN-Zero blocks over video-latent tokens: the clean
+  observation latent (chunk index 0, noise level 0) and the W noisy future chunks;
+* the action expert (narrower width d_a) runs the same kind of block over linearly projected noisy
+  actions, K tokens per chunk. Its q/k/v are projected to the shared attention width d_v.
+
+Each expert owns its QKV/out projections, cross-attention and MLP; the self-attention is computed once over
+the concatenated tokens [obs | video chunks | action chunks] with the boolean mask of ``attention_mask``:
+
+    query \\ key        obs    video        actions
+    obs                 yes    no           no          (clean prefix: cacheable K/V)
+    video (any chunk)   yes    yes (all)    no          (video never sees actions)
+    action chunk j      yes    yes (all)    chunk j only (all chunks if a2a_bidirectional)
+
+Text and proprioception tokens condition both experts through cross-attention. Every token is modulated
+(adaLN-Zero, modulation and output layers zero-initialised) by its own chunk's noise level.
+
+Two ways to run it, numerically equivalent (tested to 1e-5):
+  ``forward``        one pass over all tokens, obs queries included (training);
+  ``encode_context`` + ``denoise``: the clean obs/text/state tokens are run once per replanning cycle and
+                     their per-layer keys/values are reused by every denoising step (inference).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from .config import WamConfig
+
+__all__ = ["MoTDenoiser", "Context", "attention_mask", "denoiser_flops", "context_flops",
+           "set_torch_threads"]
+
+
+def set_torch_threads(n: int) -> None:
+    """Set torch's intra-op threads to ``n`` (and inter-op threads to 1 when still possible)."""
+    n = int(n)
+    if n < 1:
+        raise ValueError(f"n (threads) must be >= 1, got {n}")
+    torch.set_num_threads(n)
+    try:
+        torch.set_num_interop_threads(1)
+    except RuntimeError:  # can only be set once, before any parallel work
+        pass
+
+
+# ----------------------------------------------------------------------------- small helpers
+
+
+def modulate(x: torch.Tensor, shift: torch.Tensor, scale: torch.Tensor) -> torch.Tensor:
+    return x * (1 + scale) + shift
+
+
+def sinusoid(x: torch.Tensor, dim: int, max_period: float = 10000.0) -> torch.Tensor:
+    """Sinusoidal features of a float tensor: (...,) -> (..., dim)."""
+    half = dim // 2
+    freqs = torch.exp(-math.log(max_period) * torch.arange(half, dtype=torch.float32, device=x.device) / half)
+    args = x.float()[..., None] * freqs
+    return torch.cat([torch.cos(args), torch.sin(args)], dim=-1)
+
+
+class NoiseLevelEmbedder(nn.Module):
+    """sigma in [0, 1] -> width-d vector (DiT's TimestepEmbedder, sigma scaled by 1000)."""
+
+    def __init__(self, width: int, freq_dim: int = 256):
+        super().__init__()
+        self.freq_dim = freq_dim
+        self.mlp = nn.Sequential(nn.Linear(freq_dim, width), nn.SiLU(), nn.Linear(width, width))
+
+    def forward(self, sigma: torch.Tensor) -> torch.Tensor:
+        return self.mlp(sinusoid(sigma * 1000.0, self.freq_dim))
+
+
+@lru_cache(maxsize=64)
+def attention_mask(n_obs: int, n_video_chunks: int, video_tokens: int, n_action_chunks: int,
+                   chunk_len: int, a2a_bidirectional: bool = False, actions_see_video: bool = True,
+                   obs_queries: bool = True) -> torch.Tensor:
+    """Boolean joint-attention mask (True = may attend), shape (L_query, L_key).
+
+    Keys are ordered [obs (n_obs) | video (n_video_chunks * video_tokens) | actions (n_action_chunks *
+    chunk_len)]; queries are the same without the obs rows when ``obs_queries`` is False (cached path).
+    ``actions_see_video=False`` hides future-video tokens from actions (Fast-WAM training).
+    """
+    OBS, VID, ACT = 0, 1, 2
+    kind = torch.cat([torch.full((n_obs,), OBS), torch.full((n_video_chunks * video_tokens,), VID),
+                      torch.full((n_action_chunks * chunk_len,), ACT)])
+    chunk = torch.cat([torch.zeros(n_obs, dtype=torch.long),
+                       torch.arange(n_video_chunks).repeat_interleave(video_tokens),
+                       torch.arange(n_action_chunks).repeat_interleave(chunk_len)])
+    qk, kk = kind[:, None], kind[None, :]
+    same_chunk = chunk[:, None] == chunk[None, :]
+    allowed = (kk == OBS).expand(len(kind), len(kind)).clone()  # everyone sees the obs; obs sees only obs
+    allowed |= (qk == VID) & (kk == VID)  # video <-> video, whole window
+    if actions_see_video:
+        allowed |= (qk == ACT) & (kk == VID)  # actions see the whole visual window
+    a2a = (qk == ACT) & (kk == ACT)
+    allowed |= a2a if a2a_bidirectional else (a2a & same_chunk)
+    if not obs_queries:
+        allowed = allowed[n_obs:]
+    return allowed
+
+
+def _heads(x: torch.Tensor, heads: int) -> torch.Tensor:
+    """(B, L, H*hd) -> (B, H, L, hd)."""
+    B, L, D = x.shape
+    return x.view(B, L, heads, D // heads).transpose(1, 2)
+
+
+def _merge(x: torch.Tensor) -> torch.Tensor:
+    """(B, H, L, hd) -> (B, L, H*hd)."""
+    B, H, L, hd = x.shape
+    return x.transpose(1, 2).reshape(B, L, H * hd)
+
+
+# ----------------------------------------------------------------------------- the MoT layer
+
+
+class Expert(nn.Module):
+    """One expert's half of a MoT layer: joint-attn projections, cross-attn, MLP, adaLN-Zero modulation."""
+
+    def __init__(self, width: int, attn_width: int, cond_width: int, heads: int, mlp_ratio: float):
+        super().__init__()
+        self.heads = heads
+        self.norm1 = nn.LayerNorm(width, elementwise_affine=False, eps=1e-6)
+        self.qkv = nn.Linear(width, 3 * attn_width)
+        self.attn_out = nn.Linear(attn_width, width)
+        self.norm2 = nn.LayerNorm(width, elementwise_affine=False, eps=1e-6)
+        self.cross_q = nn.Linear(width, width)
+        self.cross_kv = nn.Linear(cond_width, 2 * width)
+        self.cross_out = nn.Linear(width, width)
+        self.norm3 = nn.LayerNorm(width, elementwise_affine=False, eps=1e-6)
+        hidden = int(width * mlp_ratio)
+        self.mlp = nn.Sequential(nn.Linear(width, hidden), nn.GELU(approximate="tanh"), nn.Linear(hidden, width))
+        # 9 modulation vectors: (shift, scale, gate) for joint attention, cross-attention, MLP.
+        self.ada = nn.Sequential(nn.SiLU(), nn.Linear(width, 9 * width))
+
+    def cond_kv(self, cond: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        k, v = self.cross_kv(cond).chunk(2, dim=-1)
+        return _heads(k, self.heads), _heads(v, self.heads)
+
+    def cross(self, x: torch.Tensor, kv, cond_mask: torch.Tensor) -> torch.Tensor:
+        """x: (B, L, width) attends to the conditioning tokens."""
+        q = _heads(self.cross_q(x), self.heads)
+        return self.cross_out(_merge(F.scaled_dot_product_attention(q, kv[0], kv[1], attn_mask=cond_mask)))
+
+
+class MoTBlock(nn.Module):
+    def __init__(self, cfg: WamConfig):
+        super().__init__()
+        self.heads = cfg.heads
+        dv, da = cfg.video_width, cfg.action_width
+        self.video = Expert(dv, dv, dv, cfg.heads, cfg.mlp_ratio)
+        self.action = Expert(da, dv, dv, cfg.heads, cfg.action_mlp_ratio)
+
+    def forward(self, xv, xa, cv, ca, mask, cond_kv_v, cond_kv_a, cond_mask, prefix_kv=None):
+        """xv (B, Cv, Tv, dv), xa (B, Ca, K, da); cv (B, Cv, dv), ca (B, Ca, da): per-chunk noise embeddings.
+
+        ``prefix_kv``: cached (k, v) of the clean observation tokens, prepended to the keys.
+        Returns the updated streams and this layer's own (k, v) (for filling the cache).
+        """
+        B, Cv, Tv, dv = xv.shape
+        _, Ca, K, da = xa.shape
+        Lv, La = Cv * Tv, Ca * K
+        mv = self.video.ada(cv).unsqueeze(2).chunk(9, dim=-1)  # 9 x (B, Cv, 1, dv)
+        ma = self.action.ada(ca).unsqueeze(2).chunk(9, dim=-1)  # 9 x (B, Ca, 1, da)
+
+        # --- one masked joint attention over [prefix | video | action]
+        hv = modulate(self.video.norm1(xv), mv[0], mv[1]).reshape(B, Lv, dv)
+        ha = modulate(self.action.norm1(xa), ma[0], ma[1]).reshape(B, La, da)
+        qkv = torch.cat([self.video.qkv(hv), self.action.qkv(ha)], dim=1)  # (B, Lv+La, 3*dv)
+        q, k, v = qkv.view(B, Lv + La, 3, self.heads, -1).permute(2, 0, 3, 1, 4)  # (B, H, L, hd)
+        own_kv = (k, v)
+        if prefix_kv is not None:
+            k = torch.cat([prefix_kv[0], k], dim=2)
+            v = torch.cat([prefix_kv[1], v], dim=2)
+        o = _merge(F.scaled_dot_product_attention(q, k, v, attn_mask=mask))
+        ov, oa = o.split([Lv, La], dim=1)
+        xv = xv + mv[2] * self.video.attn_out(ov).view(B, Cv, Tv, dv)
+        if La:
+            xa = xa + ma[2] * self.action.attn_out(oa).view(B, Ca, K, da)
+
+        # --- cross-attention to text + proprioception, then MLP (per expert)
+        xv = xv + mv[5] * self.video.cross(
+            modulate(self.video.norm2(xv), mv[3], mv[4]).reshape(B, Lv, dv), cond_kv_v, cond_mask
+        ).view(B, Cv, Tv, dv)
+        xv = xv + mv[8] * self.video.mlp(modulate(self.video.norm3(xv), mv[6], mv[7]))
+        if La:
+            xa = xa + ma[5] * self.action.cross(
+                modulate(self.action.norm2(xa), ma[3], ma[4]).reshape(B, La, da), cond_kv_a, cond_mask
+            ).view(B, Ca, K, da)
+            xa = xa + ma[8] * self.action.mlp(modulate(self.action.norm3(xa), ma[6], ma[7]))
+        return xv, xa, own_kv
+
+
+class FinalLayer(nn.Module):
+    def __init__(self, width: int, out_dim: int):
+        super().__init__()
+        self.norm = nn.LayerNorm(width, elementwise_affine=False, eps=1e-6)
+        self.ada = nn.Sequential(nn.SiLU(), nn.Linear(width, 2 * width))
+        self.linear = nn.Linear(width, out_dim)
+
+    def forward(self, x: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+        shift, scale = self.ada(c).unsqueeze(2).chunk(2, dim=-1)
+        return self.linear(modulate(self.norm(x), shift, scale))
+
+
+@dataclass
+class Context:
+    """Per-cycle cache of the clean prefix: observation K/V and conditioning K/V for every layer."""
+
+    obs_kv: list  # per layer: (k, v), each (B, H, Tv, hd)
+    cond_kv_video: list  # per layer: (k, v) of text+state tokens for the video expert
+    cond_kv_action: list  # per layer: (k, v) for the action expert
+    cond_mask: torch.Tensor  # (B, 1, 1, Lc) bool, False at text padding
+    obs_hidden: torch.Tensor  # (B, Tv, d_v) observation features after the last layer
+
+
+# ----------------------------------------------------------------------------- the denoiser
+
+
+class MoTDenoiser(nn.Module):
+    """f_theta: noisy window (video chunks, action chunks, per-chunk sigma) + context -> velocities."""
+
+    def __init__(self, config: WamConfig):
+        super().__init__()
+        self.config = cfg = config
+        dv, da = cfg.video_width, cfg.action_width
+        # inputs
+        self.video_in = nn.Linear(cfg.video_dim, dv)
+        self.action_in = nn.Linear(cfg.action_dim, da)
+        self.video_tok_pos = nn.Parameter(torch.zeros(cfg.video_tokens, dv))  # learned token index
+        self.action_tok_pos = nn.Parameter(torch.zeros(cfg.chunk_len, da))  # learned action step
+        self.sigma_video = NoiseLevelEmbedder(dv)
+        self.sigma_action = NoiseLevelEmbedder(da)
+        # conditioning tokens (shared width d_v)
+        self.text_emb = nn.Embedding(cfg.text_vocab, dv)
+        self.text_pos = nn.Parameter(torch.zeros(cfg.text_len, dv))
+        self.state_in = nn.Linear(cfg.state_dim, cfg.state_tokens * dv)
+        self.state_pos = nn.Parameter(torch.zeros(cfg.state_tokens, dv))
+        self.cond_norm = nn.LayerNorm(dv)
+        # trunk and heads
+        self.blocks = nn.ModuleList([MoTBlock(cfg) for _ in range(cfg.depth)])
+        self.video_out = FinalLayer(dv, cfg.video_dim)
+        self.action_out = FinalLayer(da, cfg.action_dim)
+        self.initialize_weights()
+
+    def initialize_weights(self) -> None:
+        for m in self.modules():
+            if isinstance(m, nn.Linear):
+                nn.init.xavier_uniform_(m.weight)
+                nn.init.zeros_(m.bias)
+        for p in (self.video_tok_pos, self.action_tok_pos, self.text_pos, self.state_pos, self.text_emb.weight):
+            nn.init.normal_(p, std=0.02)
+        for emb in (self.sigma_video, self.sigma_action):
+            nn.init.normal_(emb.mlp[0].weight, std=0.02)
+            nn.init.normal_(emb.mlp[2].weight, std=0.02)
+        # adaLN-Zero: every block starts as the identity, outputs start at zero
+        for blk in self.blocks:
+            for ex in (blk.video, blk.action):
+                nn.init.zeros_(ex.ada[-1].weight)
+                nn.init.zeros_(ex.ada[-1].bias)
+        for fl in (self.video_out, self.action_out):
+            for lin in (fl.ada[-1], fl.linear):
+                nn.init.zeros_(lin.weight)
+                nn.init.zeros_(lin.bias)
+
+    # --------------------------------------------------------------- embeddings
+    def _chunk_pos(self, first: int, n: int, width: int, device) -> torch.Tensor:
+        """Sinusoidal chunk-index embedding for chunks first..first+n-1: (n, 1, width)."""
+        idx = torch.arange(first, first + n, device=device, dtype=torch.float32)
+        return sinusoid(idx, width)[:, None, :]
+
+    def _embed_video(self, latents: torch.Tensor, first_chunk: int) -> torch.Tensor:
+        """(B, C, Tv, Dv) -> (B, C, Tv, d_v)."""
+        C = latents.shape[1]
+        return (self.video_in(latents) + self.video_tok_pos
+                + self._chunk_pos(first_chunk, C, self.config.video_width, latents.device))
+
+    def _embed_actions(self, actions: torch.Tensor) -> torch.Tensor:
+        C = actions.shape[1]
+        return (self.action_in(actions) + self.action_tok_pos
+                + self._chunk_pos(1, C, self.config.action_width, actions.device))
+
+    def _conditioning(self, text_ids: torch.Tensor, state: torch.Tensor):
+        B = state.shape[0]
+        text = self.text_emb(text_ids) + self.text_pos[: text_ids.shape[1]]
+        st = self.state_in(state).view(B, self.config.state_tokens, -1) + self.state_pos
+        cond = self.cond_norm(torch.cat([text, st], dim=1))
+        valid = torch.cat([text_ids != 0, torch.ones(B, self.config.state_tokens, dtype=torch.bool,
+                                                      device=state.device)], dim=1)
+        cond_mask = valid[:, None, None, :]
+        kv_v = [blk.video.cond_kv(cond) for blk in self.blocks]
+        kv_a = [blk.action.cond_kv(cond) for blk in self.blocks]
+        return kv_v, kv_a, cond_mask
+
+    def _check(self, obs_latent=None, video=None, actions=None, sigma=None):
+        cfg = self.config
+        if obs_latent is not None and tuple(obs_latent.shape[1:]) != (cfg.video_tokens, cfg.video_dim):
+            raise ValueError(f"obs_latent must be (B, {cfg.video_tokens}, {cfg.video_dim}), got {tuple(obs_latent.shape)}")
+        if actions is not None:
+            if actions.dim() != 4 or tuple(actions.shape[2:]) != (cfg.chunk_len, cfg.action_dim):
+                raise ValueError(f"actions must be (B, C, {cfg.chunk_len}, {cfg.action_dim}), got {tuple(actions.shape)}")
+            if sigma is None or tuple(sigma.shape) != tuple(actions.shape[:2]):
+                raise ValueError(f"sigma must be (B, C) = {tuple(actions.shape[:2])}, got "
+                                 f"{None if sigma is None else tuple(sigma.shape)}")
+        if video is not None and (video.dim() != 4 or tuple(video.shape[2:]) != (cfg.video_tokens, cfg.video_dim)
+                                  or video.shape[:2] != actions.shape[:2]):
+            raise ValueError(f"video must be (B, C, {cfg.video_tokens}, {cfg.video_dim}) with the actions' "
+                             f"(B, C) = {tuple(actions.shape[:2])}, got {tuple(video.shape)}")
+
+    # --------------------------------------------------------------- cached inference path
+    def encode_context(self, obs_latent: torch.Tensor, text_ids: torch.Tensor, state: torch.Tensor) -> Context:
+        """Run the clean prefix once: obs latent (B, Tv, Dv), text ids (B, Lt), state (B, state_dim)."""
+        self._check(obs_latent=obs_latent)
+        B = obs_latent.shape[0]
+        kv_v, kv_a, cond_mask = self._conditioning(text_ids, state)
+        xv = self._embed_video(obs_latent[:, None], first_chunk=0)  # (B, 1, Tv, dv)
+        xa = obs_latent.new_zeros(B, 0, self.config.chunk_len, self.config.action_width)
+        cv = self.sigma_video(obs_latent.new_zeros(B, 1))  # observation tokens: sigma = 0
+        ca = obs_latent.new_zeros(B, 0, self.config.action_width)
+        obs_kv = []
+        for blk, kvv, kva in zip(self.blocks, kv_v, kv_a):
+            xv, xa, own = blk(xv, xa, cv, ca, None, kvv, kva, cond_mask)
+            obs_kv.append(own)
+        return Context(obs_kv, kv_v, kv_a, cond_mask, xv[:, 0])
+
+    def denoise(self, ctx: Context, video: torch.Tensor | None, actions: torch.Tensor, sigma: torch.Tensor,
+                actions_see_video: bool = True):
+        """One denoiser evaluation with a cached context.
+
+        video (B, C, Tv, Dv) or None (Fast-WAM: no future-video tokens), actions (B, C, K, A),
+        sigma (B, C) noise level of each chunk (shared by its video and actions).
+        Returns (video velocity (B, C, Tv, Dv) or None, action velocity (B, C, K, A)).
+        """
+        self._check(video=video, actions=actions, sigma=sigma)
+        cfg = self.config
+        B, C = actions.shape[:2]
+        Cv = 0 if video is None else C
+        xv = (self._embed_video(video, first_chunk=1) if video is not None
+              else actions.new_zeros(B, 0, cfg.video_tokens, cfg.video_width))
+        xa = self._embed_actions(actions)
+        cv = self.sigma_video(sigma[:, :Cv])
+        ca = self.sigma_action(sigma)
+        mask = attention_mask(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
+                              cfg.a2a_bidirectional, actions_see_video, obs_queries=False).to(actions.device)
+        for blk, kvv, kva, pkv in zip(self.blocks, ctx.cond_kv_video, ctx.cond_kv_action, ctx.obs_kv):
+            xv, xa, _ = blk(xv, xa, cv, ca, mask, kvv, kva, ctx.cond_mask, prefix_kv=pkv)
+        v_act = self.action_out(xa, ca)
+        v_vid = self.video_out(xv, cv) if video is not None else None
+        return v_vid, v_act
+
+    # --------------------------------------------------------------- single-pass (training) path
+    def forward(self, obs_latent, text_ids, state, video, actions, sigma, actions_see_video: bool = True,
+                return_obs_hidden: bool = False):
+        """All tokens in one pass (obs queries included, no cache). Same outputs as encode_context+denoise."""
+        self._check(obs_latent=obs_latent, video=video, actions=actions, sigma=sigma)
+        cfg = self.config
+        B, C = actions.shape[:2]
+        Cv = 0 if video is None else C
+        kv_v, kv_a, cond_mask = self._conditioning(text_ids, state)
+        obs = self._embed_video(obs_latent[:, None], first_chunk=0)
+        xv = obs if video is None else torch.cat([obs, self._embed_video(video, first_chunk=1)], dim=1)
+        xa = self._embed_actions(actions)
+        cv = self.sigma_video(torch.cat([sigma.new_zeros(B, 1), sigma[:, :Cv]], dim=1))
+        ca = self.sigma_action(sigma)
+        mask = attention_mask(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
+                              cfg.a2a_bidirectional, actions_see_video, obs_queries=True).to(actions.device)
+        for blk, kvv, kva in zip(self.blocks, kv_v, kv_a):
+            xv, xa, _ = blk(xv, xa, cv, ca, mask, kvv, kva, cond_mask)
+        v_act = self.action_out(xa, ca)
+        v_vid = self.video_out(xv[:, 1:], cv[:, 1:]) if video is not None else None
+        if return_obs_hidden:
+            return v_vid, v_act, xv[:, 0]
+        return v_vid, v_act
+
+
+# ----------------------------------------------------------------------------- analytic FLOPs
+
+
+def _layer_flops(cfg: WamConfig, Lv: int, Cv: int, La: int, Ca: int, Lk: int) -> int:
+    """Multiply-add FLOPs (2 per MAC) of one MoT layer; attention is counted over the full L x Lk matrix
+    (that is what a masked dense kernel computes). Conditioning K/V are excluded (cached per cycle)."""
+    dv, da, Lc = cfg.video_width, cfg.action_width, cfg.text_len + cfg.state_tokens
+    hv, ha = int(dv * cfg.mlp_ratio), int(da * cfg.action_mlp_ratio)
+    f = 0
+    f += 2 * Lv * dv * 3 * dv + 2 * Lv * dv * dv  # joint-attn qkv + out (video)
+    f += 2 * La * da * 3 * dv + 2 * La * dv * da  # joint-attn qkv + out (action, to shared width)
+    f += 2 * 2 * (Lv + La) * Lk * dv  # QK^T and AV over the joint sequence
+    f += 2 * 2 * Lv * dv * dv + 2 * 2 * Lv * Lc * dv  # cross-attn q/out + attention (video)
+    f += 2 * 2 * La * da * da + 2 * 2 * La * Lc * da  # cross-attn q/out + attention (action)
+    f += 2 * 2 * Lv * dv * hv + 2 * 2 * La * da * ha  # MLPs
+    f += 2 * Cv * dv * 9 * dv + 2 * Ca * da * 9 * da  # adaLN modulation (per chunk)
+    return f
+
+
+def denoiser_flops(cfg: WamConfig, n_chunks: int, with_video: bool = True) -> int:
+    """FLOPs of one cached ``denoise`` call on ``n_chunks`` chunks (with or without future-video tokens)."""
+    Tv, K = cfg.video_tokens, cfg.chunk_len
+    Cv = n_chunks if with_video else 0
+    Lv, La = Cv * Tv, n_chunks * K
+    dv, da = cfg.video_width, cfg.action_width
+    f = cfg.depth * _layer_flops(cfg, Lv, Cv, La, n_chunks, Tv + Lv + La)
+    f += 2 * Lv * cfg.video_dim * dv + 2 * La * cfg.action_dim * da  # input projections
+    f += 2 * Cv * (256 * dv + dv * dv) + 2 * n_chunks * (256 * da + da * da)  # noise-level MLPs
+    f += 2 * Cv * dv * 2 * dv + 2 * Lv * dv * cfg.video_dim  # video final layer
+    f += 2 * n_chunks * da * 2 * da + 2 * La * da * cfg.action_dim  # action final layer
+    return int(f)
+
+
+def context_flops(cfg: WamConfig) -> int:
+    """FLOPs of ``encode_context`` (observation stream through all layers + conditioning K/V)."""
+    Tv, dv, da, Lc = cfg.video_tokens, cfg.video_width, cfg.action_width, cfg.text_len + cfg.state_tokens
+    f = cfg.depth * _layer_flops(cfg, Tv, 1, 0, 0, Tv)
+    f += cfg.depth * (2 * Lc * dv * 2 * dv + 2 * Lc * dv * 2 * da)  # cross-attn K/V of both experts
+    f += 2 * cfg.state_dim * cfg.state_tokens * dv + 2 * Tv * cfg.video_dim * dv + 2 * (256 * dv + dv * dv)
+    return int(f)

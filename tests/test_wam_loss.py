@@ -1,0 +1,151 @@
+"""Specification of the training objective, eqs. (6)-(8), and its noise-mixture ablations."""
+
+import numpy as np
+import pytest
+import torch
+
+from rwam_drake.wam import MoTDenoiser, WamConfig, flow_matching_loss, sample_noise_profile, set_torch_threads
+from rwam_drake.wam.loss import MODE_CONSTANT, MODE_INIT, MODE_RANDOM, MODE_ROLLING, noise_weight
+from rwam_drake.wam.schedule import init_levels, rolling_levels
+
+set_torch_threads(1)
+W = 5
+
+
+def toy_batch(cfg: WamConfig, B: int = 4, seed: int = 0) -> dict:
+    g = torch.Generator().manual_seed(seed)
+    return dict(obs_latent=torch.randn(B, cfg.video_tokens, cfg.video_dim, generator=g),
+                text_ids=torch.randint(1, cfg.text_vocab, (B, cfg.text_len), generator=g),
+                state=torch.randn(B, cfg.state_dim, generator=g),
+                video=torch.randn(B, W, cfg.video_tokens, cfg.video_dim, generator=g),
+                actions=torch.randn(B, W, cfg.chunk_len, cfg.action_dim, generator=g))
+
+
+def test_levels_follow_the_selected_schedule_per_sample():
+    cfg = WamConfig.tiny()
+    p = sample_noise_profile(64, W, cfg, torch.Generator().manual_seed(0))
+    for i in range(64):
+        tau = float(p.tau[i])
+        ref = rolling_levels(tau, W) if p.mode[i] == MODE_ROLLING else init_levels(tau, W)
+        np.testing.assert_allclose(p.sigma[i].numpy(), ref, atol=1e-6)
+
+
+def test_activity_mask_drops_exactly_the_init_chunks_held_at_pure_noise():
+    cfg = WamConfig.tiny(beta=0.0)  # initialization mode only
+    p = sample_noise_profile(2000, W, cfg, torch.Generator().manual_seed(1))
+    j = torch.arange(W)
+    held = p.tau[:, None] + j[None, :] / W >= 1.0
+    assert torch.equal(p.active == 0, held)
+    assert torch.all(p.sigma[held] == 1.0) and torch.all(p.sigma[~held] < 1.0)
+    assert torch.all(p.active[:, 0] == 1)  # chunk 1 always trains
+    rolling = sample_noise_profile(2000, W, WamConfig.tiny(beta=1.0), torch.Generator().manual_seed(1))
+    assert torch.all(rolling.active == 1)  # rolling chunks are never masked
+
+
+def test_mode_probabilities_are_beta_and_one_minus_beta():
+    p = sample_noise_profile(20000, W, WamConfig.tiny(), torch.Generator().manual_seed(2))
+    frac = (p.mode == MODE_ROLLING).float().mean().item()
+    assert abs(frac - 0.8) < 0.015  # ~5 standard errors
+    assert torch.all((p.mode == MODE_ROLLING) | (p.mode == MODE_INIT))
+
+
+@pytest.mark.parametrize("mix,code", [("constant", MODE_CONSTANT), ("random", MODE_RANDOM)])
+def test_noise_mixture_replaces_a_fraction_p_of_rolling_samples(mix, code):
+    cfg = WamConfig.tiny(noise_mix=mix, noise_mix_p=0.5)
+    p = sample_noise_profile(20000, W, cfg, torch.Generator().manual_seed(3))
+    fr = {m: (p.mode == m).float().mean().item() for m in (MODE_INIT, MODE_ROLLING, code)}
+    assert abs(fr[MODE_INIT] - 0.2) < 0.015  # initialization training unchanged
+    assert abs(fr[MODE_ROLLING] - 0.4) < 0.015 and abs(fr[code] - 0.4) < 0.015
+    alt = p.sigma[p.mode == code]
+    spread = (alt.max(dim=1).values - alt.min(dim=1).values)
+    if mix == "constant":
+        assert torch.all(spread == 0)  # one shared level across chunks
+    else:
+        assert torch.all(spread > 0)  # a separate level per chunk
+        assert not torch.all(alt[:, 1:] >= alt[:, :-1])  # not the staggered profile
+    assert torch.all(p.active[p.mode == code] == 1)
+
+
+class OracleModel(torch.nn.Module):
+    """Recovers eps from the noisy input (knowing the clean batch) and predicts ``scale * (eps - x)``."""
+
+    def __init__(self, cfg, batch, scale):
+        super().__init__()
+        self.config, self.batch, self.scale, self.seen = cfg, batch, scale, {}
+
+    def forward(self, obs, text, state, noisy_v, noisy_a, sigma, actions_see_video=True):
+        s = sigma[:, :, None, None]
+        self.seen["sigma"] = sigma
+        eps_v = (noisy_v - (1 - s) * self.batch["video"]) / s
+        eps_a = (noisy_a - (1 - s) * self.batch["actions"]) / s
+        return self.scale * (eps_v - self.batch["video"]), self.scale * (eps_a - self.batch["actions"])
+
+
+def test_target_is_eps_minus_x_on_the_flow_path():
+    cfg = WamConfig.tiny()
+    batch = toy_batch(cfg, B=8)
+    loss, _ = flow_matching_loss(OracleModel(cfg, batch, 1.0), batch, torch.Generator().manual_seed(0))
+    assert loss.item() < 1e-8
+    # predicting zero velocity: loss = (1/W) sum_j b_j (mean|eps_v - v|^2 + mean|eps_a - a|^2), each ~ 1 + 1
+    zero = OracleModel(cfg, batch, 0.0)
+    loss0, stats = flow_matching_loss(zero, batch, torch.Generator().manual_seed(0))
+    g = torch.Generator().manual_seed(0)
+    prof = sample_noise_profile(8, W, cfg, g)
+    eps_v = torch.randn(batch["video"].shape, generator=g)
+    eps_a = torch.randn(batch["actions"].shape, generator=g)
+    lv = ((eps_v - batch["video"]) ** 2).mean(dim=(2, 3))
+    la = ((eps_a - batch["actions"]) ** 2).mean(dim=(2, 3))
+    expected = (prof.active * (lv + la)).sum(1).div(W).mean()
+    torch.testing.assert_close(loss0, expected)
+    torch.testing.assert_close(zero.seen["sigma"], prof.sigma)
+
+
+def test_modality_weights_and_noise_weighting_enter_the_objective():
+    cfg = WamConfig.tiny()
+    batch = toy_batch(cfg, B=8)
+    zero = OracleModel(cfg, batch, 0.0)
+    full, st = flow_matching_loss(zero, batch, torch.Generator().manual_seed(0))
+    only_v, _ = flow_matching_loss(zero, batch, torch.Generator().manual_seed(0), cfg.replace(lambda_action=0.0))
+    torch.testing.assert_close(only_v, st["loss_video"])
+    weighted, _ = flow_matching_loss(zero, batch, torch.Generator().manual_seed(0),
+                                     cfg.replace(weighting="one_minus_sigma"))
+    assert weighted < full
+    s = torch.tensor([0.0, 0.25, 1.0])
+    torch.testing.assert_close(noise_weight(s), torch.ones(3))
+    torch.testing.assert_close(noise_weight(s, "one_minus_sigma"), 1 - s)
+
+
+def test_tiny_model_loss_decreases_on_a_fixed_toy_batch():
+    torch.manual_seed(0)
+    cfg = WamConfig.tiny()
+    model = MoTDenoiser(cfg)
+    batch = toy_batch(cfg, B=4)
+    opt = torch.optim.AdamW(model.parameters(), lr=3e-3, weight_decay=1e-2)
+
+    def loss_at(seed):
+        return flow_matching_loss(model, batch, torch.Generator().manual_seed(seed))[0]
+
+    with torch.no_grad():
+        before = np.mean([loss_at(s).item() for s in range(4)])
+    for step in range(60):
+        loss = loss_at(step % 4)  # fixed batch, a fixed cycle of 4 noise draws
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    with torch.no_grad():
+        after = np.mean([loss_at(s).item() for s in range(4)])
+    assert after < 0.7 * before, (before, after)
+
+
+def test_fast_wam_training_hides_future_video_from_actions():
+    cfg = WamConfig.tiny(method="fast")
+    batch = toy_batch(cfg, B=2)
+    seen = {}
+
+    class Spy(OracleModel):
+        def forward(self, *a, actions_see_video=True):
+            seen["flag"] = actions_see_video
+            return super().forward(*a)
+
+    flow_matching_loss(Spy(cfg, batch, 1.0), batch, torch.Generator().manual_seed(0))
+    assert seen["flag"] is False

@@ -1,0 +1,209 @@
+"""Specification of the Mixture-of-Transformers denoiser: attention mask, caching, adaLN-Zero, checkpoints."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from rwam_drake.wam import (MoTDenoiser, WamConfig, attention_mask, context_flops, denoiser_flops, load_checkpoint,
+                            save_checkpoint, set_torch_threads, tokenize)
+
+set_torch_threads(1)
+W = 3
+
+
+def make_model(**changes) -> MoTDenoiser:
+    torch.manual_seed(0)
+    model = MoTDenoiser(WamConfig.tiny(window=W, num_steps=6, **changes)).eval()
+    with torch.no_grad():  # leave the zero init so that every path carries signal
+        for p in model.parameters():
+            p.add_(0.3 * torch.randn_like(p))
+    return model
+
+
+def make_inputs(cfg: WamConfig, chunks: int = W, B: int = 2, seed: int = 1):
+    g = torch.Generator().manual_seed(seed)
+    text = torch.from_numpy(np.stack([tokenize("pick up the red cube", cfg.text_vocab, cfg.text_len),
+                                      tokenize("stack plates", cfg.text_vocab, cfg.text_len)]))[:B]
+    return dict(
+        obs_latent=torch.randn(B, cfg.video_tokens, cfg.video_dim, generator=g),
+        text_ids=text,
+        state=torch.randn(B, cfg.state_dim, generator=g),
+        video=torch.randn(B, chunks, cfg.video_tokens, cfg.video_dim, generator=g),
+        actions=torch.randn(B, chunks, cfg.chunk_len, cfg.action_dim, generator=g),
+        sigma=torch.rand(B, chunks, generator=g),
+    )
+
+
+def run(model, x, **kw):
+    with torch.no_grad():
+        return model(x["obs_latent"], x["text_ids"], x["state"], x["video"], x["actions"], x["sigma"], **kw)
+
+
+def test_fresh_model_outputs_zero_velocity_adaln_zero():
+    model = MoTDenoiser(WamConfig.tiny())
+    x = make_inputs(model.config, chunks=model.config.window)
+    v, a = run(model, x)
+    assert torch.count_nonzero(v) == 0 and torch.count_nonzero(a) == 0
+    for blk in model.blocks:
+        assert torch.count_nonzero(blk.video.ada[-1].weight) == 0 and torch.count_nonzero(blk.action.ada[-1].weight) == 0
+
+
+def test_output_shapes_are_one_velocity_per_video_token_and_per_action():
+    model = make_model()
+    cfg = model.config
+    v, a = run(model, make_inputs(cfg))
+    assert v.shape == (2, W, cfg.video_tokens, cfg.video_dim)
+    assert a.shape == (2, W, cfg.chunk_len, cfg.action_dim)
+
+
+@pytest.mark.parametrize("chunks,with_video", [(W, True), (1, True), (1, False)])
+def test_cached_context_path_matches_single_pass(chunks, with_video):
+    """encode_context + denoise (the per-cycle K/V cache) equals the uncached forward to 1e-5."""
+    model = make_model()
+    x = make_inputs(model.config, chunks=chunks)
+    video = x["video"] if with_video else None
+    with torch.no_grad():
+        v_ref, a_ref = model(x["obs_latent"], x["text_ids"], x["state"], video, x["actions"], x["sigma"])
+        ctx = model.encode_context(x["obs_latent"], x["text_ids"], x["state"])
+        for _ in range(2):  # the same cache serves several denoising steps
+            v, a = model.denoise(ctx, video, x["actions"], x["sigma"])
+            torch.testing.assert_close(a, a_ref, atol=1e-5, rtol=0)
+            if with_video:
+                torch.testing.assert_close(v, v_ref, atol=1e-5, rtol=0)
+            else:
+                assert v is None and v_ref is None
+
+
+def test_perturbing_any_action_token_changes_no_video_output():
+    for a2a in (False, True):
+        model = make_model(a2a_bidirectional=a2a)
+        x = make_inputs(model.config)
+        v0, a0 = run(model, x)
+        y = dict(x, actions=x["actions"] + 5.0 * torch.randn_like(x["actions"]))
+        v1, a1 = run(model, y)
+        assert torch.equal(v0, v1)  # exactly: masked keys get weight exactly 0
+        assert not torch.allclose(a0, a1)
+
+
+def test_within_chunk_attention_isolates_action_chunks():
+    model = make_model(a2a_bidirectional=False)
+    x = make_inputs(model.config)
+    _, a0 = run(model, x)
+    for j in range(W):
+        acts = x["actions"].clone()
+        acts[:, j] += 5.0
+        _, a1 = run(model, dict(x, actions=acts))
+        others = [k for k in range(W) if k != j]
+        assert torch.equal(a0[:, others], a1[:, others]), j
+        assert not torch.allclose(a0[:, j], a1[:, j])
+
+
+def test_a2a_bidirectional_lets_action_chunks_influence_each_other():
+    model = make_model(a2a_bidirectional=True)
+    x = make_inputs(model.config)
+    _, a0 = run(model, x)
+    acts = x["actions"].clone()
+    acts[:, 0] += 5.0
+    _, a1 = run(model, dict(x, actions=acts))
+    assert (a0[:, 1:] - a1[:, 1:]).abs().max() > 1e-3
+
+
+def test_observation_features_ignore_noisy_tokens_but_see_text_and_state():
+    model = make_model()
+    x = make_inputs(model.config)
+    _, _, h0 = run(model, x, return_obs_hidden=True)
+    noisy = dict(x, video=x["video"] + 3.0, actions=x["actions"] - 3.0, sigma=torch.rand_like(x["sigma"]))
+    _, _, h1 = run(model, noisy, return_obs_hidden=True)
+    assert torch.equal(h0, h1)
+    _, _, h2 = run(model, dict(x, state=x["state"] + 1.0), return_obs_hidden=True)
+    assert not torch.allclose(h0, h2)
+
+
+def test_actions_attend_to_future_video_unless_disabled():
+    model = make_model()
+    x = make_inputs(model.config)
+    y = dict(x, video=x["video"] + 2.0)
+    _, a0 = run(model, x)
+    _, a1 = run(model, y)
+    assert not torch.allclose(a0, a1)
+    _, b0 = run(model, x, actions_see_video=False)
+    _, b1 = run(model, y, actions_see_video=False)
+    assert torch.equal(b0, b1)
+
+
+def test_noise_level_modulates_outputs_per_chunk():
+    model = make_model()
+    x = make_inputs(model.config)
+    v0, a0 = run(model, x)
+    sig = x["sigma"].clone()
+    sig[:, 2] = 0.99
+    v1, a1 = run(model, dict(x, sigma=sig))
+    assert not torch.allclose(v0[:, 2], v1[:, 2]) and not torch.allclose(a0[:, 2], a1[:, 2])
+    _, b0 = run(model, x, actions_see_video=False)
+    _, b1 = run(model, dict(x, sigma=sig), actions_see_video=False)
+    assert torch.equal(b0[:, :2], b1[:, :2])  # without video, only chunk 2's own actions feel its sigma
+
+
+def test_attention_mask_blocks_match_the_paper():
+    Tv, K, C = 2, 3, 2
+    m = attention_mask(Tv, C, Tv, C, K)
+    obs, vid, act = slice(0, Tv), slice(Tv, Tv + C * Tv), slice(Tv + C * Tv, None)
+    assert m[obs, obs].all() and not m[obs, vid].any() and not m[obs, act].any()
+    assert m[vid, obs].all() and m[vid, vid].all() and not m[vid, act].any()
+    assert m[act, obs].all() and m[act, vid].all()
+    block = torch.block_diag(*[torch.ones(K, K, dtype=torch.bool)] * C)
+    assert torch.equal(m[act, act], block)
+    assert attention_mask(Tv, C, Tv, C, K, a2a_bidirectional=True)[act, act].all()
+    assert torch.equal(attention_mask(Tv, C, Tv, C, K, obs_queries=False), m[Tv:])
+
+
+def test_tokenizer_is_deterministic_lowercased_and_padded():
+    a = tokenize("Pick up the RED cube!", 64, 8)
+    assert a.dtype == np.int64 and a.shape == (8,)
+    np.testing.assert_array_equal(a, tokenize("pick up the red cube", 64, 8))
+    assert (a[:5] > 0).all() and (a[5:] == 0).all() and (a < 64).all()
+
+
+def test_flop_count_grows_with_window_and_video():
+    cfg = WamConfig()
+    assert denoiser_flops(cfg, 5) > 4 * denoiser_flops(cfg, 1) > 0
+    assert denoiser_flops(cfg, 1, with_video=False) < denoiser_flops(cfg, 1)
+    assert context_flops(cfg) > 0
+
+
+def test_checkpoint_roundtrip_rebuilds_an_identical_model(tmp_path):
+    model = make_model()
+    save_checkpoint(tmp_path / "ck", model, model.config, extra={"step": 7})
+    assert sorted(p.name for p in (tmp_path / "ck").iterdir()) == ["config.json", "model.safetensors"]
+    loaded, cfg, extra = load_checkpoint(tmp_path / "ck", expected_config=model.config)
+    assert cfg == model.config and extra == {"step": 7}
+    x = make_inputs(cfg)
+    for t0, t1 in zip(run(model, x), run(loaded, x)):
+        assert torch.equal(t0, t1)
+
+
+def test_checkpoint_errors_name_the_missing_file_or_mismatching_field(tmp_path):
+    model = make_model()
+    d = save_checkpoint(tmp_path / "ck", model)
+    with pytest.raises(ValueError, match="video_width"):
+        load_checkpoint(d, expected_config=model.config.replace(video_width=64))
+    meta = json.loads((d / "config.json").read_text())
+    meta["config"]["depth"] = 3
+    (d / "config.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="blocks.2"):
+        load_checkpoint(d)
+    meta["config"]["bogus_field"] = 1
+    (d / "config.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="bogus_field"):
+        load_checkpoint(d)
+    (d / "model.safetensors").unlink()
+    with pytest.raises(FileNotFoundError, match="model.safetensors"):
+        load_checkpoint(d)
+
+
+def test_invalid_configs_raise_value_errors_naming_the_field():
+    for field, value in (("window", 0), ("chunk_len", 0), ("num_steps", 7), ("method", "magic")):
+        with pytest.raises(ValueError, match=field):
+            WamConfig(**{field: value})

@@ -1,0 +1,231 @@
+"""Specification of the window sampler: rolling denoising and the Joint-WAM / Fast-WAM baselines."""
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from rwam_drake.wam import (MoTDenoiser, Observation, WamConfig, WindowSampler, WindowState, rolling_levels,
+                            save_checkpoint, set_torch_threads)
+from rwam_drake.wam.schedule import init_levels
+
+set_torch_threads(1)
+REPO = Path(__file__).resolve().parents[1]
+
+
+def make_model(**changes) -> MoTDenoiser:
+    torch.manual_seed(0)
+    model = MoTDenoiser(WamConfig.tiny(**changes)).eval()
+    with torch.no_grad():
+        for p in model.parameters():
+            p.add_(0.1 * torch.randn_like(p))
+    return model
+
+
+@pytest.fixture(scope="module")
+def model():
+    return make_model()
+
+
+def observations(cfg, n, seed=0):
+    rng = np.random.default_rng(seed)
+    return [Observation(rng.standard_normal((cfg.video_tokens, cfg.video_dim)).astype(np.float32),
+                        rng.standard_normal(cfg.state_dim).astype(np.float32), "put the doll in the box")
+            for _ in range(n)]
+
+
+def count_evals(model, sampler, obs):
+    calls = []
+    orig = model.denoise
+    model.denoise = lambda *a, **k: (calls.append(1), orig(*a, **k))[1]
+    try:
+        sampler.next_chunk(obs)
+    finally:
+        del model.denoise
+    return len(calls)
+
+
+def test_rolling_cycle_uses_n_over_w_model_evaluations(model):
+    s = WindowSampler(model, method="rolling", seed=0)
+    obs = observations(model.config, 4)
+    assert count_evals(model, s, obs[0]) == 10 and s.last_info["mode"] == "init"  # N at episode start
+    assert s.last_info["model_evals"] == 10
+    for o in obs[1:]:
+        assert count_evals(model, s, o) == 2  # N / W afterwards
+        assert s.last_info["model_evals"] == 2 and s.last_info["mode"] == "rolling"
+
+
+@pytest.mark.parametrize("method", ["joint", "fast"])
+def test_baselines_use_all_n_steps_every_cycle(model, method):
+    s = WindowSampler(model, method=method, seed=0)
+    for o in observations(model.config, 3):
+        assert count_evals(model, s, o) == 10
+        assert s.last_info["model_evals"] == 10 and s.last_info["mode"] == method
+        np.testing.assert_array_equal(s.last_info["sigma_before"], [1.0])
+        np.testing.assert_array_equal(s.last_info["sigma_after"], [0.0])
+
+
+def test_outputs_have_documented_shapes(model):
+    cfg = model.config
+    for method, chunks in (("rolling", 5), ("joint", 1), ("fast", 0)):
+        s = WindowSampler(model, method=method)
+        a = s.next_chunk(observations(cfg, 1)[0])
+        assert a.shape == (cfg.chunk_len, cfg.action_dim) and a.dtype == np.float32
+        assert s.last_video.shape == (chunks, cfg.video_tokens, cfg.video_dim)
+
+
+def test_info_reports_noise_levels_before_and_after(model):
+    s = WindowSampler(model, seed=0)
+    obs = observations(model.config, 2)
+    s.next_chunk(obs[0])
+    np.testing.assert_array_equal(s.last_info["sigma_before"], np.ones(5))
+    np.testing.assert_array_equal(s.last_info["sigma_after"], rolling_levels(0.0, 5))
+    np.testing.assert_array_equal(s.last_info["sigma_next"], rolling_levels(1.0, 5))
+    s.next_chunk(obs[1])
+    np.testing.assert_array_equal(s.last_info["sigma_before"], rolling_levels(1.0, 5))
+    assert s.last_info["sigma_after"][0] == 0.0  # the executable chunk is clean
+
+
+def reference_cycle(model, window_video, window_actions, obs, taus, levels):
+    """Eq. (5) written out by hand."""
+    cfg = model.config
+    from rwam_drake.wam.text import tokenize
+
+    with torch.no_grad():
+        ctx = model.encode_context(torch.from_numpy(obs.latent)[None],
+                                   torch.from_numpy(tokenize(obs.instruction, cfg.text_vocab, cfg.text_len))[None],
+                                   torch.from_numpy(obs.state)[None])
+        v, a = torch.from_numpy(window_video)[None], torch.from_numpy(window_actions)[None]
+        for t0, t1 in zip(taus[:-1], taus[1:]):
+            s0, s1 = levels(t0), levels(t1)
+            fv, fa = model.denoise(ctx, v, a, torch.tensor(s0, dtype=torch.float32)[None])
+            d = torch.tensor(s1 - s0, dtype=torch.float32)[None, :, None, None]
+            v, a = v + d * fv, a + d * fa
+    return v[0].numpy(), a[0].numpy()
+
+
+def test_rolling_cycle_is_the_euler_update_then_a_slide(model):
+    s = WindowSampler(model, seed=3)
+    obs = observations(model.config, 2)
+    w1 = s.cycle(s.blank_window(), obs[0], 0).window
+    out = s.cycle(w1, obs[1], 1)
+    ref_v, ref_a = reference_cycle(model, w1.video, w1.actions, obs[1], [1.0, 0.5, 0.0],
+                                   lambda t: rolling_levels(t, 5))
+    np.testing.assert_allclose(out.action_chunk, ref_a[0], atol=1e-5)
+    np.testing.assert_allclose(out.window.video[:-1], ref_v[1:], atol=1e-5)  # retained chunks shift forward
+    np.testing.assert_allclose(out.window.actions[:-1], ref_a[1:], atol=1e-5)
+    np.testing.assert_allclose(out.predicted_video[0], ref_v[0], atol=1e-5)  # chunk 1 is clean
+    tail = np.concatenate([out.window.video[-1].ravel(), out.window.actions[-1].ravel()])
+    assert abs(tail.mean()) < 0.2 and abs(tail.std() - 1.0) < 0.2  # appended chunk: fresh N(0, 1) at sigma = 1
+    assert out.window.initialized
+
+
+def test_initialization_cycle_runs_init_schedule_from_noise(model):
+    s = WindowSampler(model, seed=5)
+    obs = observations(model.config, 1)[0]
+    out = s.cycle(s.blank_window(), obs, 0)
+    from rwam_drake.wam.sampler import cycle_generator
+
+    g = cycle_generator(5, 0)
+    cfg = model.config
+    v0 = torch.randn((1, 5, cfg.video_tokens, cfg.video_dim), generator=g)[0].numpy()
+    a0 = torch.randn((1, 5, cfg.chunk_len, cfg.action_dim), generator=g)[0].numpy()
+    ref_v, ref_a = reference_cycle(model, v0, a0, obs, np.arange(10, -1, -1) / 10, lambda t: init_levels(t, 5))
+    np.testing.assert_allclose(out.action_chunk, ref_a[0], atol=1e-5)
+    np.testing.assert_allclose(out.window.actions[:-1], ref_a[1:], atol=1e-5)
+
+
+def rollout(model, method, seed, n=4):
+    s = WindowSampler(model, method=method, seed=seed)
+    return [s.next_chunk(o) for o in observations(model.config, n)]
+
+
+@pytest.mark.parametrize("method", ["rolling", "joint", "fast"])
+def test_same_seed_gives_bitwise_identical_chunks_and_other_seeds_differ(model, method):
+    a, b, c = rollout(model, method, 11), rollout(model, method, 11), rollout(model, method, 12)
+    assert all(x.tobytes() == y.tobytes() for x, y in zip(a, b))
+    assert not np.array_equal(a[-1], c[-1])
+
+
+def test_sampler_never_touches_the_global_rng(model):
+    state = torch.get_rng_state()
+    rollout(model, "rolling", 1, n=2)
+    assert torch.equal(state, torch.get_rng_state())
+
+
+def test_window_state_roundtrips_through_numpy_losslessly(model):
+    s = WindowSampler(model, seed=2)
+    w = s.cycle(s.blank_window(), observations(model.config, 1)[0], 0).window
+    vec = w.to_vector()
+    assert vec.dtype == np.float32 and vec.shape == (s.window_vector_size,)
+    for v in (vec, vec.astype(np.float64)):  # Drake discrete state is float64
+        back = WindowState.from_vector(v, s.video_shape, s.action_shape)
+        assert back.initialized and back.video.tobytes() == w.video.tobytes()
+        assert back.actions.tobytes() == w.actions.tobytes()
+    with pytest.raises(ValueError, match="entries"):
+        WindowState.from_vector(vec[:-1], s.video_shape, s.action_shape)
+
+
+def test_window_cycle_index_and_seed_fully_determine_the_future(model):
+    """Resume from a numpy (float64) copy of the state mid-episode: identical chunks to an uninterrupted run."""
+    obs = observations(model.config, 4)
+    s = WindowSampler(model, seed=9)
+    full = [s.next_chunk(o) for o in obs]
+    f = WindowSampler(model, seed=123)  # a different object; the seed is passed explicitly
+    window = f.blank_window()
+    for i, o in enumerate(obs):
+        out = f.cycle(window, o, i, seed=9)
+        assert out.action_chunk.tobytes() == full[i].tobytes()
+        window = WindowState.from_vector(out.window.to_vector().astype(np.float64), f.video_shape, f.action_shape)
+
+
+def test_same_seed_is_bitwise_identical_in_a_subprocess(model, tmp_path):
+    save_checkpoint(tmp_path / "ck", model)
+    obs = observations(model.config, 3)
+    s = WindowSampler(model, seed=4)
+    here = np.stack([s.next_chunk(o) for o in obs])
+    script = textwrap.dedent(f"""
+        import numpy as np, sys
+        sys.path.insert(0, {str(REPO)!r})
+        from rwam_drake.wam import load_checkpoint, WindowSampler, Observation, set_torch_threads
+        set_torch_threads(1)
+        model, cfg, _ = load_checkpoint({str(tmp_path / 'ck')!r})
+        rng = np.random.default_rng(0)
+        s = WindowSampler(model, seed=4)
+        out = []
+        for _ in range(3):
+            o = Observation(rng.standard_normal((cfg.video_tokens, cfg.video_dim)).astype(np.float32),
+                            rng.standard_normal(cfg.state_dim).astype(np.float32), "put the doll in the box")
+            out.append(s.next_chunk(o))
+        np.save({str(tmp_path / 'out.npy')!r}, np.stack(out))
+    """)
+    subprocess.run([sys.executable, "-c", script], check=True, timeout=120)
+    there = np.load(tmp_path / "out.npy")
+    assert here.tobytes() == there.tobytes()
+
+
+def test_invalid_window_steps_and_chunk_length_raise_value_errors(model):
+    with pytest.raises(ValueError, match="multiple"):
+        WindowSampler(model, num_steps=7)
+    with pytest.raises(ValueError, match="window"):
+        WindowSampler(model, window=0)
+    with pytest.raises(ValueError, match="method"):
+        WindowSampler(model, method="magic")
+    with pytest.raises(ValueError, match="chunk_len"):
+        WamConfig.tiny(chunk_len=0)
+    s = WindowSampler(model)
+    with pytest.raises(ValueError, match="window must hold"):
+        s.cycle(WindowState(np.zeros((2, 1, 1), np.float32), np.zeros((2, 1, 1), np.float32)),
+                observations(model.config, 1)[0], 0)
+
+
+def test_other_windows_share_the_same_weights(model):
+    s = WindowSampler(model, window=2, num_steps=8)
+    for i, o in enumerate(observations(model.config, 3)):
+        s.next_chunk(o)
+        assert s.last_info["model_evals"] == (8 if i == 0 else 4)
+        assert s.last_video.shape[0] == 2
