@@ -207,3 +207,17 @@ def test_invalid_configs_raise_value_errors_naming_the_field():
     for field, value in (("window", 0), ("chunk_len", 0), ("num_steps", 7), ("method", "magic")):
         with pytest.raises(ValueError, match=field):
             WamConfig(**{field: value})
+
+
+def test_fast_wam_denoising_runs_no_video_expert_layers():
+    model = make_model()
+    x = make_inputs(model.config, chunks=1)
+    calls = []
+    hooks = [blk.video.qkv.register_forward_hook(lambda *a: calls.append(1)) for blk in model.blocks]
+    with torch.no_grad():
+        ctx = model.encode_context(x["obs_latent"], x["text_ids"], x["state"])
+        assert len(calls) == model.config.depth  # the observation is encoded once per cycle
+        model.denoise(ctx, None, x["actions"], x["sigma"])
+    for h in hooks:
+        h.remove()
+    assert len(calls) == model.config.depth  # denoising touched no video-expert projection

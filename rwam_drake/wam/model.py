@@ -163,41 +163,36 @@ class MoTBlock(nn.Module):
     def forward(self, xv, xa, cv, ca, mask, cond_kv_v, cond_kv_a, cond_mask, prefix_kv=None):
         """xv (B, Cv, Tv, dv), xa (B, Ca, K, da); cv (B, Cv, dv), ca (B, Ca, da): per-chunk noise embeddings.
 
-        ``prefix_kv``: cached (k, v) of the clean observation tokens, prepended to the keys.
-        Returns the updated streams and this layer's own (k, v) (for filling the cache).
+        Either stream may be empty (Cv = 0: Fast-WAM; Ca = 0: the observation-only prefix pass); an empty
+        stream costs nothing. ``prefix_kv``: cached (k, v) of the clean observation tokens, prepended to the
+        keys. Returns the updated streams and this layer's own (k, v) (for filling the cache).
         """
-        B, Cv, Tv, dv = xv.shape
-        _, Ca, K, da = xa.shape
-        Lv, La = Cv * Tv, Ca * K
-        mv = self.video.ada(cv).unsqueeze(2).chunk(9, dim=-1)  # 9 x (B, Cv, 1, dv)
-        ma = self.action.ada(ca).unsqueeze(2).chunk(9, dim=-1)  # 9 x (B, Ca, 1, da)
-
-        # --- one masked joint attention over [prefix | video | action]
-        hv = modulate(self.video.norm1(xv), mv[0], mv[1]).reshape(B, Lv, dv)
-        ha = modulate(self.action.norm1(xa), ma[0], ma[1]).reshape(B, La, da)
-        qkv = torch.cat([self.video.qkv(hv), self.action.qkv(ha)], dim=1)  # (B, Lv+La, 3*dv)
-        q, k, v = qkv.view(B, Lv + La, 3, self.heads, -1).permute(2, 0, 3, 1, 4)  # (B, H, L, hd)
+        streams = [(name, ex, x, c) for name, ex, x, c in
+                   (("video", self.video, xv, cv), ("action", self.action, xa, ca)) if x.shape[1]]
+        cond_kv = {"video": cond_kv_v, "action": cond_kv_a}
+        B = xv.shape[0]
+        mods, hs = [], []
+        for _, ex, x, c in streams:
+            m = ex.ada(c).unsqueeze(2).chunk(9, dim=-1)  # 9 x (B, C, 1, width)
+            mods.append(m)
+            hs.append(ex.qkv(modulate(ex.norm1(x), m[0], m[1]).flatten(1, 2)))  # (B, C*T, 3*dv)
+        lengths = [h.shape[1] for h in hs]
+        qkv = torch.cat(hs, dim=1) if len(hs) > 1 else hs[0]
+        q, k, v = qkv.view(B, sum(lengths), 3, self.heads, -1).permute(2, 0, 3, 1, 4)  # (B, H, L, hd)
         own_kv = (k, v)
         if prefix_kv is not None:
             k = torch.cat([prefix_kv[0], k], dim=2)
             v = torch.cat([prefix_kv[1], v], dim=2)
-        o = _merge(F.scaled_dot_product_attention(q, k, v, attn_mask=mask))
-        ov, oa = o.split([Lv, La], dim=1)
-        xv = xv + mv[2] * self.video.attn_out(ov).view(B, Cv, Tv, dv)
-        if La:
-            xa = xa + ma[2] * self.action.attn_out(oa).view(B, Ca, K, da)
-
-        # --- cross-attention to text + proprioception, then MLP (per expert)
-        xv = xv + mv[5] * self.video.cross(
-            modulate(self.video.norm2(xv), mv[3], mv[4]).reshape(B, Lv, dv), cond_kv_v, cond_mask
-        ).view(B, Cv, Tv, dv)
-        xv = xv + mv[8] * self.video.mlp(modulate(self.video.norm3(xv), mv[6], mv[7]))
-        if La:
-            xa = xa + ma[5] * self.action.cross(
-                modulate(self.action.norm2(xa), ma[3], ma[4]).reshape(B, La, da), cond_kv_a, cond_mask
-            ).view(B, Ca, K, da)
-            xa = xa + ma[8] * self.action.mlp(modulate(self.action.norm3(xa), ma[6], ma[7]))
-        return xv, xa, own_kv
+        # --- ONE masked joint attention over [prefix | video | action]
+        o = _merge(F.scaled_dot_product_attention(q, k, v, attn_mask=mask)).split(lengths, dim=1)
+        out = {"video": xv, "action": xa}
+        for (name, ex, x, _), m, o_s in zip(streams, mods, o):
+            x = x + m[2] * ex.attn_out(o_s).view_as(x)
+            # --- per-expert cross-attention to text + proprioception, then MLP
+            h = modulate(ex.norm2(x), m[3], m[4]).flatten(1, 2)
+            x = x + m[5] * ex.cross(h, cond_kv[name], cond_mask).view_as(x)
+            out[name] = x + m[8] * ex.mlp(modulate(ex.norm3(x), m[6], m[7]))
+        return out["video"], out["action"], own_kv
 
 
 class FinalLayer(nn.Module):

@@ -193,8 +193,8 @@ class WindowSampler:
         Tv, Dv, K, A = cfg.video_tokens, cfg.video_dim, cfg.chunk_len, cfg.action_dim
         if self.method == "rolling" and window.initialized:
             mode = "rolling"
-            video = torch.from_numpy(window.video.copy())[None]
-            actions = torch.from_numpy(window.actions.copy())[None]
+            video = torch.from_numpy(np.array(window.video, np.float32))[None]
+            actions = torch.from_numpy(np.array(window.actions, np.float32))[None]
             taus = cycle_taus(self.N, W, "rolling")
             levels = lambda t: rolling_levels(t, W, self.rho)  # noqa: E731
         else:  # initialization mode, or a baseline that starts from noise every cycle
