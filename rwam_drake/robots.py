@@ -1,0 +1,324 @@
+"""The Unitree G1 (29 body DOF) with two Dex3 hands, loaded into Drake and Pinocchio.
+
+The description comes from the example-robot-data wheel. Drake renders only .obj/.gltf/.vtk meshes,
+so the STL meshes are converted to OBJ (with vertex normals) by this module into a cache, and a
+processed URDF is written beside them: the same kinematics and inertias, collision geometry kept only
+where the tasks need it (feet, forearms and hands), and mesh paths pointing at the cache.
+
+Joint order everywhere in this package (the 43-d robot state and the actuator order):
+``BODY_JOINTS`` (29, URDF order) followed by ``HAND_JOINTS`` (7 left, then 7 right).
+"""
+from __future__ import annotations
+
+import csv
+import fnmatch
+import hashlib
+import os
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+GAINS_CSV = REPO_ROOT / "robots" / "g1_gains.csv"
+URDF_NAME = "g1_29dof_with_hand_rev_1_0.urdf"
+
+_LEG = ["hip_pitch", "hip_roll", "hip_yaw", "knee", "ankle_pitch", "ankle_roll"]
+_ARM = ["shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_roll", "wrist_pitch", "wrist_yaw"]
+_HAND = ["thumb_0", "thumb_1", "thumb_2", "middle_0", "middle_1", "index_0", "index_1"]
+
+BODY_JOINTS = (
+    [f"left_{j}_joint" for j in _LEG]
+    + [f"right_{j}_joint" for j in _LEG]
+    + ["waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint"]
+    + [f"left_{j}_joint" for j in _ARM]
+    + [f"right_{j}_joint" for j in _ARM]
+)
+HAND_JOINTS = [f"left_hand_{j}_joint" for j in _HAND] + [f"right_hand_{j}_joint" for j in _HAND]
+ROBOT_JOINTS = BODY_JOINTS + HAND_JOINTS
+NUM_BODY, NUM_HAND, NUM_JOINTS = len(BODY_JOINTS), len(HAND_JOINTS), len(ROBOT_JOINTS)
+assert (NUM_BODY, NUM_HAND, NUM_JOINTS) == (29, 14, 43)
+
+LEG_WAIST = slice(0, 15)
+LEFT_ARM = slice(15, 22)
+RIGHT_ARM = slice(22, 29)
+LEFT_HAND = slice(29, 36)
+RIGHT_HAND = slice(36, 43)
+
+# Standing pose (public G1 defaults); the pelvis height it gives with feet flat on the ground.
+DEFAULT_POSE = {
+    "left_hip_pitch_joint": -0.312, "right_hip_pitch_joint": -0.312,
+    "left_knee_joint": 0.669, "right_knee_joint": 0.669,
+    "left_ankle_pitch_joint": -0.363, "right_ankle_pitch_joint": -0.363,
+    "left_shoulder_pitch_joint": 0.2, "right_shoulder_pitch_joint": 0.2,
+    "left_shoulder_roll_joint": 0.2, "right_shoulder_roll_joint": -0.2,
+    "left_elbow_joint": 0.6, "right_elbow_joint": 0.6,
+}
+# Links that keep their collision geometry (everything else on the robot is visual only).
+COLLISION_LINKS = (
+    {f"{s}_ankle_roll_link" for s in ("left", "right")}
+    | {f"{s}_{l}_link" for s in ("left", "right") for l in ("wrist_roll", "wrist_pitch", "wrist_yaw")}
+    | {f"{s}_hand_{l}_link" for s in ("left", "right")
+       for l in ("palm", "thumb_0", "thumb_1", "thumb_2", "middle_0", "middle_1", "index_0", "index_1")}
+)
+
+
+def default_joint_positions() -> np.ndarray:
+    """The 43-d standing pose in ROBOT_JOINTS order."""
+    return np.array([DEFAULT_POSE.get(n, 0.0) for n in ROBOT_JOINTS])
+
+
+def description_dir() -> Path:
+    """The installed example-robot-data share folder (the one ``package://example-robot-data`` names)."""
+    try:
+        dist = metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError as e:
+        raise RuntimeError("example-robot-data is not installed: run `bash scripts/setup.sh`") from e
+    share = Path(dist.locate_file("cmeel.prefix/share/example-robot-data"))
+    if not (share / "robots/g1_description/urdf" / URDF_NAME).exists():
+        raise RuntimeError(f"G1 description not found under {share} (example-robot-data >= 4.1 ships it)")
+    return share
+
+
+def original_urdf() -> Path:
+    return description_dir() / "robots/g1_description/urdf" / URDF_NAME
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("RWAM_CACHE", REPO_ROOT / ".cache")) / "g1"
+
+
+# ----------------------------------------------------------------------------- mesh conversion
+def read_binary_stl(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Triangles (T, 3, 3) and unit face normals (T, 3) of a binary STL file."""
+    raw = Path(path).read_bytes()
+    n = int(np.frombuffer(raw, np.uint32, 1, 80)[0])
+    if len(raw) != 84 + 50 * n:
+        raise ValueError(f"{path}: not a binary STL ({len(raw)} bytes for {n} triangles)")
+    rec = np.frombuffer(raw, np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]), n, 84)
+    tris = rec["v"].astype(np.float64)
+    normals = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = np.where(length > 0, normals / np.maximum(length, 1e-300), np.array([0.0, 0.0, 1.0]))
+    return tris, normals
+
+
+def stl_to_obj(stl: Path, obj: Path) -> None:
+    """Write an OBJ with shared vertices and per-face normals (VTK needs normals), atomically."""
+    tris, normals = read_binary_stl(stl)
+    verts, inv = np.unique(np.round(tris.reshape(-1, 3), 9), axis=0, return_inverse=True)
+    faces = inv.reshape(-1, 3) + 1
+    nidx = np.repeat(np.arange(1, len(normals) + 1)[:, None], 3, axis=1)
+    lines = [f"# converted from {stl.name} by rwam_drake.robots"]
+    lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in verts]
+    lines += [f"vn {x:.6g} {y:.6g} {z:.6g}" for x, y, z in normals]
+    lines += [f"f {a}//{na} {b}//{nb} {c}//{nc}" for (a, b, c), (na, nb, nc) in zip(faces, nidx)]
+    _atomic_write(obj, "\n".join(lines) + "\n")
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+@lru_cache(maxsize=1)
+def prepared_urdf() -> Path:
+    """Path of the processed URDF (OBJ meshes, trimmed collisions), building the cache if needed."""
+    src = original_urdf()
+    key = hashlib.sha256(src.read_bytes() + Path(__file__).read_bytes()).hexdigest()[:12]
+    out_dir = cache_dir() / key
+    out = out_dir / "g1_with_dex3.urdf"
+    if out.exists():
+        return out
+    mesh_src = src.parent.parent / "meshes"
+    tree = ET.parse(src)
+    for link in tree.getroot().iter("link"):
+        name = link.get("name")
+        for col in list(link.findall("collision")):
+            if name not in COLLISION_LINKS:
+                link.remove(col)
+        for mesh in link.iter("mesh"):
+            stl = mesh_src / Path(mesh.get("filename")).name
+            obj = out_dir / "meshes" / (stl.stem + ".obj")
+            if not obj.exists():
+                stl_to_obj(stl, obj)
+            mesh.set("filename", f"meshes/{obj.name}")
+    _atomic_write(out, ET.tostring(tree.getroot(), encoding="unicode"))
+    return out
+
+
+@lru_cache(maxsize=1)
+def urdf_limits() -> dict[str, dict[str, float]]:
+    """The URDF's <limit> of each joint: lower, upper [rad], effort [N m], velocity [rad/s]."""
+    out = {}
+    for joint in ET.parse(original_urdf()).getroot().iter("joint"):
+        lim = joint.find("limit")
+        if lim is not None and joint.get("type") == "revolute":
+            out[joint.get("name")] = {k: float(lim.get(k)) for k in ("lower", "upper", "effort", "velocity")}
+    missing = set(ROBOT_JOINTS) - set(out)
+    if missing:
+        raise ValueError(f"{original_urdf()}: no <limit> for joints {sorted(missing)}")
+    return out
+
+
+# ----------------------------------------------------------------------------- gains
+@dataclass(frozen=True)
+class JointGains:
+    kp: float
+    kd: float
+    armature: float
+
+
+@lru_cache(maxsize=1)
+def joint_gains() -> dict[str, JointGains]:
+    """PD gains and armature per joint, from robots/g1_gains.csv (first matching pattern wins)."""
+    rows = [r for r in csv.reader(l for l in GAINS_CSV.read_text().splitlines() if not l.startswith("#"))]
+    header, rows = rows[0], rows[1:]
+    if header != ["pattern", "kp", "kd", "armature"]:
+        raise ValueError(f"{GAINS_CSV}: header {header}, expected pattern,kp,kd,armature")
+    gains = {}
+    for joint in ROBOT_JOINTS:
+        for pattern, kp, kd, arm in rows:
+            if fnmatch.fnmatchcase(joint, pattern):
+                gains[joint] = JointGains(float(kp), float(kd), float(arm))
+                break
+        else:
+            raise ValueError(f"{GAINS_CSV}: no row matches joint {joint!r}")
+    return gains
+
+
+# ----------------------------------------------------------------------------- Drake
+def add_g1(plant, weld_pelvis: bool = False, pelvis_height: float = 0.793):
+    """Parse the G1 into ``plant`` (before Finalize): 43 actuators in ROBOT_JOINTS order with URDF
+    effort limits, SAP PD gains and reflected rotor inertia; robot self-collision filtered.
+    Returns the model instance. ``weld_pelvis`` is for debugging arms only, never the default."""
+    from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.tree import PdControllerGains
+
+    parser = Parser(plant, "g1")
+    (instance,) = parser.AddModels(str(prepared_urdf()))
+    if weld_pelvis:
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("pelvis", instance),
+                         RigidTransform([0.0, 0.0, pelvis_height]))
+    gains = joint_gains()
+    for name in ROBOT_JOINTS:
+        joint = plant.GetJointByName(name, instance)
+        act = plant.AddJointActuator(name.replace("_joint", "_motor"), joint,
+                                     effort_limit=urdf_limits()[name]["effort"])
+        g = gains[name]
+        if g.armature > 0:
+            act.set_default_rotor_inertia(g.armature)
+            act.set_default_gear_ratio(1.0)
+        act.set_controller_gains(PdControllerGains(p=g.kp, d=g.kd))
+    bodies = [plant.get_body(i) for i in plant.GetBodyIndices(instance)]
+    sg = plant.get_scene_graph() if hasattr(plant, "get_scene_graph") else None
+    if sg is not None:
+        geoms = plant.CollectRegisteredGeometries(bodies)
+        sg.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(geoms))
+    return instance
+
+
+def joint_limits(plant, instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lower, upper position limits and velocity limits (43 each, ROBOT_JOINTS order)."""
+    lo, hi, vel = [], [], []
+    for name in ROBOT_JOINTS:
+        j = plant.GetJointByName(name, instance)
+        lo.append(j.position_lower_limits()[0]); hi.append(j.position_upper_limits()[0])
+        vel.append(j.velocity_upper_limits()[0])
+    return np.array(lo), np.array(hi), np.array(vel)
+
+
+def robot_state_indices(plant, instance) -> tuple[np.ndarray, np.ndarray]:
+    """Indices into the plant's full position / velocity vectors of the 43 joints, ROBOT_JOINTS order."""
+    qi = np.array([plant.GetJointByName(n, instance).position_start() for n in ROBOT_JOINTS])
+    vi = np.array([plant.GetJointByName(n, instance).velocity_start() for n in ROBOT_JOINTS])
+    return qi, vi
+
+
+# ----------------------------------------------------------------------------- Pinocchio
+class G1Pinocchio:
+    """The same URDF in Pinocchio with a free-flyer root: kinematics, CoM, gravity, Jacobians.
+
+    Pinocchio's configuration is [pelvis xyz, quaternion xyzw, joints in URDF order]; ``q_index``
+    maps ROBOT_JOINTS to it so callers never depend on Pinocchio's internal order."""
+
+    def __init__(self):
+        import pinocchio as pin
+
+        self.pin = pin
+        self.model = pin.buildModelFromUrdf(str(original_urdf()), pin.JointModelFreeFlyer())
+        self.data = self.model.createData()
+        self.q_index = np.array([self.model.idx_qs[self.model.getJointId(n)] for n in ROBOT_JOINTS])
+        self.v_index = np.array([self.model.idx_vs[self.model.getJointId(n)] for n in ROBOT_JOINTS])
+
+    def configuration(self, pelvis_xyz, pelvis_quat_wxyz, joints43) -> np.ndarray:
+        q = np.zeros(self.model.nq)
+        q[:3] = pelvis_xyz
+        w, x, y, z = pelvis_quat_wxyz
+        q[3:7] = [x, y, z, w]
+        q[self.q_index] = joints43
+        return q
+
+    def frame_pose(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """4x4 world pose of a frame (forward kinematics)."""
+        pin = self.pin
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.model.getFrameId(frame)].homogeneous.copy()
+
+    def com(self, q: np.ndarray) -> np.ndarray:
+        return self.pin.centerOfMass(self.model, self.data, q).copy()
+
+    def gravity_torques(self, q: np.ndarray) -> np.ndarray:
+        """Joint torques that hold the 43 joints against gravity at q (ROBOT_JOINTS order)."""
+        g = self.pin.computeGeneralizedGravity(self.model, self.data, q)
+        return g[self.v_index].copy()
+
+
+@dataclass(frozen=True)
+class G1StateLayout:
+    """Where things are in the G1 model instance's state vector [q (50); v (49)] in Drake.
+
+    Drake orders a floating base as [quaternion wxyz, xyz] in q and [angular, linear] in v."""
+
+    nq: int
+    nv: int
+    joint_q: np.ndarray  # 43 indices into q, ROBOT_JOINTS order
+    joint_v: np.ndarray  # 43 indices into v
+    base_q: np.ndarray  # 7 indices (wxyz, xyz); empty when the pelvis is welded
+    base_v: np.ndarray  # 6 indices (angular, linear)
+
+    @staticmethod
+    def from_plant(plant, instance) -> "G1StateLayout":
+        nq, nv = plant.num_positions(instance), plant.num_velocities(instance)
+        q_global = plant.GetPositionsFromArray(instance, np.arange(plant.num_positions(), dtype=float))
+        v_global = plant.GetVelocitiesFromArray(instance, np.arange(plant.num_velocities(), dtype=float))
+        q_local = {int(g): i for i, g in enumerate(q_global)}
+        v_local = {int(g): i for i, g in enumerate(v_global)}
+        jq = np.array([q_local[plant.GetJointByName(n, instance).position_start()] for n in ROBOT_JOINTS])
+        jv = np.array([v_local[plant.GetJointByName(n, instance).velocity_start()] for n in ROBOT_JOINTS])
+        pelvis = plant.GetBodyByName("pelvis", instance)
+        if pelvis.is_floating_base_body():
+            bq = np.arange(pelvis.floating_positions_start(), pelvis.floating_positions_start() + 7)
+            bv = np.arange(pelvis.floating_velocities_start_in_v(), pelvis.floating_velocities_start_in_v() + 6)
+            bq = np.array([q_local[int(i)] for i in bq]); bv = np.array([v_local[int(i)] for i in bv])
+        else:
+            bq, bv = np.zeros(0, int), np.zeros(0, int)
+        return G1StateLayout(nq, nv, jq, jv, bq, bv)
+
+    def split(self, x: np.ndarray):
+        """(pelvis xyz, pelvis quat wxyz, joint q 43, joint v 43, base v 6) from an instance state."""
+        q, v = x[: self.nq], x[self.nq:]
+        if len(self.base_q):
+            quat, xyz, bv = q[self.base_q[:4]], q[self.base_q[4:]], v[self.base_v]
+        else:
+            quat, xyz, bv = np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(6)
+        return xyz, quat, q[self.joint_q], v[self.joint_v], bv

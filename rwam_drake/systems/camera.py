@@ -1,0 +1,72 @@
+"""The head camera (an RgbdSensor on the G1's d435_link) and a 10 Hz frame recorder."""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.geometry import ClippingRange, ColorRenderCamera, DepthRange, DepthRenderCamera, \
+    MakeRenderEngineVtk, RenderCameraCore, RenderEngineVtkParams
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import CameraInfo, ImageRgba8U, RgbdSensor
+
+WIDTH, HEIGHT = 320, 224
+FOV_Y_RAD = np.deg2rad(58.0)  # the RealSense D435 colour camera's vertical field of view
+RENDERER = "vtk_renderer"
+
+
+def add_head_camera(builder, plant, scene_graph, instance) -> RgbdSensor:
+    """An RgbdSensor on d435_link looking along the link's x axis (tilted down at the table)."""
+    if not scene_graph.HasRenderer(RENDERER):
+        scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams()))
+    core = RenderCameraCore(RENDERER, CameraInfo(WIDTH, HEIGHT, FOV_Y_RAD), ClippingRange(0.05, 5.0), RigidTransform())
+    color = ColorRenderCamera(core, show_window=False)
+    depth = DepthRenderCamera(core, DepthRange(0.06, 4.9))
+    # Camera frame: z forward (link x), x right (link -y), y down (link -z).
+    R_link_camera = RotationMatrix(np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], dtype=float))
+    frame = plant.GetBodyFrameIdOrThrow(plant.GetBodyByName("torso_link", instance).index())
+    X_torso_link = plant.GetFrameByName("d435_link", instance).GetFixedPoseInBodyFrame()
+    sensor = builder.AddSystem(RgbdSensor(frame, X_torso_link @ RigidTransform(R_link_camera), color, depth))
+    sensor.set_name("head_camera")
+    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    return sensor
+
+
+class FrameRecorder(LeafSystem):
+    """Keeps the head-camera frames it samples every ``period_s`` (RGB uint8, HxWx3): rendering only
+    happens when this system asks, so the camera costs nothing between samples."""
+
+    def __init__(self, period_s: float = 0.1, keep: bool = True):
+        super().__init__()
+        self.DeclareAbstractInputPort("rgba_image", _rgba_model())
+        self.frames: list[np.ndarray] = []
+        self.times: list[float] = []
+        self.keep = keep
+        self.DeclarePeriodicPublishEvent(period_s, 0.0, self._sample)
+
+    def _sample(self, context):
+        img = self.get_input_port(0).Eval(context)
+        rgb = np.array(img.data[:, :, :3], copy=True)
+        if self.keep:
+            self.frames.append(rgb)
+            self.times.append(context.get_time())
+
+
+def _rgba_model():
+    from pydrake.common.value import Value
+    return Value(ImageRgba8U(WIDTH, HEIGHT))
+
+
+def write_mp4(path, frames: list[np.ndarray], fps: float = 10.0) -> None:
+    """Write RGB frames as an mp4 (mpeg4 'mp4v': the codec the opencv wheel has), atomically."""
+    import os
+    import cv2
+    if not frames:
+        raise ValueError(f"{path}: no frames to write")
+    h, w = frames[0].shape[:2]
+    tmp = f"{path}.tmp.mp4"
+    writer = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+    if not writer.isOpened():
+        raise RuntimeError(f"{path}: cv2.VideoWriter could not open an mp4v writer")
+    for f in frames:
+        writer.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+    writer.release()
+    os.replace(tmp, path)

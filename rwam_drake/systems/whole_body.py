@@ -1,0 +1,243 @@
+"""The whole-body layer: joint targets in, the plant's PD set-points and feed-forward torques out.
+
+``WholeBodyLayer`` (a Drake LeafSystem) sits between whatever commands the robot (scripted expert,
+learned policy + decoder) and the G1 MultibodyPlant's built-in PD controllers. At ``period_s`` it
+  * clips the 43 joint targets to the URDF position limits,
+  * moves its commanded positions toward them no faster than the velocity limits (scaled),
+  * keeps the centre of mass over the feet: if the CoM of the commanded posture, with the feet where
+    they are now, projects outside the support polygon (shrunk by ``com_margin_m``), it leans the
+    legs (ankle pitch, hip/ankle roll synergies) to bring it back,
+and its outputs give the desired state [q; v] for the 43 actuators and gravity feed-forward torques
+(Pinocchio RNEA at the measured configuration) for the waist, arm and hand joints.
+
+``WholeBodyIK`` is the task-space inverse kinematics the experts plan with: damped least squares on
+Pinocchio over the waist and both arms, for palm targets, with the legs (feet) held and a posture
+term in the null space.
+"""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from rwam_drake import robots
+from rwam_drake.robots import NUM_BODY, NUM_HAND, NUM_JOINTS
+
+# Foot contact points in the ankle-roll frame (the URDF's four collision spheres per foot).
+FOOT_POINTS = np.array([[-0.05, 0.025, -0.03], [-0.05, -0.025, -0.03], [0.12, 0.03, -0.03], [0.12, -0.03, -0.03]])
+FEET = ("left_ankle_roll_link", "right_ankle_roll_link")
+PALMS = ("left_hand_palm_link", "right_hand_palm_link")
+GRAVITY_FF_JOINTS = np.arange(12, NUM_JOINTS)  # waist, arms, hands: the legs are carried by the feet
+
+
+def support_polygon(pin: robots.G1Pinocchio, q: np.ndarray) -> np.ndarray:
+    """Convex hull (counter-clockwise, (M, 2)) of the foot contact points projected on the ground."""
+    pts = []
+    for foot in FEET:
+        T = pin.frame_pose(q, foot)
+        pts += [(T[:3, :3] @ p + T[:3, 3])[:2] for p in FOOT_POINTS]
+    return _convex_hull(np.array(pts))
+
+
+def _convex_hull(points: np.ndarray) -> np.ndarray:
+    pts = sorted(map(tuple, points))
+    def half(seq):
+        out = []
+        for p in seq:
+            while len(out) >= 2 and np.cross(np.subtract(out[-1], out[-2]), np.subtract(p, out[-2])) <= 0:
+                out.pop()
+            out.append(p)
+        return out
+    lower, upper = half(pts), half(reversed(pts))
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def signed_distance_inside(polygon: np.ndarray, p: np.ndarray) -> float:
+    """Distance from p to the polygon boundary, positive inside (polygon counter-clockwise)."""
+    d = np.inf
+    for a, b in zip(polygon, np.roll(polygon, -1, axis=0)):
+        edge = b - a
+        normal_in = np.array([-edge[1], edge[0]]) / np.linalg.norm(edge)
+        d = min(d, float(normal_in @ (p - a)))
+    return d
+
+
+def shrink_polygon(polygon: np.ndarray, margin: float) -> np.ndarray:
+    c = polygon.mean(axis=0)
+    return c + (polygon - c) * np.clip(1.0 - margin / np.max(np.linalg.norm(polygon - c, axis=1)), 0.1, 1.0)
+
+
+def project_into_polygon(polygon: np.ndarray, p: np.ndarray) -> np.ndarray:
+    if signed_distance_inside(polygon, p) >= 0:
+        return p
+    best, best_d = p, np.inf
+    for a, b in zip(polygon, np.roll(polygon, -1, axis=0)):
+        t = np.clip((p - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+        c = a + t * (b - a)
+        if np.linalg.norm(p - c) < best_d:
+            best, best_d = c, np.linalg.norm(p - c)
+    return best
+
+
+class BalanceCorrector:
+    """Leans the legs so the CoM of a commanded posture stays over the support polygon.
+
+    Two leg synergies that keep both feet flat: sagittal (both ankle pitches) and lateral (hip roll
+    +d, ankle roll -d on both legs: a parallelogram). Their effect on the CoM relative to the feet is
+    measured by finite differences with Pinocchio, so there are no hand-tuned signs."""
+
+    def __init__(self, pin: robots.G1Pinocchio, margin_m: float = 0.02):
+        self.pin, self.margin = pin, margin_m
+        idx = {n: i for i, n in enumerate(robots.ROBOT_JOINTS)}
+        self.synergies = np.zeros((2, NUM_JOINTS))
+        for s in ("left", "right"):
+            self.synergies[0, idx[f"{s}_ankle_pitch_joint"]] = 1.0
+            self.synergies[1, idx[f"{s}_hip_roll_joint"]] = 1.0
+            self.synergies[1, idx[f"{s}_ankle_roll_joint"]] = -1.0
+
+    def _com_and_polygon_in_foot_frame(self, joints: np.ndarray):
+        q = self.pin.configuration([0, 0, 0], [1, 0, 0, 0], joints)
+        T_foot = self.pin.frame_pose(q, FEET[0])
+        T_inv = np.linalg.inv(T_foot)
+        com = (T_inv @ np.r_[self.pin.com(q), 1.0])[:3]
+        poly = []
+        for foot in FEET:
+            T = T_inv @ self.pin.frame_pose(q, foot)
+            poly += [(T[:3, :3] @ p + T[:3, 3])[:2] for p in FOOT_POINTS]
+        return com[:2], _convex_hull(np.array(poly))
+
+    def correct(self, joints: np.ndarray) -> tuple[np.ndarray, float]:
+        """The corrected 43 joint positions and the CoM's margin inside the polygon afterwards [m]."""
+        com, poly = self._com_and_polygon_in_foot_frame(joints)
+        inner = shrink_polygon(poly, self.margin)
+        if signed_distance_inside(inner, com) >= 0:
+            return joints, signed_distance_inside(poly, com)
+        J = np.zeros((2, 2))
+        eps = 1e-3
+        for k in range(2):
+            J[:, k] = (self._com_and_polygon_in_foot_frame(joints + eps * self.synergies[k])[0] - com) / eps
+        delta = np.linalg.lstsq(J, project_into_polygon(inner, com) - com, rcond=None)[0]
+        delta = np.clip(delta, -0.15, 0.15)
+        out = joints + delta @ self.synergies
+        com2, poly2 = self._com_and_polygon_in_foot_frame(out)
+        return out, signed_distance_inside(poly2, com2)
+
+
+class WholeBodyIK:
+    """Damped-least-squares IK on Pinocchio for palm poses; pelvis and legs held (feet fixed),
+    waist + arms free, posture held in the null space; joint limits respected."""
+
+    # Waist yaw and both arms move; waist roll/pitch stay put (leaning the torso tips the robot).
+    FREE_JOINTS = np.r_[12, np.arange(15, 29)]
+
+    def __init__(self, pin: robots.G1Pinocchio, damping: float = 0.03, posture_gain: float = 0.05,
+                 free: np.ndarray | None = None):
+        self.pin, self.damping, self.posture_gain = pin, damping, posture_gain
+        self.free = self.FREE_JOINTS if free is None else np.asarray(free)
+        lim = robots.urdf_limits()
+        self.lower = np.array([lim[n]["lower"] for n in robots.ROBOT_JOINTS])
+        self.upper = np.array([lim[n]["upper"] for n in robots.ROBOT_JOINTS])
+        self.frame_ids = {f: pin.model.getFrameId(f) for f in PALMS}
+        self.posture = robots.default_joint_positions()
+
+    def solve(self, pelvis_xyz, pelvis_quat_wxyz, joints: np.ndarray, targets: dict[str, np.ndarray],
+              iters: int = 30, tol: float = 1e-4, rot_weight: float = 0.5, free_axis: np.ndarray | None = None):
+        """joints: 43 seed positions. targets: {palm frame: 4x4 world pose}. ``free_axis`` (world, unit):
+        rotation about it is left free (e.g. a squeeze only fixes the palm normal). Returns
+        (joints, max error over position [m] and constrained rotation [rad])."""
+        P = np.eye(3) if free_axis is None else np.eye(3) - np.outer(free_axis, free_axis)
+        pin, model, data = self.pin.pin, self.pin.model, self.pin.data
+        qj = np.array(joints, dtype=float)
+        cols = self.pin.v_index[self.free]
+        err_norm = np.inf
+        for _ in range(iters):
+            q = self.pin.configuration(pelvis_xyz, pelvis_quat_wxyz, qj)
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            errs, jacs = [], []
+            for frame, T in targets.items():
+                fid = self.frame_ids[frame]
+                M = data.oMf[fid]
+                e_pos = T[:3, 3] - M.translation
+                e_rot = pin.log3(T[:3, :3] @ M.rotation.T)
+                J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:, cols]
+                errs.append(np.r_[e_pos, rot_weight * (P @ e_rot)])
+                jacs.append(np.r_[J[:3], rot_weight * (P @ J[3:])])
+            e, J = np.concatenate(errs), np.vstack(jacs)
+            err_norm = float(np.max(np.abs(e)))
+            if err_norm < tol:
+                break
+            JJt = J @ J.T + self.damping**2 * np.eye(len(e))
+            dq = J.T @ np.linalg.solve(JJt, e)
+            null = np.eye(len(cols)) - J.T @ np.linalg.solve(JJt, J)
+            dq += null @ (self.posture_gain * (self.posture[self.free] - qj[self.free]))
+            qj[self.free] = np.clip(qj[self.free] + dq, self.lower[self.free], self.upper[self.free])
+        return qj, err_norm
+
+
+class WholeBodyLayer(LeafSystem):
+    """Joint targets -> PD set-points + gravity feed-forward for the G1's 43 actuators.
+
+    Input ports: ``body_targets_rad`` (29), ``hand_targets_rad`` (14), ``robot_state`` (the G1
+    instance state of the plant). Output ports: ``desired_state`` (86: q then v, actuator order)
+    for the plant's desired-state input, ``feedforward_torque_Nm`` (43) for its actuation input,
+    ``com_margin_m`` (1: how far inside the support polygon the commanded CoM lies)."""
+
+    def __init__(self, plant, instance, period_s: float = 0.01, velocity_scale: float = 0.5,
+                 com_margin_m: float = 0.02, tracking_time_s: float = 0.1):
+        super().__init__()
+        self.layout = robots.G1StateLayout.from_plant(plant, instance)
+        self.pin = robots.G1Pinocchio()
+        self.balance = BalanceCorrector(self.pin, com_margin_m)
+        lo, hi, vmax = robots.joint_limits(plant, instance)
+        self.lower, self.upper, self.vmax = lo, hi, velocity_scale * vmax
+        self.period_s, self.tracking_time_s = period_s, tracking_time_s
+        self.floating = len(self.layout.base_q) > 0
+
+        self.DeclareVectorInputPort("body_targets_rad", NUM_BODY)
+        self.DeclareVectorInputPort("hand_targets_rad", NUM_HAND)
+        self.DeclareVectorInputPort("robot_state", self.layout.nq + self.layout.nv)
+        q0 = robots.default_joint_positions()
+        # State: commanded q (43), commanded v (43), CoM margin (1).
+        self._state = self.DeclareDiscreteState(np.r_[q0, np.zeros(NUM_JOINTS), 0.1])
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareVectorOutputPort("desired_state", 2 * NUM_JOINTS, self._calc_desired)
+        self.DeclareVectorOutputPort("feedforward_torque_Nm", NUM_JOINTS, self._calc_ff,
+                                     {self.input_port_ticket(self.get_input_port(2).get_index())})
+        self.DeclareVectorOutputPort("com_margin_m", 1, lambda c, o: o.SetAtIndex(0, c.get_discrete_state(self._state).value()[-1]))
+
+    def targets(self, context) -> np.ndarray:
+        body = self.get_input_port(0).Eval(context)
+        hand = self.get_input_port(1).Eval(context)
+        t = np.r_[body, hand]
+        if not np.all(np.isfinite(t)):
+            raise ValueError(f"WholeBodyLayer: non-finite joint targets on input ports body_targets_rad/hand_targets_rad: {t}")
+        return np.clip(t, self.lower, self.upper)
+
+    def set_initial_command(self, context, joints43: np.ndarray) -> None:
+        x = context.get_mutable_discrete_state(self._state)
+        x.set_value(np.r_[joints43, np.zeros(NUM_JOINTS), 0.1])
+
+    def _update(self, context, discrete_state):
+        x = context.get_discrete_state(self._state).value()
+        q_cmd = x[:NUM_JOINTS]
+        target = self.targets(context)
+        if self.floating:
+            target, margin = self.balance.correct(target)
+        else:
+            margin = np.inf
+        # Reach the new target within tracking_time_s, never faster than the velocity limits.
+        v = np.clip((target - q_cmd) / self.tracking_time_s, -self.vmax, self.vmax)
+        q_new = np.clip(q_cmd + v * self.period_s, self.lower, self.upper)
+        v_new = np.clip((target - q_new) / self.tracking_time_s, -self.vmax, self.vmax)
+        discrete_state.get_mutable_vector(self._state).set_value(np.r_[q_new, v_new, min(margin, 1.0)])
+
+    def _calc_desired(self, context, output: BasicVector):
+        x = context.get_discrete_state(self._state).value()
+        output.SetFromVector(x[: 2 * NUM_JOINTS])
+
+    def _calc_ff(self, context, output: BasicVector):
+        xyz, quat, qj, _, _ = self.layout.split(self.get_input_port(2).Eval(context))
+        tau = np.zeros(NUM_JOINTS)
+        q = self.pin.configuration(xyz, quat, qj)
+        tau[GRAVITY_FF_JOINTS] = self.pin.gravity_torques(q)[GRAVITY_FF_JOINTS]
+        output.SetFromVector(tau)

@@ -1,0 +1,16 @@
+"""Task registry. Adding a task means adding one module here and one line in ``TASKS``."""
+from __future__ import annotations
+
+from rwam_drake.tasks.base import END_REASONS, Task
+from rwam_drake.tasks.plate_stack import PlateStack
+
+TASKS: dict[str, type[Task]] = {"plate_stack": PlateStack}
+
+
+def make_task(name: str, seed: int) -> Task:
+    if name not in TASKS:
+        raise KeyError(f"unknown task {name!r}; valid tasks: {', '.join(sorted(TASKS))}")
+    return TASKS[name](seed)
+
+
+__all__ = ["TASKS", "END_REASONS", "Task", "make_task"]

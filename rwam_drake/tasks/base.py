@@ -1,0 +1,106 @@
+"""The task framework: a task is one module with a scene, a seeded randomization, an instruction,
+a time limit, a success predicate, and a scripted expert.
+
+Every episode ends with one of ``END_REASONS``."""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+END_REASONS = ("success", "timeout", "robot_fell", "object_lost", "sim_error")
+
+TABLE_TOP_Z = 0.79      # table surface height [m]; the G1 (1.3 m tall) stands with its pelvis at ~0.75 m
+TABLE_X = (0.20, 0.70)  # front and back edges in the robot's frame [m]
+TABLE_Y = (-0.45, 0.45)
+PELVIS_MIN_Z = 0.55     # below this the robot has fallen
+TORSO_MAX_TILT_RAD = np.deg2rad(35.0)
+
+
+@dataclass
+class RobotSummary:
+    """What the episode monitor needs to know about the robot."""
+    pelvis_xyz: np.ndarray
+    torso_tilt_rad: float
+
+
+@dataclass
+class Verdict:
+    done: bool
+    reason: str | None = None
+    success: bool = False
+    detail: dict = field(default_factory=dict)
+
+
+def robot_fell(robot: RobotSummary) -> bool:
+    return bool(robot.pelvis_xyz[2] < PELVIS_MIN_Z or robot.torso_tilt_rad > TORSO_MAX_TILT_RAD)
+
+
+def off_table(xyz: np.ndarray, margin: float = 0.02) -> bool:
+    """An object is lost when it is below the table surface or outside its footprint."""
+    x, y, z = xyz
+    return bool(z < TABLE_TOP_Z - 0.05 or not (TABLE_X[0] - margin <= x <= TABLE_X[1] + margin)
+                or not (TABLE_Y[0] - margin <= y <= TABLE_Y[1] + margin))
+
+
+class Task(ABC):
+    """One manipulation task. Subclasses set ``name``, ``instruction``, ``time_limit_s``."""
+
+    name: str
+    instruction: str
+    time_limit_s: float
+    # success must hold this long (at the 10 Hz monitor) before an episode ends early as a success
+    settle_s: float = 1.0
+
+    def __init__(self, seed: int):
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
+        self.layout = self.sample_layout(self.rng)
+
+    @abstractmethod
+    def sample_layout(self, rng: np.random.Generator) -> dict:
+        """Seeded randomization of the scene (object poses, sizes): plain numbers only."""
+
+    @abstractmethod
+    def add_to_plant(self, plant) -> None:
+        """Add the table and objects to the plant (before Finalize)."""
+
+    def set_initial_state(self, plant, plant_context) -> None:
+        """Place the free objects at their sampled initial poses."""
+        from pydrake.math import RigidTransform
+        for name, T in self.initial_object_poses().items():
+            plant.SetFreeBodyPose(plant_context, plant.GetBodyByName(name), RigidTransform(T))
+
+    @abstractmethod
+    def initial_object_poses(self) -> dict[str, np.ndarray]:
+        """4x4 world poses the free objects start at (from the seeded layout)."""
+
+    @abstractmethod
+    def object_poses(self, plant, plant_context) -> dict[str, np.ndarray]:
+        """4x4 world poses of the task's free objects, by name."""
+
+    @abstractmethod
+    def is_success(self, poses: dict[str, np.ndarray]) -> bool:
+        """The success predicate on object poses."""
+
+    @abstractmethod
+    def make_expert_plan(self, poses: dict[str, np.ndarray]):
+        """The scripted expert's plan (see rwam_drake.systems.expert) from the initial poses."""
+
+    def lost_objects(self, poses: dict[str, np.ndarray]) -> list[str]:
+        return [n for n, T in poses.items() if off_table(T[:3, 3])]
+
+    def judge(self, t: float, robot: RobotSummary, poses: dict[str, np.ndarray], success_since: float | None) -> Verdict:
+        """The episode's state at time t. ``success_since``: when success began to hold, or None."""
+        if robot_fell(robot):
+            return Verdict(True, "robot_fell")
+        lost = self.lost_objects(poses)
+        if lost:
+            return Verdict(True, "object_lost", detail={"lost": lost})
+        ok = self.is_success(poses)
+        if ok and success_since is not None and t - success_since >= self.settle_s:
+            return Verdict(True, "success", True)
+        if t >= self.time_limit_s - 1e-9:
+            return Verdict(True, "success" if ok else "timeout", ok)
+        return Verdict(False, success=ok)

@@ -1,0 +1,138 @@
+"""plate_stack: three plates on plate stands; stack them all on the middle one.
+
+Scene. A table in front of the standing G1; three small plates (r 6 cm, 2.5 cm thick, 0.15 kg,
+compliant hydroelastic so they rest flat on one another) each on a welded stand (r 2.5 cm, 5 cm tall)
+that lifts its rim clear of the table, so two hands can reach its sides. Contact grasp: the two hands
+squeeze a plate across a diameter between the backs of their palms (the Dex3 thumb stands off the
+palm face), so the plate's centre of mass lies on the line between the contacts and it does not droop.
+
+Randomization (seeded): the middle plate's x, y within +-2 cm; the outer plates' offsets.
+Success: all three plates stacked: centres within 3 cm of the bottom plate in xy, consecutive
+heights one plate thickness apart (0.6x-1.6x), each tilted less than 20 degrees.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from rwam_drake.tasks.base import TABLE_TOP_Z, TABLE_X, TABLE_Y, Task
+
+PLATE_RADIUS = 0.06
+PLATE_THICKNESS = 0.025
+PLATE_MASS = 0.15
+STAND_RADIUS = 0.025
+STAND_HEIGHT = 0.05
+PLATES = ("plate_left", "plate_middle", "plate_right")
+
+
+def _pose(xyz, R=np.eye(3)) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, xyz
+    return T
+
+
+def plates_stacked(poses: dict[str, np.ndarray], thickness: float = PLATE_THICKNESS) -> bool:
+    """True when the plates form one stack (see module docstring)."""
+    Ts = sorted((poses[n] for n in PLATES), key=lambda T: T[2, 3])
+    base = Ts[0][:3, 3]
+    for lower, upper in zip(Ts, Ts[1:]):
+        if np.linalg.norm(upper[:2, 3] - base[:2]) > 0.03:
+            return False
+        gap = upper[2, 3] - lower[2, 3]
+        if not (0.6 * thickness <= gap <= 1.6 * thickness):
+            return False
+    tilt = [np.arccos(np.clip(T[2, 2], -1, 1)) for T in Ts]
+    return bool(max(tilt) < np.deg2rad(20.0))
+
+
+class PlateStack(Task):
+    name = "plate_stack"
+    instruction = "stack the three plates on the middle plate"
+    time_limit_s = 40.0
+
+    def sample_layout(self, rng):
+        mx, my = 0.32 + rng.uniform(-0.015, 0.015), rng.uniform(-0.015, 0.015)
+        left = (0.32 + rng.uniform(-0.015, 0.015), my + 0.20 + rng.uniform(-0.008, 0.008))
+        right = (0.32 + rng.uniform(-0.015, 0.015), my - 0.20 + rng.uniform(-0.008, 0.008))
+        yaw = rng.uniform(-np.pi, np.pi, size=3)
+        return {"stands": {"plate_left": left, "plate_middle": (mx, my), "plate_right": right},
+                "yaw": dict(zip(PLATES, yaw.tolist()))}
+
+    # ------------------------------------------------------------------ scene
+    def add_to_plant(self, plant) -> None:
+        from pydrake.geometry import AddCompliantHydroelasticProperties, AddContactMaterial, \
+            AddRigidHydroelasticProperties, Box, Cylinder, ProximityProperties
+        from pydrake.math import RigidTransform
+        from pydrake.multibody.plant import CoulombFriction
+        from pydrake.multibody.tree import SpatialInertia, UnitInertia
+
+        def rigid(mu=0.8):
+            p = ProximityProperties()
+            AddContactMaterial(dissipation=1.0, friction=CoulombFriction(mu, mu), properties=p)
+            AddRigidHydroelasticProperties(0.02, p)
+            return p
+
+        world = plant.world_body()
+        ground = ProximityProperties()
+        AddContactMaterial(friction=CoulombFriction(1.0, 1.0), properties=ground)
+        plant.RegisterCollisionGeometry(world, RigidTransform([0, 0, -0.05]), Box(4, 4, 0.1), "ground", ground)
+        plant.RegisterVisualGeometry(world, RigidTransform([0, 0, -0.05]), Box(4, 4, 0.1), "ground", [0.55, 0.55, 0.5, 1])
+        size = (TABLE_X[1] - TABLE_X[0], TABLE_Y[1] - TABLE_Y[0], 0.04)
+        X_table = RigidTransform([np.mean(TABLE_X), np.mean(TABLE_Y), TABLE_TOP_Z - 0.02])
+        plant.RegisterCollisionGeometry(world, X_table, Box(*size), "table_top", rigid())
+        plant.RegisterVisualGeometry(world, X_table, Box(*size), "table_top", [0.6, 0.42, 0.25, 1])
+        for name, (x, y) in self.layout["stands"].items():
+            X = RigidTransform([x, y, TABLE_TOP_Z + STAND_HEIGHT / 2])
+            plant.RegisterCollisionGeometry(world, X, Cylinder(STAND_RADIUS, STAND_HEIGHT), f"stand_{name}", rigid())
+            plant.RegisterVisualGeometry(world, X, Cylinder(STAND_RADIUS, STAND_HEIGHT), f"stand_{name}", [0.2, 0.2, 0.25, 1])
+        colors = {"plate_left": [0.9, 0.3, 0.25, 1], "plate_middle": [0.95, 0.95, 0.9, 1], "plate_right": [0.25, 0.45, 0.9, 1]}
+        objects = plant.AddModelInstance("plates")
+        for name in PLATES:
+            inertia = SpatialInertia.SolidCylinderWithMass(PLATE_MASS, PLATE_RADIUS, PLATE_THICKNESS, [0, 0, 1])
+            body = plant.AddRigidBody(name, objects, inertia)
+            p = ProximityProperties()
+            AddContactMaterial(dissipation=2.0, friction=CoulombFriction(1.0, 1.0), properties=p)
+            AddCompliantHydroelasticProperties(0.01, 2e6, p)
+            shape = Cylinder(PLATE_RADIUS, PLATE_THICKNESS)
+            plant.RegisterCollisionGeometry(body, RigidTransform(), shape, name, p)
+            plant.RegisterVisualGeometry(body, RigidTransform(), shape, name, colors[name])
+
+    def initial_object_poses(self) -> dict[str, np.ndarray]:
+        z = TABLE_TOP_Z + STAND_HEIGHT + PLATE_THICKNESS / 2
+        out = {}
+        for name, (x, y) in self.layout["stands"].items():
+            c, s = np.cos(self.layout["yaw"][name]), np.sin(self.layout["yaw"][name])
+            out[name] = _pose([x, y, z], np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]))
+        return out
+
+    def object_poses(self, plant, plant_context) -> dict[str, np.ndarray]:
+        return {n: plant.EvalBodyPoseInWorld(plant_context, plant.GetBodyByName(n)).GetAsMatrix4() for n in PLATES}
+
+    def is_success(self, poses) -> bool:
+        return plates_stacked(poses)
+
+    # ------------------------------------------------------------------ expert
+    def make_expert_plan(self, poses):
+        from rwam_drake.systems.expert import Waypoint, back_squeeze_palms
+
+        r, h = PLATE_RADIUS, PLATE_THICKNESS
+        base = poses["plate_middle"][:3, 3]
+        plan = [Waypoint(1.0, None)]  # settle: hold the standing pose
+        for level, name in enumerate(("plate_left", "plate_right"), start=1):
+            p = poses[name][:3, 3]
+            place_z = base[2] + level * h + 0.004
+            lift_z = base[2] + level * h + 0.025
+            open_w, grip_w = r + 0.02, r - 0.012
+            plan += [
+                Waypoint(3.0 if level == 1 else 2.0, back_squeeze_palms(p + [0, 0, 0.06], open_w), joint_space=True),
+                Waypoint(1.2, back_squeeze_palms(p, open_w)),
+                Waypoint(1.0, back_squeeze_palms(p, grip_w)),
+                Waypoint(0.4, back_squeeze_palms(p, grip_w)),
+                Waypoint(1.5, back_squeeze_palms([p[0], p[1], lift_z], grip_w)),
+                Waypoint(2.0, back_squeeze_palms([base[0], base[1], lift_z], grip_w)),
+                Waypoint(1.5, back_squeeze_palms([base[0], base[1], place_z], grip_w)),
+                Waypoint(0.4, back_squeeze_palms([base[0], base[1], place_z], grip_w)),
+                Waypoint(1.0, back_squeeze_palms([base[0], base[1], place_z], open_w)),
+                Waypoint(1.0, back_squeeze_palms([base[0], base[1], place_z + 0.06], open_w)),
+            ]
+        plan.append(Waypoint(3.0, None))  # back to the standing pose
+        return plan
