@@ -53,6 +53,16 @@ def _cpu_name() -> str:
     return platform.processor() or "unknown"
 
 
+def _cpu_times() -> dict | None:
+    """Aggregate CPU jiffies from /proc/stat (Linux): busy, idle and steal (time taken by the VM host)."""
+    try:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return {"busy": sum(v[:3]) + sum(v[5:7]), "idle": v[3] + v[4], "steal": v[7] if len(v) > 7 else 0}
+
+
 def _observations(cfg: WamConfig, n: int, seed: int) -> list[Observation]:
     rng = np.random.default_rng(seed)
     return [Observation(rng.standard_normal((cfg.video_tokens, cfg.video_dim)).astype(np.float32),
@@ -86,7 +96,8 @@ def _time_methods(model, cfg, window, num_steps, cycles, warmup, seed, desc, qui
         out[m] = {"median_ms": float(np.median(t)), "p90_ms": float(np.percentile(t, 90)),
                   "mean_ms": float(t.mean()), "min_ms": float(t.min()), "model_evals_per_cycle": n_evals,
                   "flops_per_cycle": int(flops), "horizon_actions": (window if m == "rolling" else 1) * cfg.chunk_len,
-                  "cycles_timed": int(len(t))}
+                  "cycles_timed": int(len(t)), "max_ms": float(t.max()),
+                  "times_ms": [round(float(x), 3) for x in t]}
     return out
 
 
@@ -113,6 +124,7 @@ def run_benchmark(cfg: WamConfig, cycles: int = 20, warmup: int = 3, threads: in
         for p in model.parameters():
             p.add_(0.02 * torch.randn(p.shape, generator=g))
     load_before = os.getloadavg() if hasattr(os, "getloadavg") else None
+    cpu_before = _cpu_times()
     t_start = time.time()
     main_res = _time_methods(model, cfg, cfg.window, cfg.num_steps, cycles, warmup, seed, "default config", quiet)
     result = {
@@ -130,10 +142,13 @@ def run_benchmark(cfg: WamConfig, cycles: int = 20, warmup: int = 3, threads: in
         res = _time_methods(model, cfg, W, N, sweep_cycles or cycles, warmup, seed, f"W={W}", quiet)
         sweep.append({"W": W, "N": N, "methods": res, "ratios": _ratios(res)})
     result["window_sweep"] = sweep
+    cpu_after = _cpu_times()
+    cpu_delta = ({k: cpu_after[k] - cpu_before[k] for k in cpu_after} if cpu_before and cpu_after else None)
     result["machine"] = {
         "cpu": _cpu_name(), "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
         "torch": torch.__version__, "python": platform.python_version(), "platform": platform.platform(),
         "loadavg_before": load_before, "loadavg_after": os.getloadavg() if hasattr(os, "getloadavg") else None,
+        "cpu_jiffies_during_run": cpu_delta,  # steal > 0: the VM host ran other work on our cores
     }
     result["protocol"] = {"cycles": cycles, "warmup_cycles": warmup, "sweep_cycles": sweep_cycles or cycles,
                           "seed": seed, "interleaved": True, "excludes": "initialization + warm-up cycles",
@@ -142,10 +157,11 @@ def run_benchmark(cfg: WamConfig, cycles: int = 20, warmup: int = 3, threads: in
 
 
 def format_table(result: dict) -> str:
-    lines = ["method   median_ms  p90_ms  evals/cycle  MFLOP/cycle  horizon",
-             "-------  ---------  ------  -----------  -----------  -------"]
+    lines = ["method   median_ms  p90_ms   max_ms  evals/cycle  MFLOP/cycle  horizon",
+             "-------  ---------  ------  -------  -----------  -----------  -------"]
     for m, r in result["methods"].items():
-        lines.append(f"{m:<7}  {r['median_ms']:9.2f}  {r['p90_ms']:6.2f}  {r['model_evals_per_cycle']:11d}  "
+        lines.append(f"{m:<7}  {r['median_ms']:9.2f}  {r['p90_ms']:6.2f}  {r['max_ms']:7.1f}  "
+                     f"{r['model_evals_per_cycle']:11d}  "
                      f"{r['flops_per_cycle'] / 1e6:11.1f}  {r['horizon_actions']:7d}")
     ra = result["ratios"]
     for k in ("joint_over_rolling", "fast_over_rolling"):
@@ -161,6 +177,10 @@ def format_table(result: dict) -> str:
                          f"{s['ratios']['joint_over_rolling']['measured_median']:9.2f}  "
                          f"{s['ratios']['fast_over_rolling']['measured_median']:9.2f}")
     return "\n".join(lines)
+
+
+def _fmt_load(load) -> str:
+    return "n/a" if load is None else "/".join(f"{x:.2f}" for x in load)
 
 
 def _parse_windows(text: str):
@@ -190,7 +210,8 @@ def main(argv=None) -> dict:
                            quiet=args.quiet)
     m = result["machine"]
     print(f"# {m['cpu']} ({m['cpu_count']} cores), torch {m['torch']}, {m['torch_threads']} threads, "
-          f"loadavg before/after {m['loadavg_before']} / {m['loadavg_after']}")
+          f"loadavg before/after {_fmt_load(m['loadavg_before'])} / {_fmt_load(m['loadavg_after'])}, "
+          f"CPU jiffies during run {m['cpu_jiffies_during_run']}")
     print(format_table(result))
     if args.json:
         os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
