@@ -23,8 +23,13 @@ def add_head_camera(builder, plant, scene_graph, instance) -> RgbdSensor:
     # Camera frame: z forward (link x), x right (link -y), y down (link -z).
     R_link_camera = RotationMatrix(np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], dtype=float))
     frame = plant.GetBodyFrameIdOrThrow(plant.GetBodyByName("torso_link", instance).index())
-    X_torso_link = plant.GetFrameByName("d435_link", instance).GetFixedPoseInBodyFrame()
-    sensor = builder.AddSystem(RgbdSensor(frame, X_torso_link @ RigidTransform(R_link_camera), color, depth))
+    # d435_link is welded to torso_link; its pose in the torso is the same in every configuration.
+    X_torso_link = plant.CalcRelativeTransform(plant.CreateDefaultContext(),
+                                               plant.GetFrameByName("torso_link", instance),
+                                               plant.GetFrameByName("d435_link", instance))
+    # The lens sits ~4 cm in front of the mount, outside the head shell.
+    X_link_camera = RigidTransform(R_link_camera, [0.04, 0.0, 0.0])
+    sensor = builder.AddSystem(RgbdSensor(frame, X_torso_link @ X_link_camera, color, depth))
     sensor.set_name("head_camera")
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
     return sensor

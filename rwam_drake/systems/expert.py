@@ -29,6 +29,13 @@ class Waypoint:
     joint_space: bool = False            # reach it by joint interpolation (large reorientations)
 
 
+def curled_fingers() -> np.ndarray:
+    """14 hand targets: index and middle fingers curled into the palm, thumb straight. With the palms
+    turned outward for a back-of-hand squeeze this keeps the fingers off the table and the object."""
+    one = np.array([0.0, 0.0, 0.0, 1.4, 1.2, 1.4, 1.2])  # thumb 0-2, middle 0-1, index 0-1 (right hand)
+    return np.r_[-one, one]  # the left hand's finger joints are mirrored (negative flexion)
+
+
 def back_squeeze_palms(center, half_width: float) -> dict[str, np.ndarray]:
     """Palm-link poses that put the backs of both palms at center_y +- half_width, palm centres at
     the object's x and z."""
@@ -78,7 +85,7 @@ class ScriptedExpert(LeafSystem):
             if wp.palms is None:
                 q = self.q_home.copy()
             else:
-                q, _ = self.ik.solve(xyz, quat, q, wp.palms, iters=300, free_axis=SQUEEZE_FREE_AXIS)
+                q, _ = self.ik.solve(xyz, quat, q, wp.palms, iters=300, free_axis=SQUEEZE_FREE_AXIS, free_axis_weight=0.05)
             knots.append(q.copy())
         return knots
 
@@ -106,7 +113,7 @@ class ScriptedExpert(LeafSystem):
                 T[:3, 3] = (1 - s) * A[:3, 3] + s * B[:3, 3]
                 T[:3, :3] = _blend_rotation(A[:3, :3], B[:3, :3], s)
                 goal[f] = T
-            q, self.last_ik_error = self.ik.solve(xyz, quat, seed, goal, iters=15, free_axis=SQUEEZE_FREE_AXIS)
+            q, self.last_ik_error = self.ik.solve(xyz, quat, seed, goal, iters=15, free_axis=SQUEEZE_FREE_AXIS, free_axis_weight=0.05)
         q[NUM_BODY:] = (1 - s) * hands_a + s * hands_b
         return q
 

@@ -140,11 +140,12 @@ class WholeBodyIK:
         self.posture = robots.default_joint_positions()
 
     def solve(self, pelvis_xyz, pelvis_quat_wxyz, joints: np.ndarray, targets: dict[str, np.ndarray],
-              iters: int = 30, tol: float = 1e-4, rot_weight: float = 0.5, free_axis: np.ndarray | None = None):
+              iters: int = 30, tol: float = 1e-4, rot_weight: float = 0.5, free_axis: np.ndarray | None = None,
+              free_axis_weight: float = 0.15):
         """joints: 43 seed positions. targets: {palm frame: 4x4 world pose}. ``free_axis`` (world, unit):
-        rotation about it is left free (e.g. a squeeze only fixes the palm normal). Returns
+        rotation about it is held only softly (``free_axis_weight``; a squeeze fixes the palm normal). Returns
         (joints, max error over position [m] and constrained rotation [rad])."""
-        P = np.eye(3) if free_axis is None else np.eye(3) - np.outer(free_axis, free_axis)
+        P = np.eye(3) if free_axis is None else np.eye(3) - (1.0 - free_axis_weight) * np.outer(free_axis, free_axis)
         pin, model, data = self.pin.pin, self.pin.model, self.pin.data
         qj = np.array(joints, dtype=float)
         cols = self.pin.v_index[self.free]

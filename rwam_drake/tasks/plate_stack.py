@@ -112,27 +112,31 @@ class PlateStack(Task):
 
     # ------------------------------------------------------------------ expert
     def make_expert_plan(self, poses):
-        from rwam_drake.systems.expert import Waypoint, back_squeeze_palms
+        from rwam_drake.systems.expert import Waypoint, back_squeeze_palms, curled_fingers
 
         r, h = PLATE_RADIUS, PLATE_THICKNESS
         base = poses["plate_middle"][:3, 3]
-        plan = [Waypoint(1.0, None)]  # settle: hold the standing pose
+        # Hands rise in front of the chest (clear of the table's front edge) before reaching forward.
+        ready = back_squeeze_palms([0.18, 0.0, TABLE_TOP_Z + 0.17], r + 0.09)
+        fist = curled_fingers()
+        W = lambda duration, palms, **kw: Waypoint(duration, palms, hands=fist, **kw)  # noqa: E731
+        plan = [Waypoint(1.0, None), W(2.5, ready, joint_space=True)]
         for level, name in enumerate(("plate_left", "plate_right"), start=1):
             p = poses[name][:3, 3]
             place_z = base[2] + level * h + 0.004
             lift_z = base[2] + level * h + 0.025
             open_w, grip_w = r + 0.02, r - 0.012
             plan += [
-                Waypoint(3.0 if level == 1 else 2.0, back_squeeze_palms(p + [0, 0, 0.06], open_w), joint_space=True),
-                Waypoint(1.2, back_squeeze_palms(p, open_w)),
-                Waypoint(1.0, back_squeeze_palms(p, grip_w)),
-                Waypoint(0.4, back_squeeze_palms(p, grip_w)),
-                Waypoint(1.5, back_squeeze_palms([p[0], p[1], lift_z], grip_w)),
-                Waypoint(2.0, back_squeeze_palms([base[0], base[1], lift_z], grip_w)),
-                Waypoint(1.5, back_squeeze_palms([base[0], base[1], place_z], grip_w)),
-                Waypoint(0.4, back_squeeze_palms([base[0], base[1], place_z], grip_w)),
-                Waypoint(1.0, back_squeeze_palms([base[0], base[1], place_z], open_w)),
-                Waypoint(1.0, back_squeeze_palms([base[0], base[1], place_z + 0.06], open_w)),
+                W(2.0, back_squeeze_palms(p + [0, 0, 0.09], open_w)),
+                W(1.5, back_squeeze_palms(p, open_w)),
+                W(1.0, back_squeeze_palms(p, grip_w)),
+                W(0.4, back_squeeze_palms(p, grip_w)),
+                W(1.5, back_squeeze_palms([p[0], p[1], lift_z], grip_w)),
+                W(2.0, back_squeeze_palms([base[0], base[1], lift_z], grip_w)),
+                W(1.5, back_squeeze_palms([base[0], base[1], place_z], grip_w)),
+                W(0.4, back_squeeze_palms([base[0], base[1], place_z], grip_w)),
+                W(1.0, back_squeeze_palms([base[0], base[1], place_z], open_w)),
+                W(1.0, back_squeeze_palms([base[0], base[1], place_z + 0.06], open_w)),
             ]
-        plan.append(Waypoint(3.0, None))  # back to the standing pose
+        plan += [W(2.0, ready), Waypoint(2.5, None)]  # back to the standing pose
         return plan
