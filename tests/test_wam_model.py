@@ -221,3 +221,11 @@ def test_fast_wam_denoising_runs_no_video_expert_layers():
     for h in hooks:
         h.remove()
     assert len(calls) == model.config.depth  # denoising touched no video-expert projection
+
+
+def test_core_imports_no_pydrake():
+    import subprocess
+    import sys
+
+    code = "import sys, rwam_drake.wam, rwam_drake.bench; assert 'pydrake' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

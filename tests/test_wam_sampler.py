@@ -183,6 +183,23 @@ def test_window_cycle_index_and_seed_fully_determine_the_future(model):
         window = WindowState.from_vector(out.window.to_vector().astype(np.float64), f.video_shape, f.action_shape)
 
 
+def test_packed_float64_state_drives_the_functional_core(model):
+    """The LeafSystem pattern: all that is carried between cycles is one float64 vector."""
+    obs = observations(model.config, 3)
+    ref = WindowSampler(model, seed=21)
+    expected = [ref.next_chunk(o) for o in obs]
+    s = WindowSampler(model)
+    state = s.pack_state(s.blank_window(), 0, 21)
+    assert state.dtype == np.float64 and state.shape == (s.state_vector_size,)
+    for o, e in zip(obs, expected):
+        window, c, seed = s.unpack_state(state)
+        out = s.cycle(window, o, c, seed)
+        assert out.action_chunk.tobytes() == e.tobytes()
+        state = s.pack_state(out.window, c + 1, seed)
+    with pytest.raises(ValueError, match="seed"):
+        s.pack_state(s.blank_window(), 0, 2 ** 60)
+
+
 def test_same_seed_is_bitwise_identical_in_a_subprocess(model, tmp_path):
     save_checkpoint(tmp_path / "ck", model)
     obs = observations(model.config, 3)

@@ -145,6 +145,25 @@ class WindowSampler:
         """Current noise level of each chunk of ``window`` (float64, (C,))."""
         return rolling_levels(1.0, self.W, self.rho) if window.initialized else np.ones(self.W)
 
+    # Drake-style flat state: [cycle_index, seed, window vector...] as float64 (integers < 2**53 are exact).
+    @property
+    def state_vector_size(self) -> int:
+        return 2 + self.window_vector_size
+
+    def pack_state(self, window: WindowState, cycle_index: int, seed: int) -> np.ndarray:
+        """(window, cycle index, seed) -> one float64 vector, e.g. a LeafSystem's discrete state."""
+        for name, v in (("cycle_index", cycle_index), ("seed", seed)):
+            if not 0 <= int(v) < 2 ** 53:
+                raise ValueError(f"{name} must lie in [0, 2**53) to be stored exactly as float64, got {v}")
+        return np.concatenate([[float(cycle_index), float(seed)], window.to_vector().astype(np.float64)])
+
+    def unpack_state(self, vec: np.ndarray) -> tuple[WindowState, int, int]:
+        """Inverse of ``pack_state``: returns (window, cycle_index, seed)."""
+        vec = np.asarray(vec)
+        if vec.ndim != 1 or vec.size != self.state_vector_size:
+            raise ValueError(f"state vector must have {self.state_vector_size} entries, got shape {vec.shape}")
+        return (WindowState.from_vector(vec[2:], self.video_shape, self.action_shape), int(vec[0]), int(vec[1]))
+
     def _encode(self, obs: Observation):
         cfg = self.config
         latent = np.asarray(obs.latent, np.float32)
