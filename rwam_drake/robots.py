@@ -195,9 +195,10 @@ def joint_gains() -> dict[str, JointGains]:
 
 
 # ----------------------------------------------------------------------------- Drake
-def add_g1(plant, weld_pelvis: bool = False, pelvis_height: float = 0.793):
+def add_g1(plant, scene_graph=None, weld_pelvis: bool = False, pelvis_height: float = 0.757):
     """Parse the G1 into ``plant`` (before Finalize): 43 actuators in ROBOT_JOINTS order with URDF
-    effort limits, SAP PD gains and reflected rotor inertia; robot self-collision filtered.
+    effort limits, SAP PD gains and reflected rotor inertia; robot self-collision filtered in
+    ``scene_graph`` (the one the plant is registered with).
     Returns the model instance. ``weld_pelvis`` is for debugging arms only, never the default."""
     from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
     from pydrake.math import RigidTransform
@@ -220,10 +221,10 @@ def add_g1(plant, weld_pelvis: bool = False, pelvis_height: float = 0.793):
             act.set_default_gear_ratio(1.0)
         act.set_controller_gains(PdControllerGains(p=g.kp, d=g.kd))
     bodies = [plant.get_body(i) for i in plant.GetBodyIndices(instance)]
-    sg = plant.get_scene_graph() if hasattr(plant, "get_scene_graph") else None
-    if sg is not None:
-        geoms = plant.CollectRegisteredGeometries(bodies)
-        sg.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(geoms))
+    if scene_graph is None:
+        raise ValueError("add_g1: pass the plant's scene_graph so robot self-collision can be filtered")
+    geoms = plant.CollectRegisteredGeometries(bodies)
+    scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(geoms))
     return instance
 
 

@@ -53,13 +53,15 @@ class World:
         return self.task.object_poses(self.plant, self.plant.GetMyContextFromRoot(root_context))
 
 
-def build_world(task: str | Task, seed: int = 0, config: WorldConfig | None = None, policy: str = "expert") -> World:
+def build_world(task: str | Task, seed: int = 0, config: WorldConfig | None = None, policy: str = "expert",
+                plan=None) -> World:
+    """The diagram for ``task`` with seed ``seed``. ``plan`` overrides the expert's plan (tests)."""
     config = config or WorldConfig()
     task = make_task(task, seed) if isinstance(task, str) else task
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(time_step=config.time_step_s, discrete_contact_approximation="sap"), builder)
-    instance = robots.add_g1(plant, weld_pelvis=config.weld_pelvis, pelvis_height=PELVIS_HEIGHT_M)
+    instance = robots.add_g1(plant, scene_graph, weld_pelvis=config.weld_pelvis, pelvis_height=PELVIS_HEIGHT_M)
     task.add_to_plant(plant)
     plant.Finalize()
 
@@ -71,7 +73,8 @@ def build_world(task: str | Task, seed: int = 0, config: WorldConfig | None = No
 
     if policy != "expert":
         raise KeyError(f"unknown policy {policy!r}; valid policies: expert")
-    commander = builder.AddSystem(ScriptedExpert(plant, instance, task.make_expert_plan(task.initial_object_poses())))
+    plan = task.make_expert_plan(task.initial_object_poses()) if plan is None else plan
+    commander = builder.AddSystem(ScriptedExpert(plant, instance, plan))
     commander.set_name("scripted_expert")
     builder.Connect(plant.get_state_output_port(instance), commander.GetInputPort("robot_state"))
     builder.Connect(commander.GetOutputPort("body_targets_rad"), layer.GetInputPort("body_targets_rad"))

@@ -1,0 +1,82 @@
+"""The G1 + Dex3 model: Drake and Pinocchio agree, actuators and gains come from the URDF and table."""
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+
+from rwam_drake import robots
+
+
+@pytest.fixture(scope="module")
+def g1():
+    builder = DiagramBuilder()
+    plant, sg = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.002, discrete_contact_approximation="sap"), builder)
+    instance = robots.add_g1(plant, sg)
+    plant.Finalize()
+    diagram = builder.Build()
+    return plant, sg, instance, diagram
+
+
+def test_joint_order_is_29_body_then_14_hand_joints():
+    assert robots.ROBOT_JOINTS[:12] == [n for n in robots.BODY_JOINTS if "hip" in n or "knee" in n or "ankle" in n]
+    assert robots.ROBOT_JOINTS[29:36] == [f"left_hand_{j}_joint" for j in robots._HAND]
+    assert len(set(robots.ROBOT_JOINTS)) == 43
+
+
+def test_drake_and_pinocchio_forward_kinematics_agree_on_random_configurations(g1):
+    plant, _, instance, _ = g1
+    ctx = plant.CreateDefaultContext()
+    pin = robots.G1Pinocchio()
+    lo, hi, _ = robots.joint_limits(plant, instance)
+    rng = np.random.default_rng(0)
+    frames = ["left_hand_palm_link", "right_hand_index_1_link", "left_ankle_roll_link", "d435_link", "torso_link"]
+    for _ in range(10):
+        joints = rng.uniform(lo, hi)
+        quat = rng.normal(size=4); quat /= np.linalg.norm(quat)
+        xyz = rng.uniform(-1, 1, 3)
+        for name, value in zip(robots.ROBOT_JOINTS, joints):
+            plant.GetJointByName(name, instance).set_angle(ctx, value)
+        from pydrake.common.eigen_geometry import Quaternion
+        plant.SetFreeBodyPose(ctx, plant.GetBodyByName("pelvis"), RigidTransform(Quaternion(quat), xyz))
+        q = pin.configuration(xyz, quat, joints)
+        for f in frames:
+            X_drake = plant.GetFrameByName(f).CalcPoseInWorld(ctx).GetAsMatrix4()
+            np.testing.assert_allclose(pin.frame_pose(q, f), X_drake, atol=1e-9, err_msg=f)
+
+
+def test_every_joint_has_an_actuator_with_the_urdf_effort_limit_and_table_gains(g1):
+    plant, _, instance, _ = g1
+    assert plant.num_actuators() == 43
+    limits, gains = robots.urdf_limits(), robots.joint_gains()
+    for name in robots.ROBOT_JOINTS:
+        act = plant.GetJointActuatorByName(name.replace("_joint", "_motor"))
+        assert act.joint().name() == name
+        assert act.effort_limit() == pytest.approx(limits[name]["effort"])
+        assert act.get_controller_gains().p == pytest.approx(gains[name].kp)
+        assert act.default_rotor_inertia() == pytest.approx(gains[name].armature)
+    # gains table: hips stiffer than wrists, hands soft
+    assert gains["left_knee_joint"].kp > gains["left_wrist_pitch_joint"].kp > gains["left_hand_index_0_joint"].kp
+
+
+def test_meshes_are_converted_to_obj_with_normals_and_robot_self_collision_is_filtered(g1):
+    plant, sg, instance, diagram = g1
+    urdf = robots.prepared_urdf()
+    referenced = {m.split('"')[0] for m in urdf.read_text().split('filename="')[1:]}
+    assert len(referenced) >= 45 and all(r.endswith(".obj") and (urdf.parent / r).exists() for r in referenced)
+    text = (urdf.parent / sorted(referenced)[0]).read_text()
+    assert "\nvn " in text and "\nf " in text and "//" in text
+    context = diagram.CreateDefaultContext()
+    inspector = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(context)).inspector()
+    geoms = plant.CollectRegisteredGeometries([plant.get_body(i) for i in plant.GetBodyIndices(instance)])
+    robot_ids = set(inspector.GetGeometryIds(geoms))
+    assert robot_ids, "the robot has collision geometry (feet, hands)"
+    pairs = inspector.GetCollisionCandidates()
+    assert not [p for p in pairs if p[0] in robot_ids and p[1] in robot_ids]
+
+
+def test_stl_reader_rejects_a_file_that_is_not_binary_stl(tmp_path):
+    bad = tmp_path / "bad.stl"
+    bad.write_bytes(b"solid ascii\n" + b"x" * 100)
+    with pytest.raises(ValueError, match="bad.stl"):
+        robots.read_binary_stl(bad)

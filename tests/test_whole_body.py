@@ -1,0 +1,106 @@
+"""The whole-body layer and IK: limits, velocity limits, balance, gravity feed-forward, palm IK."""
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from rwam_drake import robots
+from rwam_drake.systems.whole_body import BalanceCorrector, WholeBodyIK, support_polygon, signed_distance_inside
+from rwam_drake.world import PELVIS_HEIGHT_M, WorldConfig, build_world, initialize
+
+
+@pytest.fixture(scope="module")
+def pin():
+    return robots.G1Pinocchio()
+
+
+def test_ik_reaches_a_palm_target_and_keeps_legs_fixed(pin):
+    ik = WholeBodyIK(pin)
+    q0 = robots.default_joint_positions()
+    q_goal = q0.copy()
+    q_goal[15:22] += [-0.4, 0.2, 0.1, 0.3, 0.2, 0.1, 0.0]  # a reachable left-arm posture
+    T = pin.frame_pose(pin.configuration([0, 0, PELVIS_HEIGHT_M], [1, 0, 0, 0], q_goal), "left_hand_palm_link")
+    q, err = ik.solve([0, 0, PELVIS_HEIGHT_M], [1, 0, 0, 0], q0, {"left_hand_palm_link": T}, iters=200)
+    assert err < 1e-3
+    np.testing.assert_array_equal(q[:12], q0[:12])  # legs untouched: feet stay where they are
+    T2 = pin.frame_pose(pin.configuration([0, 0, PELVIS_HEIGHT_M], [1, 0, 0, 0], q), "left_hand_palm_link")
+    assert np.linalg.norm(T2[:3, 3] - T[:3, 3]) < 1e-3
+
+
+def test_balance_corrector_leaves_the_standing_pose_alone_and_pulls_a_leaning_com_back(pin):
+    bal = BalanceCorrector(pin, margin_m=0.02)
+    q0 = robots.default_joint_positions()
+    q, margin = bal.correct(q0)
+    np.testing.assert_array_equal(q, q0)
+    assert margin > 0.02
+    lean = q0.copy()
+    for s in ("left", "right"):  # ankles pitched so far that the CoM leaves the feet
+        lean[robots.ROBOT_JOINTS.index(f"{s}_ankle_pitch_joint")] -= 0.25
+    com, poly = bal._com_and_polygon_in_foot_frame(lean)
+    assert signed_distance_inside(poly, com) < 0
+    fixed, margin = bal.correct(lean)
+    assert margin > 0.0
+    assert not np.allclose(fixed, lean)
+
+
+def test_support_polygon_contains_the_standing_com(pin):
+    q = pin.configuration([0, 0, PELVIS_HEIGHT_M], [1, 0, 0, 0], robots.default_joint_positions())
+    assert signed_distance_inside(support_polygon(pin, q), pin.com(q)[:2]) > 0.03
+
+
+def _stand_world(duration_s):
+    from rwam_drake.systems.expert import Waypoint
+    return build_world("plate_stack", 0, WorldConfig(camera=False), plan=[Waypoint(duration_s, None)])
+
+
+def test_layer_clips_targets_to_joint_limits_and_moves_no_faster_than_the_velocity_limit():
+    world = _stand_world(1.0)
+    layer = world.layer
+    ctx = layer.CreateDefaultContext()
+    huge = np.full(29, 50.0)
+    layer.GetInputPort("body_targets_rad").FixValue(ctx, huge)
+    layer.GetInputPort("hand_targets_rad").FixValue(ctx, np.zeros(14))
+    layer.GetInputPort("robot_state").FixValue(ctx, np.zeros(layer.layout.nq + layer.layout.nv))
+    np.testing.assert_array_equal(layer.targets(ctx)[:29], layer.upper[:29])
+    update = layer.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).value()
+    step = update[:43] - robots.default_joint_positions()
+    assert np.all(np.abs(step) <= layer.vmax * layer.period_s + 1e-12)
+    assert np.all(update[:43] <= layer.upper + 1e-12)
+
+
+def test_layer_rejects_non_finite_targets_naming_the_ports():
+    world = _stand_world(1.0)
+    layer = world.layer
+    ctx = layer.CreateDefaultContext()
+    bad = np.zeros(29); bad[3] = np.nan
+    layer.GetInputPort("body_targets_rad").FixValue(ctx, bad)
+    layer.GetInputPort("hand_targets_rad").FixValue(ctx, np.zeros(14))
+    with pytest.raises(ValueError, match="body_targets_rad"):
+        layer.targets(ctx)
+
+
+def test_feedforward_torque_is_pinocchio_gravity_on_waist_arms_and_hands():
+    world = _stand_world(1.0)
+    ctx = world.diagram.CreateDefaultContext()
+    initialize(world, ctx)
+    tau = world.layer.GetOutputPort("feedforward_torque_Nm").Eval(world.layer.GetMyContextFromRoot(ctx))
+    pin = world.layer.pin
+    g = pin.gravity_torques(pin.configuration([0, 0, PELVIS_HEIGHT_M], [1, 0, 0, 0], robots.default_joint_positions()))
+    np.testing.assert_allclose(tau[12:], g[12:], atol=1e-9)
+    assert np.all(tau[:12] == 0.0)
+    assert abs(tau[robots.ROBOT_JOINTS.index("left_shoulder_pitch_joint")]) > 0.1
+
+
+def test_robot_stands_for_10_s_holding_its_default_pose():
+    world = _stand_world(10.0)
+    ctx = world.diagram.CreateDefaultContext()
+    initialize(world, ctx)
+    sim = Simulator(world.diagram, ctx)
+    sim.AdvanceTo(10.0)
+    summary = world.robot_summary(ctx)
+    assert abs(summary.pelvis_xyz[2] - PELVIS_HEIGHT_M) < 0.02
+    assert np.linalg.norm(summary.pelvis_xyz[:2]) < 0.03
+    assert summary.torso_tilt_rad < np.deg2rad(3)
+    x = world.plant.get_state_output_port(world.instance).Eval(world.plant.GetMyContextFromRoot(ctx))
+    _, _, q, v, _ = world.layer.layout.split(x)
+    assert np.max(np.abs(q - robots.default_joint_positions())) < 0.05
+    assert np.max(np.abs(v)) < 0.05
