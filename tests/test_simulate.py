@@ -1,0 +1,63 @@
+"""The simulate command and determinism of whole episodes."""
+import json
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from rwam_drake import simulate
+from rwam_drake.episode import run_episode
+from rwam_drake.world import WorldConfig
+
+SHORT_S = 1.5
+
+
+def final_state_hex(seed: int) -> str:
+    result, world = run_episode("plate_stack", seed, duration_s=SHORT_S, config=WorldConfig(camera=False), progress=False)
+    ctx = world.plant.GetMyContextFromRoot(world.extras["context"])
+    return world.plant.GetPositionsAndVelocities(ctx).tobytes().hex()
+
+
+def test_same_seed_gives_identical_final_state_twice_in_one_process_and_in_another_process():
+    a, b = final_state_hex(2), final_state_hex(2)
+    assert a == b
+    code = ("import sys; sys.path.insert(0, 'tests'); from test_simulate import final_state_hex; "
+            "print(final_state_hex(2))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == a
+
+
+def test_smoke_episode_writes_video_and_json_and_prints_the_result_line(tmp_path, capsys):
+    video, js = tmp_path / "head.mp4", tmp_path / "out.json"
+    assert simulate.main(["--task", "plate_stack", "--seed", "1", "--duration", "1.0", "--video", str(video),
+                          "--json", str(js), "--no-progress"]) == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert line.startswith("task=plate_stack seed=1 success=False reason=timeout sim_s=1.0")
+    data = json.loads(js.read_text())
+    assert {"task", "seed", "success", "reason", "sim_s", "wall_s", "realtime_factor"} <= set(data)
+    assert data["reason"] == "timeout" and data["realtime_factor"] > 0
+    cap = cv2.VideoCapture(str(video))
+    frames = []
+    while True:
+        ok, f = cap.read()
+        if not ok:
+            break
+        frames.append(f)
+    assert len(frames) == 11 and frames[0].shape == (224, 320, 3)
+    # a real rendering: the brown table fills the middle of the view, not a blank image
+    assert frames[0].std() > 20
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--task", "plate_stacking"], "plate_stack"),
+    (["--task", "plate_stack", "--policy", "random"], "expert"),
+    (["--task", "plate_stack", "--duration", "-3"], "positive"),
+    (["--task", "plate_stack", "--json", "/no/such/folder/x.json"], "does not exist"),
+])
+def test_bad_arguments_exit_2_listing_valid_choices(argv, needle, capsys):
+    with pytest.raises(SystemExit) as e:
+        simulate.main(argv)
+    assert e.value.code == 2
+    assert needle in capsys.readouterr().err
