@@ -45,7 +45,7 @@ def test_near_misses_are_not_stacked(bad):
 
 def test_two_plates_stacked_and_one_left_on_its_stand_is_not_success():
     poses = stack()
-    poses["plate_right"] = pose(0.32, -0.2, TABLE_TOP_Z + 0.0625)
+    poses["plate_right"] = pose(0.32, -0.21, TABLE_TOP_Z + 0.0625)
     assert not plates_stacked(poses)
 
 

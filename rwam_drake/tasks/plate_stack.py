@@ -16,7 +16,7 @@ import numpy as np
 
 from rwam_drake.tasks.base import TABLE_TOP_Z, TABLE_X, TABLE_Y, Task
 
-PLATE_RADIUS = 0.06
+PLATE_RADIUS = 0.055
 PLATE_THICKNESS = 0.025
 PLATE_MASS = 0.15
 STAND_RADIUS = 0.025
@@ -51,8 +51,8 @@ class PlateStack(Task):
 
     def sample_layout(self, rng):
         mx, my = 0.32 + rng.uniform(-0.015, 0.015), rng.uniform(-0.015, 0.015)
-        left = (0.32 + rng.uniform(-0.015, 0.015), my + 0.20 + rng.uniform(-0.008, 0.008))
-        right = (0.32 + rng.uniform(-0.015, 0.015), my - 0.20 + rng.uniform(-0.008, 0.008))
+        left = (0.32 + rng.uniform(-0.015, 0.015), my + 0.21 + rng.uniform(-0.008, 0.008))
+        right = (0.32 + rng.uniform(-0.015, 0.015), my - 0.21 + rng.uniform(-0.008, 0.008))
         yaw = rng.uniform(-np.pi, np.pi, size=3)
         return {"stands": {"plate_left": left, "plate_middle": (mx, my), "plate_right": right},
                 "yaw": dict(zip(PLATES, yaw.tolist()))}
