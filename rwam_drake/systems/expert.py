@@ -17,8 +17,10 @@ from rwam_drake.systems.whole_body import PALMS, WholeBodyIK
 
 PALM_CENTER_X = 0.045     # palm centre along the palm link's x axis [m]
 PALM_HALF_THICKNESS = 0.02
-R_BACK_SQUEEZE = np.diag([1.0, -1.0, -1.0])  # fingers forward, palm faces outward, back faces inward
-SQUEEZE_FREE_AXIS = np.array([0.0, 1.0, 0.0])  # a squeeze fixes the palm normal; pitch about it is free
+# Palms facing each other (the G1's natural wrist orientation), fingers forward tipped 0.1 rad up.
+_c, _s = np.cos(0.1), np.sin(0.1)
+R_SQUEEZE = np.array([[_c, 0.0, -_s], [0.0, 1.0, 0.0], [_s, 0.0, _c]])
+SQUEEZE_FREE_AXIS = np.array([0.0, 1.0, 0.0])  # a squeeze fixes the palm normal; pitch about it is soft
 
 
 @dataclass
@@ -29,22 +31,26 @@ class Waypoint:
     joint_space: bool = False            # reach it by joint interpolation (large reorientations)
 
 
-def curled_fingers() -> np.ndarray:
-    """14 hand targets: index and middle fingers curled into the palm, thumb straight. With the palms
-    turned outward for a back-of-hand squeeze this keeps the fingers off the table and the object."""
-    one = np.array([0.0, 0.0, 0.0, 1.4, 1.2, 1.4, 1.2])  # thumb 0-2, middle 0-1, index 0-1 (right hand)
-    return np.r_[-one, one]  # the left hand's finger joints are mirrored (negative flexion)
+def paddle_hands() -> np.ndarray:
+    """14 hand targets that make each Dex3 hand a flat paddle: index and middle fingers straight (in
+    the palm plane), thumb folded along the palm (it then stands ~2.7 cm off the palm face at
+    mid-height instead of ~9 cm)."""
+    right = np.array([0.0, -1.047, -0.436, 0.0, 0.0, 0.0, 0.0])
+    left = np.array([0.0, 1.047, 0.436, 0.0, 0.0, 0.0, 0.0])  # the left hand's thumb joints are mirrored
+    return np.r_[left, right]
 
 
-def back_squeeze_palms(center, half_width: float) -> dict[str, np.ndarray]:
-    """Palm-link poses that put the backs of both palms at center_y +- half_width, palm centres at
-    the object's x and z."""
+def squeeze_palms(center, half_width: float, above_m: float = 0.035) -> dict[str, np.ndarray]:
+    """Palm-link poses for a two-hand squeeze: palm faces at center_y +- half_width, facing each other,
+    palm centres at the object's x and ``above_m`` above its centre. With the thumbs folded along the
+    palms (``paddle_hands``) each thumb then lies just over the object's top edge like a hook, and the
+    palms reach barely below the object, so it can be set down on another one."""
     c = np.asarray(center, float)
     out = {}
     for frame, side in zip(PALMS, (+1.0, -1.0)):
         T = np.eye(4)
-        T[:3, :3] = R_BACK_SQUEEZE
-        T[:3, 3] = c + [-PALM_CENTER_X, side * (half_width + PALM_HALF_THICKNESS), 0.0]
+        T[:3, :3] = R_SQUEEZE
+        T[:3, 3] = c + R_SQUEEZE @ [-PALM_CENTER_X, 0.0, 0.0] + [0.0, side * (half_width + PALM_HALF_THICKNESS), above_m]
         out[frame] = T
     return out
 
@@ -57,6 +63,8 @@ def min_jerk(s: float) -> float:
 class ScriptedExpert(LeafSystem):
     """Plays a task's plan. Input: ``robot_state`` (G1 instance state). Outputs:
     ``body_targets_rad`` (29), ``hand_targets_rad`` (14). Discrete state: the last joint targets."""
+
+    IK_ARGS = dict(free_axis=SQUEEZE_FREE_AXIS, free_axis_weight=0.4)
 
     def __init__(self, plant, instance, plan: list[Waypoint], period_s: float = 0.1):
         super().__init__()
@@ -75,22 +83,40 @@ class ScriptedExpert(LeafSystem):
         self.DeclareVectorOutputPort("hand_targets_rad", NUM_JOINTS - NUM_BODY,
                                      lambda c, o: o.SetFromVector(c.get_discrete_state(self._targets).value()[NUM_BODY:]))
         self.knots = None  # joint configuration per waypoint, solved on first use
+        self.knot_errors: list[float] = []
         self.last_ik_error = 0.0
 
     def _solve_knots(self, xyz, quat) -> list[np.ndarray]:
-        """Joint configuration at every waypoint, from the nominal pelvis pose, each IK warm-started
-        from the previous one (so a plan is one continuous branch of the IK)."""
+        """Joint configuration at every waypoint, from the nominal pelvis pose. Each IK is warm-started
+        from the previous knot (one continuous branch); where that stalls, seeded restarts near it are
+        tried and the closest accurate one kept. Deterministic: the restarts use a fixed seed."""
+        rng = np.random.default_rng(0)
         knots, q = [], self.q_home.copy()
         for wp in self.plan:
             if wp.palms is None:
                 q = self.q_home.copy()
             else:
-                q, _ = self.ik.solve(xyz, quat, q, wp.palms, iters=300, free_axis=SQUEEZE_FREE_AXIS, free_axis_weight=0.05)
+                seed = q.copy()
+                if wp.hands is not None:
+                    seed[NUM_BODY:] = wp.hands
+                best, err = self.ik.solve(xyz, quat, seed, wp.palms, iters=300, **self.IK_ARGS)
+                for _ in range(12 if err > 2e-3 else 0):
+                    trial = seed.copy()
+                    trial[self.ik.free] += rng.uniform(-0.4, 0.4, len(self.ik.free))
+                    cand, e = self.ik.solve(xyz, quat, trial, wp.palms, iters=300, **self.IK_ARGS)
+                    if e < err - 1e-4 or (e < 2e-3 and err < 2e-3 and np.linalg.norm(cand - seed) < np.linalg.norm(best - seed)):
+                        best, err = cand, e
+                q = best
+                self.knot_errors.append(err)
             knots.append(q.copy())
         return knots
 
     def targets_at(self, t: float, xyz, quat, seed: np.ndarray) -> np.ndarray:
-        """Joint targets for time t since the start of the plan (also usable without a simulator)."""
+        """Joint targets for time t since the start of the plan (also usable without a simulator).
+
+        Joint-space interpolation between the waypoint knots (smooth and repeatable); on task-space
+        segments a few IK iterations from there pull the palms onto the straight-line path from the
+        measured pelvis pose."""
         if self.knots is None:
             self.knots = self._solve_knots(xyz, quat)
         k = int(np.searchsorted(self.t_knots, t, side="right")) - 1
@@ -103,9 +129,8 @@ class ScriptedExpert(LeafSystem):
         hands_a = prev.hands if prev.hands is not None else self.q_home[NUM_BODY:]
         hands_b = wp.hands if wp.hands is not None else self.q_home[NUM_BODY:]
         self.last_ik_error = 0.0
-        if wp.palms is None or prev.palms is None or wp.joint_space:
-            q = (1 - s) * q_prev + s * self.knots[k]
-        else:
+        q = (1 - s) * q_prev + s * self.knots[k]
+        if not (wp.palms is None or prev.palms is None or wp.joint_space):
             goal = {}
             for f in PALMS:
                 A, B = prev.palms[f], wp.palms[f]
@@ -113,7 +138,9 @@ class ScriptedExpert(LeafSystem):
                 T[:3, 3] = (1 - s) * A[:3, 3] + s * B[:3, 3]
                 T[:3, :3] = _blend_rotation(A[:3, :3], B[:3, :3], s)
                 goal[f] = T
-            q, self.last_ik_error = self.ik.solve(xyz, quat, seed, goal, iters=15, free_axis=SQUEEZE_FREE_AXIS, free_axis_weight=0.05)
+            refined, err = self.ik.solve(xyz, quat, q, goal, iters=8, **self.IK_ARGS)
+            if np.max(np.abs(refined - q)) < 0.2:  # stay on the knots' branch
+                q, self.last_ik_error = refined, err
         q[NUM_BODY:] = (1 - s) * hands_a + s * hands_b
         return q
 

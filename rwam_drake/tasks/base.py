@@ -11,7 +11,7 @@ import numpy as np
 
 END_REASONS = ("success", "timeout", "robot_fell", "object_lost", "sim_error")
 
-TABLE_TOP_Z = 0.79      # table surface height [m]; the G1 (1.3 m tall) stands with its pelvis at ~0.75 m
+TABLE_TOP_Z = 0.73      # table surface height [m]; the G1 (1.3 m tall) stands with its pelvis at ~0.75 m
 TABLE_X = (0.25, 0.70)  # front and back edges in the robot's frame [m] (clear of the hanging hands)
 TABLE_Y = (-0.45, 0.45)
 PELVIS_MIN_Z = 0.55     # below this the robot has fallen

@@ -20,7 +20,9 @@ PLATE_RADIUS = 0.055
 PLATE_THICKNESS = 0.025
 PLATE_MASS = 0.15
 STAND_RADIUS = 0.025
-STAND_HEIGHT = 0.05
+# The middle plate (the base of the stack, never lifted) sits low; the two outer plates sit high, so
+# the hand that reaches between two plates passes above the middle one.
+STAND_HEIGHT = {"plate_left": 0.08, "plate_middle": 0.03, "plate_right": 0.08}
 PLATES = ("plate_left", "plate_middle", "plate_right")
 
 
@@ -50,9 +52,9 @@ class PlateStack(Task):
     time_limit_s = 40.0
 
     def sample_layout(self, rng):
-        mx, my = 0.32 + rng.uniform(-0.015, 0.015), rng.uniform(-0.015, 0.015)
-        left = (0.32 + rng.uniform(-0.015, 0.015), my + 0.21 + rng.uniform(-0.008, 0.008))
-        right = (0.32 + rng.uniform(-0.015, 0.015), my - 0.21 + rng.uniform(-0.008, 0.008))
+        mx, my = 0.30 + rng.uniform(-0.015, 0.015), rng.uniform(-0.015, 0.015)
+        left = (0.30 + rng.uniform(-0.015, 0.015), my + 0.17 + rng.uniform(-0.008, 0.008))
+        right = (0.30 + rng.uniform(-0.015, 0.015), my - 0.17 + rng.uniform(-0.008, 0.008))
         yaw = rng.uniform(-np.pi, np.pi, size=3)
         return {"stands": {"plate_left": left, "plate_middle": (mx, my), "plate_right": right},
                 "yaw": dict(zip(PLATES, yaw.tolist()))}
@@ -81,9 +83,10 @@ class PlateStack(Task):
         plant.RegisterCollisionGeometry(world, X_table, Box(*size), "table_top", rigid())
         plant.RegisterVisualGeometry(world, X_table, Box(*size), "table_top", [0.6, 0.42, 0.25, 1])
         for name, (x, y) in self.layout["stands"].items():
-            X = RigidTransform([x, y, TABLE_TOP_Z + STAND_HEIGHT / 2])
-            plant.RegisterCollisionGeometry(world, X, Cylinder(STAND_RADIUS, STAND_HEIGHT), f"stand_{name}", rigid())
-            plant.RegisterVisualGeometry(world, X, Cylinder(STAND_RADIUS, STAND_HEIGHT), f"stand_{name}", [0.2, 0.2, 0.25, 1])
+            height = STAND_HEIGHT[name]
+            X = RigidTransform([x, y, TABLE_TOP_Z + height / 2])
+            plant.RegisterCollisionGeometry(world, X, Cylinder(STAND_RADIUS, height), f"stand_{name}", rigid())
+            plant.RegisterVisualGeometry(world, X, Cylinder(STAND_RADIUS, height), f"stand_{name}", [0.2, 0.2, 0.25, 1])
         colors = {"plate_left": [0.9, 0.3, 0.25, 1], "plate_middle": [0.95, 0.95, 0.9, 1], "plate_right": [0.25, 0.45, 0.9, 1]}
         objects = plant.AddModelInstance("plates")
         for name in PLATES:
@@ -97,9 +100,9 @@ class PlateStack(Task):
             plant.RegisterVisualGeometry(body, RigidTransform(), shape, name, colors[name])
 
     def initial_object_poses(self) -> dict[str, np.ndarray]:
-        z = TABLE_TOP_Z + STAND_HEIGHT + PLATE_THICKNESS / 2
         out = {}
         for name, (x, y) in self.layout["stands"].items():
+            z = TABLE_TOP_Z + STAND_HEIGHT[name] + PLATE_THICKNESS / 2
             c, s = np.cos(self.layout["yaw"][name]), np.sin(self.layout["yaw"][name])
             out[name] = _pose([x, y, z], np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]))
         return out
@@ -112,31 +115,33 @@ class PlateStack(Task):
 
     # ------------------------------------------------------------------ expert
     def make_expert_plan(self, poses):
-        from rwam_drake.systems.expert import Waypoint, back_squeeze_palms, curled_fingers
+        from rwam_drake.systems.expert import Waypoint, paddle_hands, squeeze_palms
 
         r, h = PLATE_RADIUS, PLATE_THICKNESS
         base = poses["plate_middle"][:3, 3]
-        # Hands rise in front of the chest (clear of the table's front edge) before reaching forward.
-        ready = back_squeeze_palms([0.18, 0.0, TABLE_TOP_Z + 0.17], r + 0.09)
-        fist = curled_fingers()
-        W = lambda duration, palms, **kw: Waypoint(duration, palms, hands=fist, **kw)  # noqa: E731
-        plan = [Waypoint(1.0, None), W(2.5, ready, joint_space=True)]
+        hands = paddle_hands()
+        W = lambda duration, palms, **kw: Waypoint(duration, palms, hands=hands, **kw)  # noqa: E731
+        # Hands rise in front of the chest, behind the table's front edge, before reaching forward.
+        lifted = squeeze_palms([0.02, 0.0, TABLE_TOP_Z + 0.12], r + 0.10)
+        ready = squeeze_palms([0.22, 0.0, TABLE_TOP_Z + 0.20], r + 0.08)
+        plan = [Waypoint(1.0, None), W(2.0, lifted, joint_space=True), W(1.5, ready)]
+        open_w, grip_w = r + 0.02, r - 0.012
         for level, name in enumerate(("plate_left", "plate_right"), start=1):
             p = poses[name][:3, 3]
-            place_z = base[2] + level * h + 0.004
-            lift_z = base[2] + level * h + 0.025
-            open_w, grip_w = r + 0.02, r - 0.012
+            place_z = base[2] + level * h + 0.003
+            carry_z = max(p[2] + 0.015, base[2] + (level + 0.5) * h + 0.015)
+            above = [base[0], base[1], carry_z]
             plan += [
-                W(2.0, back_squeeze_palms(p + [0, 0, 0.09], open_w)),
-                W(1.5, back_squeeze_palms(p, open_w)),
-                W(1.0, back_squeeze_palms(p, grip_w)),
-                W(0.4, back_squeeze_palms(p, grip_w)),
-                W(1.5, back_squeeze_palms([p[0], p[1], lift_z], grip_w)),
-                W(2.0, back_squeeze_palms([base[0], base[1], lift_z], grip_w)),
-                W(1.5, back_squeeze_palms([base[0], base[1], place_z], grip_w)),
-                W(0.4, back_squeeze_palms([base[0], base[1], place_z], grip_w)),
-                W(1.0, back_squeeze_palms([base[0], base[1], place_z], open_w)),
-                W(1.0, back_squeeze_palms([base[0], base[1], place_z + 0.06], open_w)),
+                W(2.0, squeeze_palms(p + [0, 0, 0.07], open_w)),   # above the plate, hands open
+                W(1.5, squeeze_palms(p, open_w)),                  # down beside its rim
+                W(1.0, squeeze_palms(p, grip_w)),                  # squeeze
+                W(0.5, squeeze_palms(p, grip_w)),
+                W(1.0, squeeze_palms([p[0], p[1], carry_z], grip_w)),  # lift off the stand
+                W(2.0, squeeze_palms(above, grip_w)),              # carry over the stack
+                W(1.5, squeeze_palms([base[0], base[1], place_z], grip_w)),  # lower onto it
+                W(0.5, squeeze_palms([base[0], base[1], place_z], grip_w)),
+                W(1.0, squeeze_palms([base[0], base[1], place_z], open_w)),  # release
+                W(1.0, squeeze_palms([base[0], base[1], place_z + 0.08], open_w)),  # withdraw up
             ]
-        plan += [W(2.0, ready), Waypoint(2.5, None)]  # back to the standing pose
+        plan += [W(1.5, ready), W(1.5, lifted), Waypoint(2.0, None, joint_space=True)]  # back to standing
         return plan

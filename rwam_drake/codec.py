@@ -1,0 +1,232 @@
+"""SONIC-style motion-latent codec (torch, Drake-free).
+
+The policy's 78-d action is [64-d motion latent | 7 left hand | 7 right hand]. The motion latent is
+2 tokens x 32 dims, finite-scalar-quantized (FSQ: 32 levels per dim on [-1, 1], straight-through
+gradient), as in SONIC's vision-language-action interface.
+
+* ``MotionEncoder``: the next 0.1 s of body joint targets at 50 Hz, (5, 29) rad -> latent (2, 32).
+* ``MotionDecoder``: MLP (SiLU) from latent (64) + phase (which of the 5 ticks, one-hot 5) +
+  proprioception (base angular velocity 3, 29 joint positions, 29 joint velocities, last action 29)
+  -> the 29 normalized body actions of that tick; joint target = action * scale + default angle.
+
+Timing convention (shared with ``rwam_drake.systems.sonic.SonicDecoder``): a latent emitted at time t
+encodes the body targets of the decoder ticks t + 0.02 k for k = 1..5 ("phase" k - 1); the decoder's
+"last action" is its own previous normalized output.
+
+The phase input is this project's addition to SONIC's decoder inputs: with a latent held for 5 ticks,
+the decoder must know which of the 5 targets to produce, and the phase makes that explicit.
+
+Normalisation: ``scale`` = half the URDF range of each body joint, ``default`` = the standing pose.
+Both are stored in the codec's ``config.json`` so a checkpoint is self-contained.
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+NUM_BODY = 29
+LATENT_TOKENS, LATENT_DIM = 2, 32
+LATENT_SIZE = LATENT_TOKENS * LATENT_DIM  # 64
+FSQ_LEVELS = 32
+STEPS = 5           # 50 Hz ticks per 0.1 s latent
+DT = 0.02           # decoder period [s]
+PROPRIO_SIZE = 3 + 3 * NUM_BODY  # base angular velocity + q + v + last action = 90
+ANG_VEL_SCALE = 0.25
+JOINT_VEL_SCALE = 0.05
+
+WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights" / "codec"
+CODEC_FORMAT = 1
+
+
+def fsq_grid(x: torch.Tensor, levels: int = FSQ_LEVELS) -> torch.Tensor:
+    """Nearest of ``levels`` evenly spaced values on [-1, 1] (no gradient)."""
+    step = 2.0 / (levels - 1)
+    return torch.round((x.clamp(-1.0, 1.0) + 1.0) / step) * step - 1.0
+
+
+def fsq(x: torch.Tensor, levels: int = FSQ_LEVELS) -> torch.Tensor:
+    """Finite scalar quantization of pre-activations: tanh to (-1, 1), then to the grid, with a
+    straight-through gradient (the forward value is on the grid, the gradient is tanh's)."""
+    z = torch.tanh(x)
+    return z + (fsq_grid(z, levels) - z).detach()
+
+
+def quantize_latent(latent: np.ndarray, levels: int = FSQ_LEVELS) -> np.ndarray:
+    """Project any latent (e.g. a policy's continuous output) onto the FSQ grid (clip, round)."""
+    step = 2.0 / (levels - 1)
+    z = np.clip(np.asarray(latent, np.float64), -1.0, 1.0)
+    return (np.round((z + 1.0) / step) * step - 1.0).astype(np.float32)
+
+
+@dataclass(frozen=True)
+class CodecConfig:
+    hidden_enc: int = 256
+    hidden_dec: int = 256
+    layers_enc: int = 2
+    layers_dec: int = 3
+    levels: int = FSQ_LEVELS
+    default: tuple = field(default_factory=tuple)  # 29 standing-pose angles [rad]
+    scale: tuple = field(default_factory=tuple)    # 29 action scales [rad]
+
+    def arrays(self):
+        d, s = np.asarray(self.default, np.float64), np.asarray(self.scale, np.float64)
+        if d.shape != (NUM_BODY,) or s.shape != (NUM_BODY,) or np.any(s <= 0):
+            raise ValueError(f"CodecConfig.default/scale must hold {NUM_BODY} values (scale > 0), got "
+                             f"{d.shape} / {s.shape}")
+        return d, s
+
+
+def _mlp(n_in: int, hidden: int, layers: int, n_out: int) -> nn.Sequential:
+    mods, k = [], n_in
+    for _ in range(layers):
+        mods += [nn.Linear(k, hidden), nn.SiLU()]
+        k = hidden
+    mods.append(nn.Linear(k, n_out))
+    return nn.Sequential(*mods)
+
+
+class MotionEncoder(nn.Module):
+    """(B, 5, 29) normalized body actions -> (B, 2, 32) FSQ latent."""
+
+    def __init__(self, cfg: CodecConfig):
+        super().__init__()
+        self.levels = cfg.levels
+        self.net = _mlp(STEPS * NUM_BODY, cfg.hidden_enc, cfg.layers_enc, LATENT_SIZE)
+
+    def forward(self, actions: torch.Tensor) -> torch.Tensor:
+        return fsq(self.net(actions.flatten(1)), self.levels).view(-1, LATENT_TOKENS, LATENT_DIM)
+
+
+class MotionDecoder(nn.Module):
+    """latent (B, 64), phase (B,) int, proprio (B, 90) -> (B, 29) normalized action (residual on the
+    last action, which is the last 29 entries of ``proprio``)."""
+
+    def __init__(self, cfg: CodecConfig):
+        super().__init__()
+        self.net = _mlp(LATENT_SIZE + STEPS + PROPRIO_SIZE, cfg.hidden_dec, cfg.layers_dec, NUM_BODY)
+
+    def forward(self, latent: torch.Tensor, phase: torch.Tensor, proprio: torch.Tensor) -> torch.Tensor:
+        one_hot = nn.functional.one_hot(phase.long(), STEPS).to(latent.dtype)
+        x = torch.cat([latent.flatten(1), one_hot, proprio], dim=1)
+        return proprio[:, -NUM_BODY:] + self.net(x)
+
+
+class MotionCodec(nn.Module):
+    def __init__(self, cfg: CodecConfig):
+        super().__init__()
+        self.config = cfg
+        self.encoder = MotionEncoder(cfg)
+        self.decoder = MotionDecoder(cfg)
+        d, s = cfg.arrays()
+        self.register_buffer("default", torch.tensor(d, dtype=torch.float32), persistent=False)
+        self.register_buffer("scale", torch.tensor(s, dtype=torch.float32), persistent=False)
+
+    # ------------------------------------------------------------------ numpy helpers (inference)
+    def normalize(self, targets_rad: np.ndarray) -> np.ndarray:
+        d, s = self.config.arrays()
+        return ((np.asarray(targets_rad, np.float64) - d) / s).astype(np.float32)
+
+    def denormalize(self, actions: np.ndarray) -> np.ndarray:
+        d, s = self.config.arrays()
+        return np.asarray(actions, np.float64) * s + d
+
+    @torch.inference_mode()
+    def encode(self, targets_rad: np.ndarray) -> np.ndarray:
+        """(5, 29) or (B, 5, 29) body targets [rad] -> (64,) or (B, 64) latent on the FSQ grid."""
+        x = np.asarray(targets_rad)
+        single = x.ndim == 2
+        if x.shape[-2:] != (STEPS, NUM_BODY):
+            raise ValueError(f"encode: targets must have shape (..., {STEPS}, {NUM_BODY}), got {x.shape}")
+        z = self.encoder(torch.from_numpy(self.normalize(x.reshape(-1, STEPS, NUM_BODY))))
+        z = z.reshape(-1, LATENT_SIZE).numpy().copy()
+        return z[0] if single else z
+
+    @torch.inference_mode()
+    def decode_step(self, latent: np.ndarray, phase: int, proprio: np.ndarray) -> np.ndarray:
+        """One 50 Hz tick: latent (64,), phase in 0..4, proprio (90,) -> normalized action (29,)."""
+        lat = torch.from_numpy(quantize_latent(np.asarray(latent).reshape(1, LATENT_SIZE), self.config.levels))
+        pro = torch.from_numpy(np.asarray(proprio, np.float32).reshape(1, PROPRIO_SIZE))
+        return self.decoder(lat, torch.tensor([int(phase)]), pro)[0].numpy().astype(np.float64)
+
+
+def proprioception(base_ang_vel, joint_q29, joint_v29, last_action29, codec_cfg: CodecConfig) -> np.ndarray:
+    """The decoder's 90-d proprioception vector (scaled) from physical quantities (rad, rad/s)."""
+    d, s = codec_cfg.arrays()
+    return np.concatenate([np.asarray(base_ang_vel, np.float64) * ANG_VEL_SCALE,
+                           (np.asarray(joint_q29, np.float64) - d) / s,
+                           np.asarray(joint_v29, np.float64) * JOINT_VEL_SCALE,
+                           np.asarray(last_action29, np.float64)]).astype(np.float32)
+
+
+def decode_sequence(codec: MotionCodec, targets_rad: np.ndarray, lag_ticks: int = 2) -> np.ndarray:
+    """Closed-loop reconstruction of a (T, 29) target trajectory: every 5 ticks encode the next 5
+    targets, then decode tick by tick feeding the decoder its OWN previous output as last action and
+    a lagged copy of its outputs as measured joint positions (a kinematic stand-in for the robot).
+    Returns the (T', 29) decoded targets [rad] for T' = 5 * floor((T - 1) / 5) ticks after the first."""
+    T = (len(targets_rad) - 1) // STEPS * STEPS
+    out = [np.asarray(targets_rad[0], np.float64)]
+    last = codec.normalize(targets_rad[0])
+    for i in range(0, T, STEPS):
+        z = codec.encode(targets_rad[1 + i:1 + i + STEPS])
+        for k in range(STEPS):
+            q = out[max(0, len(out) - 1 - lag_ticks)]
+            q_prev = out[max(0, len(out) - 2 - lag_ticks)]
+            pro = proprioception(np.zeros(3), q, (q - q_prev) / DT, last, codec.config)
+            last = codec.decode_step(z, k, pro).astype(np.float32)
+            out.append(codec.denormalize(last))
+    return np.array(out[1:])
+
+
+# ---------------------------------------------------------------------- checkpoints
+def save_codec(path_dir, codec: MotionCodec, extra: dict | None = None) -> Path:
+    from safetensors.torch import save_file
+    d = Path(path_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    tensors = {k: v.detach().cpu().contiguous() for k, v in codec.state_dict().items()}
+    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
+    os.close(fd)
+    save_file(tensors, tmp)
+    os.replace(tmp, d / "codec.safetensors")
+    meta = {"format_version": CODEC_FORMAT, "config": asdict(codec.config), "extra": extra or {}}
+    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(meta, f, indent=2, sort_keys=True)
+    os.replace(tmp, d / "config.json")
+    return d
+
+
+def load_codec(path_dir=None) -> tuple[MotionCodec, dict]:
+    """Load a codec directory (default: the shipped ``weights/codec``). Returns (codec.eval(), extra)."""
+    from safetensors.torch import load_file
+    d = Path(path_dir) if path_dir is not None else WEIGHTS_DIR
+    cfg_path, w_path = d / "config.json", d / "codec.safetensors"
+    for p in (cfg_path, w_path):
+        if not p.is_file():
+            raise FileNotFoundError(f"codec checkpoint file missing: {p} (run `python -m rwam_drake.train_codec`)")
+    meta = json.loads(cfg_path.read_text())
+    raw = meta.get("config")
+    if not isinstance(raw, dict):
+        raise ValueError(f"{cfg_path}: missing field 'config'")
+    known = set(CodecConfig.__dataclass_fields__)
+    unknown = sorted(set(raw) - known)
+    if unknown:
+        raise ValueError(f"{cfg_path}: unknown CodecConfig field(s) {unknown}")
+    raw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in raw.items()}
+    codec = MotionCodec(CodecConfig(**raw))
+    state = load_file(str(w_path))
+    own = codec.state_dict()
+    if set(state) != set(own):
+        raise ValueError(f"{w_path}: tensors do not match {cfg_path}: missing {sorted(set(own) - set(state))[:5]}, "
+                         f"unexpected {sorted(set(state) - set(own))[:5]}")
+    for k, v in state.items():
+        if tuple(v.shape) != tuple(own[k].shape):
+            raise ValueError(f"{w_path}: tensor '{k}' has shape {tuple(v.shape)}, config implies {tuple(own[k].shape)}")
+    codec.load_state_dict(state)
+    return codec.eval(), meta.get("extra", {})

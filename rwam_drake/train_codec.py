@@ -1,0 +1,206 @@
+"""Train the SONIC-style motion-latent codec: ``python -m rwam_drake.train_codec [--out weights/codec]``.
+
+Data (all kinematic, no simulator):
+  * expert motions: the task's ``ScriptedExpert.targets_at`` sampled at 50 Hz over the plan with the
+    pelvis at its nominal pose, for ``--train-seeds`` (held out: ``--test-seeds``);
+  * randomized smooth reachable motions: minimum-jerk moves between random postures inside the URDF
+    limits (legs and waist near the standing pose, arms over most of their range), random durations.
+Training: AdamW, cosine schedule, teacher forcing with noise on the decoder's "last action" and
+lagged noisy joint positions/velocities as proprioception. Evaluation: closed-loop reconstruction RMS
+(decoder fed its own outputs, ``codec.decode_sequence``) on the held-out expert seeds.
+
+Seeded and single-threaded by default (``--threads 1``): the same command reproduces the shipped
+weights. Expert trajectories are cached in ``.cache/codec_data`` (keyed by task and seed).
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+import time
+from pathlib import Path
+
+import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+CACHE = REPO / ".cache" / "codec_data"
+
+
+def expert_motion(task: str, seed: int, rate_hz: float = 50.0) -> np.ndarray:
+    """(T, 29) body joint targets of the task's scripted expert, pelvis at the nominal pose."""
+    from rwam_drake.robots import NUM_BODY
+    from rwam_drake.systems import expert as expert_mod
+    from rwam_drake.world import PELVIS_HEIGHT_M, WorldConfig, build_world
+    src = Path(expert_mod.__file__).read_bytes() + Path(REPO / "rwam_drake" / "tasks" / f"{task}.py").read_bytes()
+    key = hashlib.sha256(src).hexdigest()[:12]
+    path = CACHE / f"{task}_{seed}_{key}.npy"
+    if path.exists():
+        return np.load(path)
+    world = build_world(task, seed, WorldConfig(camera=False))
+    ex = world.commander
+    xyz, quat = np.array([0.0, 0.0, PELVIS_HEIGHT_M]), np.array([1.0, 0.0, 0.0, 0.0])
+    q = ex.q_home.copy()
+    out = []
+    for t in np.arange(0.0, ex.duration_s, 1.0 / rate_hz):
+        q = ex.targets_at(float(t), xyz, quat, q)
+        out.append(q[:NUM_BODY].copy())
+    arr = np.array(out)
+    CACHE.mkdir(parents=True, exist_ok=True)
+    np.save(path, arr)
+    return arr
+
+
+def random_motion(rng: np.random.Generator, lower, upper, default, seconds: float = 10.0, rate_hz: float = 50.0):
+    """Minimum-jerk moves between random postures inside [lower, upper] (29 body joints)."""
+    span = upper - lower
+    width = np.full(29, 0.6)
+    width[:12] = 0.12     # legs near the standing pose
+    width[12:15] = 0.25   # waist
+    pts, t = [default.copy()], 0.0
+    T = int(seconds * rate_hz)
+    out = np.zeros((T, 29))
+    k = 0
+    cur = default.copy()
+    while k < T:
+        dur = rng.uniform(0.3, 2.5)
+        n = max(2, int(dur * rate_hz))
+        amp = rng.uniform(0.2, 1.0)
+        goal = default + amp * width * span * rng.uniform(-0.5, 0.5, 29)
+        if rng.random() < 0.3:  # sometimes move only one arm
+            side = slice(15, 22) if rng.random() < 0.5 else slice(22, 29)
+            g2 = cur.copy()
+            g2[side] = goal[side]
+            goal = g2
+        if rng.random() < 0.1:
+            goal = cur.copy()   # hold still
+        goal = np.clip(goal, lower + 0.02, upper - 0.02)
+        s = np.linspace(0, 1, n + 1)[1:]
+        mj = s ** 3 * (10 - 15 * s + 6 * s * s)
+        seg = cur + mj[:, None] * (goal - cur)
+        m = min(n, T - k)
+        out[k:k + m] = seg[:m]
+        k += m
+        cur = goal
+    del pts, t
+    return out
+
+
+def windows(seq_norm: np.ndarray):
+    """All (last action, next 5) pairs of a normalized (T, 29) sequence."""
+    T = len(seq_norm)
+    idx = np.arange(1, T - 5 + 1)
+    fut = np.stack([seq_norm[idx + k] for k in range(5)], axis=1)  # (n, 5, 29)
+    last = seq_norm[idx - 1]
+    hist = np.stack([seq_norm[np.maximum(idx - 1 - k, 0)] for k in range(4)], axis=1)  # for lagged q
+    return last, fut, hist
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.train_codec", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", default=str(REPO / "weights" / "codec"))
+    p.add_argument("--task", default="plate_stack")
+    p.add_argument("--train-seeds", default="0-9")
+    p.add_argument("--test-seeds", default="100-102")
+    p.add_argument("--random-seqs", type=int, default=300)
+    p.add_argument("--steps", type=int, default=6000)
+    p.add_argument("--batch", type=int, default=256)
+    p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1)
+    args = p.parse_args(argv)
+
+    import torch
+    from rwam_drake import codec as C
+    from rwam_drake.robots import BODY_JOINTS, default_joint_positions, urdf_limits
+
+    torch.set_num_threads(args.threads)
+    t0 = time.perf_counter()
+    seeds = lambda s: list(range(int(s.split("-")[0]), int(s.split("-")[-1]) + 1))  # noqa: E731
+    lim = urdf_limits()
+    lower = np.array([lim[n]["lower"] for n in BODY_JOINTS])
+    upper = np.array([lim[n]["upper"] for n in BODY_JOINTS])
+    default = default_joint_positions()[:29]
+    cfg = C.CodecConfig(default=tuple(default.tolist()), scale=tuple(((upper - lower) / 2).tolist()))
+    gen = torch.Generator().manual_seed(args.seed)
+    with torch.random.fork_rng():   # seeded init without leaving the global RNG changed
+        torch.manual_seed(args.seed)
+        codec = C.MotionCodec(cfg)
+
+    print(f"[codec] expert motions {args.task} seeds {args.train_seeds} / held out {args.test_seeds}", flush=True)
+    train_seqs = [expert_motion(args.task, s) for s in seeds(args.train_seeds)]
+    test_seqs = [expert_motion(args.task, s) for s in seeds(args.test_seeds)]
+    n_expert = sum(len(s) for s in train_seqs)
+    rng = np.random.default_rng(args.seed)
+    train_seqs += [random_motion(rng, lower, upper, default) for _ in range(args.random_seqs)]
+    t_data = time.perf_counter() - t0
+    print(f"[codec] data ready in {t_data:.0f} s: {n_expert} expert ticks, {len(train_seqs)} sequences", flush=True)
+
+    parts = [windows(codec.normalize(s)) for s in train_seqs]
+    # weight expert windows up: they are what the policy will be trained to emit
+    w = np.concatenate([np.full(len(pt[0]), 4.0 if i < len(seeds(args.train_seeds)) else 1.0) for i, pt in enumerate(parts)])
+    last = torch.from_numpy(np.concatenate([pt[0] for pt in parts]).astype(np.float32))
+    fut = torch.from_numpy(np.concatenate([pt[1] for pt in parts]).astype(np.float32))
+    hist = torch.from_numpy(np.concatenate([pt[2] for pt in parts]).astype(np.float32))
+    probs = torch.from_numpy(w / w.sum())
+    n = len(last)
+    print(f"[codec] {n} training windows", flush=True)
+
+    opt = torch.optim.AdamW(codec.parameters(), lr=args.lr, weight_decay=1e-4)
+    warm = max(1, args.steps // 20)
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda i: min(1.0, (i + 1) / warm) * 0.5 * (1 + np.cos(np.pi * min(1.0, i / args.steps))))
+    scale = torch.tensor(cfg.arrays()[1], dtype=torch.float32)
+    codec.train()
+    for step in range(args.steps):
+        idx = torch.multinomial(probs, args.batch, replacement=True, generator=gen)
+        f, l0, h = fut[idx], last[idx], hist[idx]
+        z = codec.encoder(f).flatten(1)
+        loss = 0.0
+        prev = l0 + 0.01 * torch.randn(l0.shape, generator=gen)
+        seq = torch.cat([h.flip(1), f], dim=1)  # (B, 4 + 5, 29): the 4 past targets, then the 5 future ones
+        for k in range(5):
+            lag = int(torch.randint(1, 4, (1,), generator=gen))
+            q = seq[:, 3 + k - lag + 1 - 1]  # target 'lag' ticks before tick k
+            q_prev = seq[:, max(0, 3 + k - lag - 1)]
+            qn = q + 0.01 * torch.randn(q.shape, generator=gen)
+            v = (q - q_prev) * scale / C.DT * C.JOINT_VEL_SCALE
+            ang = 0.1 * torch.randn((len(q), 3), generator=gen) * C.ANG_VEL_SCALE
+            pro = torch.cat([ang, qn, v, prev], dim=1)
+            a = codec.decoder(z, torch.full((len(q),), k), pro)
+            loss = loss + (((a - f[:, k]) * scale) ** 2).mean()
+            # feed its own output forward (closed loop), plus a little noise
+            prev = a + 0.005 * torch.randn(a.shape, generator=gen)
+        loss = loss / 5
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        sched.step()
+        if step % 500 == 0 or step == args.steps - 1:
+            print(f"[codec] step {step:5d} loss(rad^2) {loss.item():.3e} rms {loss.item() ** 0.5:.4f} rad "
+                  f"t={time.perf_counter() - t0:.0f}s", flush=True)
+    codec.eval()
+
+    def rms(seqs):
+        err = [C.decode_sequence(codec, s) - s[1:1 + (len(s) - 1) // 5 * 5] for s in seqs]
+        e = np.concatenate(err)
+        return float(np.sqrt(np.mean(e ** 2))), float(np.max(np.abs(e)))
+    test_rms, test_max = rms(test_seqs)
+    train_rms, _ = rms(train_seqs[:2])
+    wall = time.perf_counter() - t0
+    extra = {"task": args.task, "train_seeds": args.train_seeds, "test_seeds": args.test_seeds,
+             "random_seqs": args.random_seqs, "steps": args.steps, "batch": args.batch, "lr": args.lr,
+             "seed": args.seed, "threads": args.threads,
+             "heldout_expert_rms_rad": test_rms, "heldout_expert_max_abs_rad": test_max,
+             "train_expert_rms_rad": train_rms, "wall_s": round(wall, 1)}
+    C.save_codec(args.out, codec, extra)
+    print(json.dumps(extra, indent=2))
+    print(f"[codec] held-out expert closed-loop reconstruction RMS {test_rms:.4f} rad (max {test_max:.3f}); "
+          f"wrote {args.out} in {wall:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
