@@ -120,6 +120,18 @@ def stl_to_obj(stl: Path, obj: Path) -> None:
     _atomic_write(obj, "\n".join(lines) + "\n")
 
 
+def _make_rigid_hydroelastic_convex(collision: ET.Element, mu: float = 1.0) -> None:
+    """Hand links touch objects through their convex hulls as rigid hydroelastic geometry: against a
+    compliant object this gives a contact patch (which resists the object turning in a squeeze)
+    instead of a single point."""
+    for mesh in collision.iter("mesh"):
+        ET.SubElement(mesh, "drake:declare_convex")
+    props = ET.SubElement(collision, "drake:proximity_properties")
+    ET.SubElement(props, "drake:rigid_hydroelastic")
+    ET.SubElement(props, "drake:mu_dynamic", value=str(mu))
+    ET.SubElement(props, "drake:mu_static", value=str(mu))
+
+
 def _atomic_write(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".")
@@ -139,11 +151,14 @@ def prepared_urdf() -> Path:
         return out
     mesh_src = src.parent.parent / "meshes"
     tree = ET.parse(src)
+    tree.getroot().set("xmlns:drake", "http://drake.mit.edu")
     for link in tree.getroot().iter("link"):
         name = link.get("name")
         for col in list(link.findall("collision")):
             if name not in COLLISION_LINKS:
                 link.remove(col)
+            elif "_hand_" in name:
+                _make_rigid_hydroelastic_convex(col)
         for mesh in link.iter("mesh"):
             stl = mesh_src / Path(mesh.get("filename")).name
             obj = out_dir / "meshes" / (stl.stem + ".obj")

@@ -159,14 +159,15 @@ def main(argv=None) -> int:
         f, l0, h = fut[idx], last[idx], hist[idx]
         z = codec.encoder(f).flatten(1)
         loss = 0.0
-        prev = l0 + 0.01 * torch.randn(l0.shape, generator=gen)
+        prev = l0 + 0.02 * torch.randn(l0.shape, generator=gen)
         seq = torch.cat([h.flip(1), f], dim=1)  # (B, 4 + 5, 29): the 4 past targets, then the 5 future ones
         for k in range(5):
             lag = int(torch.randint(1, 4, (1,), generator=gen))
             q = seq[:, 3 + k - lag + 1 - 1]  # target 'lag' ticks before tick k
             q_prev = seq[:, max(0, 3 + k - lag - 1)]
-            qn = q + 0.01 * torch.randn(q.shape, generator=gen)
-            v = (q - q_prev) * scale / C.DT * C.JOINT_VEL_SCALE
+            # measured joints: lagged and noisy, so the decoder leans on the latent and its last action
+            qn = q + 0.05 * torch.randn(q.shape, generator=gen)
+            v = (q - q_prev) * scale / C.DT * C.JOINT_VEL_SCALE + 0.05 * torch.randn(q.shape, generator=gen)
             ang = 0.1 * torch.randn((len(q), 3), generator=gen) * C.ANG_VEL_SCALE
             pro = torch.cat([ang, qn, v, prev], dim=1)
             a = codec.decoder(z, torch.full((len(q),), k), pro)

@@ -40,7 +40,7 @@ def paddle_hands() -> np.ndarray:
     return np.r_[left, right]
 
 
-def squeeze_palms(center, half_width: float, above_m: float = 0.035) -> dict[str, np.ndarray]:
+def squeeze_palms(center, half_width: float, above_m: float = 0.042) -> dict[str, np.ndarray]:
     """Palm-link poses for a two-hand squeeze: palm faces at center_y +- half_width, facing each other,
     palm centres at the object's x and ``above_m`` above its centre. With the thumbs folded along the
     palms (``paddle_hands``) each thumb then lies just over the object's top edge like a hook, and the

@@ -94,7 +94,7 @@ class PlateStack(Task):
             body = plant.AddRigidBody(name, objects, inertia)
             p = ProximityProperties()
             AddContactMaterial(dissipation=2.0, friction=CoulombFriction(1.0, 1.0), properties=p)
-            AddCompliantHydroelasticProperties(0.01, 2e6, p)
+            AddCompliantHydroelasticProperties(0.02, 2e6, p)
             shape = Cylinder(PLATE_RADIUS, PLATE_THICKNESS)
             plant.RegisterCollisionGeometry(body, RigidTransform(), shape, name, p)
             plant.RegisterVisualGeometry(body, RigidTransform(), shape, name, colors[name])
