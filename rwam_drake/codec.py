@@ -4,7 +4,9 @@ The policy's 78-d action is [64-d motion latent | 7 left hand | 7 right hand]. T
 2 tokens x 32 dims, finite-scalar-quantized (FSQ: 32 levels per dim on [-1, 1], straight-through
 gradient), as in SONIC's vision-language-action interface.
 
-* ``MotionEncoder``: the next 0.1 s of body joint targets at 50 Hz, (5, 29) rad -> latent (2, 32).
+* ``MotionEncoder``: the next 0.1 s of body joint targets at 50 Hz, (5, 29) rad -> latent (2, 32),
+  given the decoder's current command (its last action, 29): the encoder sees the targets relative to
+  where the decoder is, so a decoded motion never drifts (the latent carries the correction).
 * ``MotionDecoder``: MLP (SiLU) from latent (64) + phase (which of the 5 ticks, one-hot 5) +
   proprioception (base angular velocity 3, 29 joint positions, 29 joint velocities, last action 29)
   -> the 29 normalized body actions of that tick; joint target = action * scale + default angle.
@@ -40,6 +42,7 @@ DT = 0.02           # decoder period [s]
 PROPRIO_SIZE = 3 + 3 * NUM_BODY  # base angular velocity + q + v + last action = 90
 ANG_VEL_SCALE = 0.25
 JOINT_VEL_SCALE = 0.05
+DELTA_GAIN = 5.0  # encoder input gain on (future - last) normalized actions
 
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights" / "codec"
 CODEC_FORMAT = 1
@@ -93,15 +96,17 @@ def _mlp(n_in: int, hidden: int, layers: int, n_out: int) -> nn.Sequential:
 
 
 class MotionEncoder(nn.Module):
-    """(B, 5, 29) normalized body actions -> (B, 2, 32) FSQ latent."""
+    """(B, 5, 29) normalized future body actions + (B, 29) current (last) action -> (B, 2, 32) FSQ latent."""
 
     def __init__(self, cfg: CodecConfig):
         super().__init__()
         self.levels = cfg.levels
-        self.net = _mlp(STEPS * NUM_BODY, cfg.hidden_enc, cfg.layers_enc, LATENT_SIZE)
+        self.net = _mlp(STEPS * NUM_BODY + NUM_BODY, cfg.hidden_enc, cfg.layers_enc, LATENT_SIZE)
 
-    def forward(self, actions: torch.Tensor) -> torch.Tensor:
-        return fsq(self.net(actions.flatten(1)), self.levels).view(-1, LATENT_TOKENS, LATENT_DIM)
+    def forward(self, actions: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
+        delta = (actions - last[:, None, :]) * DELTA_GAIN
+        x = torch.cat([delta.flatten(1), last], dim=1)
+        return fsq(self.net(x), self.levels).view(-1, LATENT_TOKENS, LATENT_DIM)
 
 
 class MotionDecoder(nn.Module):
@@ -138,13 +143,16 @@ class MotionCodec(nn.Module):
         return np.asarray(actions, np.float64) * s + d
 
     @torch.inference_mode()
-    def encode(self, targets_rad: np.ndarray) -> np.ndarray:
-        """(5, 29) or (B, 5, 29) body targets [rad] -> (64,) or (B, 64) latent on the FSQ grid."""
+    def encode(self, targets_rad: np.ndarray, last_target_rad: np.ndarray) -> np.ndarray:
+        """(5, 29) or (B, 5, 29) next body targets [rad], given the current command (29) or (B, 29)
+        [rad] -> (64,) or (B, 64) latent on the FSQ grid."""
         x = np.asarray(targets_rad)
         single = x.ndim == 2
         if x.shape[-2:] != (STEPS, NUM_BODY):
             raise ValueError(f"encode: targets must have shape (..., {STEPS}, {NUM_BODY}), got {x.shape}")
-        z = self.encoder(torch.from_numpy(self.normalize(x.reshape(-1, STEPS, NUM_BODY))))
+        last = np.asarray(last_target_rad).reshape(-1, NUM_BODY)
+        z = self.encoder(torch.from_numpy(self.normalize(x.reshape(-1, STEPS, NUM_BODY))),
+                         torch.from_numpy(self.normalize(last)))
         z = z.reshape(-1, LATENT_SIZE).numpy().copy()
         return z[0] if single else z
 
@@ -174,7 +182,7 @@ def decode_sequence(codec: MotionCodec, targets_rad: np.ndarray, lag_ticks: int 
     out = [np.asarray(targets_rad[0], np.float64)]
     last = codec.normalize(targets_rad[0])
     for i in range(0, T, STEPS):
-        z = codec.encode(targets_rad[1 + i:1 + i + STEPS])
+        z = codec.encode(targets_rad[1 + i:1 + i + STEPS], codec.denormalize(last))
         for k in range(STEPS):
             q = out[max(0, len(out) - 1 - lag_ticks)]
             q_prev = out[max(0, len(out) - 2 - lag_ticks)]

@@ -1,13 +1,14 @@
 """Run one episode of a task in its diagram, judged every 0.1 s, ending with a reason."""
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from rwam_drake.world import World, WorldConfig, build_world, initialize
+from rwam_drake.world import PolicyConfig, World, WorldConfig, build_world, initialize
 
 MONITOR_PERIOD_S = 0.1
 
@@ -34,11 +35,32 @@ class EpisodeResult:
         return d
 
 
+def digests(world: World, root_context) -> dict:
+    """Digests of an episode: ``final_state_sha256`` (the plant's full [q; v], float64 bytes) and, for a
+    learned policy, ``actions_sha256`` (the executed 78-d action log, float64, one row per 0.1 s),
+    the number of logged actions and the replanning records (compute and applied latency)."""
+    pc = world.plant.GetMyContextFromRoot(root_context)
+    out = {"final_state_sha256": hashlib.sha256(world.plant.GetPositionsAndVelocities(pc).tobytes()).hexdigest()}
+    if world.action_logger is not None:
+        data = np.ascontiguousarray(world.action_logger.FindLog(root_context).data().T, dtype=np.float64)
+        out["actions_sha256"] = hashlib.sha256(data.tobytes()).hexdigest()
+        out["actions_logged"] = int(data.shape[0])
+        recs = world.policy.replans
+        out["replans"] = [{"t": r.t, "cycle": r.cycle, "mode": r.mode, "compute_ms": round(r.compute_ms, 3),
+                           "latency_ms": round(r.latency_ms, 3)} for r in recs]
+        out["replan_compute_ms"] = [round(r.compute_ms, 3) for r in recs]
+        out["untrained"] = bool(world.extras.get("policy_info", {}).get("untrained", False))
+    return out
+
+
 def run_episode(task: str, seed: int, policy: str = "expert", duration_s: float | None = None,
-                config: WorldConfig | None = None, progress: bool = True, world: World | None = None):
+                config: WorldConfig | None = None, progress: bool = True, world: World | None = None,
+                policy_config: PolicyConfig | None = None):
     """Returns (EpisodeResult, World). ``duration_s`` caps the episode below the task's time limit
-    (the episode then ends with ``timeout`` unless the task already succeeded)."""
-    world = world or build_world(task, seed, config, policy)
+    (the episode then ends with ``timeout`` unless the task already succeeded). ``policy_config``
+    configures a learned policy (see ``rwam_drake.world.PolicyConfig``). ``world.extras["digests"]``
+    holds ``digests(world, context)`` afterwards."""
+    world = world or build_world(task, seed, config, policy, policy_config=policy_config)
     context = world.diagram.CreateDefaultContext()
     initialize(world, context)
     simulator = Simulator(world.diagram, context)
@@ -77,4 +99,5 @@ def run_episode(task: str, seed: int, policy: str = "expert", duration_s: float 
     result = EpisodeResult(world.task.name, int(seed), policy, bool(success), reason, float(context.get_time()),
                            wall, float(context.get_time()) / max(wall, 1e-9), world.object_poses(context))
     world.extras["context"] = context
+    world.extras["digests"] = digests(world, context)
     return result, world

@@ -28,13 +28,18 @@ REPO = Path(__file__).resolve().parents[1]
 CACHE = REPO / ".cache" / "codec_data"
 
 
+def expert_source_key(task: str) -> str:
+    """Hash of the expert's and the task's source: expert motions (and so the codec) depend on them."""
+    files = [REPO / "rwam_drake" / "systems" / "expert.py", REPO / "rwam_drake" / "systems" / "whole_body.py",
+             REPO / "rwam_drake" / "tasks" / f"{task}.py", REPO / "rwam_drake" / "robots.py"]
+    return hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()[:12]
+
+
 def expert_motion(task: str, seed: int, rate_hz: float = 50.0) -> np.ndarray:
     """(T, 29) body joint targets of the task's scripted expert, pelvis at the nominal pose."""
     from rwam_drake.robots import NUM_BODY
-    from rwam_drake.systems import expert as expert_mod
     from rwam_drake.world import PELVIS_HEIGHT_M, WorldConfig, build_world
-    src = Path(expert_mod.__file__).read_bytes() + Path(REPO / "rwam_drake" / "tasks" / f"{task}.py").read_bytes()
-    key = hashlib.sha256(src).hexdigest()[:12]
+    key = expert_source_key(task)
     path = CACHE / f"{task}_{seed}_{key}.npy"
     if path.exists():
         return np.load(path)
@@ -157,9 +162,11 @@ def main(argv=None) -> int:
     for step in range(args.steps):
         idx = torch.multinomial(probs, args.batch, replacement=True, generator=gen)
         f, l0, h = fut[idx], last[idx], hist[idx]
-        z = codec.encoder(f).flatten(1)
+        # the decoder's current command: the true last target, sometimes off by a drift to correct
+        drift = torch.where(torch.rand((len(l0), 1), generator=gen) < 0.3, 0.05, 0.01)
+        prev = l0 + drift * torch.randn(l0.shape, generator=gen)
+        z = codec.encoder(f, prev).flatten(1)
         loss = 0.0
-        prev = l0 + 0.02 * torch.randn(l0.shape, generator=gen)
         seq = torch.cat([h.flip(1), f], dim=1)  # (B, 4 + 5, 29): the 4 past targets, then the 5 future ones
         for k in range(5):
             lag = int(torch.randint(1, 4, (1,), generator=gen))
@@ -193,7 +200,7 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t0
     extra = {"task": args.task, "train_seeds": args.train_seeds, "test_seeds": args.test_seeds,
              "random_seqs": args.random_seqs, "steps": args.steps, "batch": args.batch, "lr": args.lr,
-             "seed": args.seed, "threads": args.threads,
+             "seed": args.seed, "threads": args.threads, "expert_source_key": expert_source_key(args.task),
              "heldout_expert_rms_rad": test_rms, "heldout_expert_max_abs_rad": test_max,
              "train_expert_rms_rad": train_rms, "wall_s": round(wall, 1)}
     C.save_codec(args.out, codec, extra)

@@ -130,8 +130,8 @@ class WholeBodyIK:
     """Damped-least-squares IK on Pinocchio for palm poses; pelvis and legs held (feet fixed),
     waist + arms free, posture held in the null space; joint limits respected."""
 
-    # Both arms move; the waist stays put (leaning or twisting the torso shifts the CoM and the camera).
-    FREE_JOINTS = np.arange(15, 29)
+    # Waist yaw and both arms move; waist roll and pitch stay put (leaning the torso shifts the CoM).
+    FREE_JOINTS = np.r_[12, np.arange(15, 29)]
 
     def __init__(self, pin: robots.G1Pinocchio, damping: float = 0.03, posture_gain: float = 0.05,
                  free: np.ndarray | None = None):

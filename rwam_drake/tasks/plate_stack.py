@@ -19,7 +19,7 @@ from rwam_drake.tasks.base import TABLE_TOP_Z, TABLE_X, TABLE_Y, Task
 PLATE_RADIUS = 0.055
 PLATE_THICKNESS = 0.025
 PLATE_MASS = 0.15
-STAND_RADIUS = 0.025
+STAND_RADIUS = {"plate_left": 0.025, "plate_middle": 0.045, "plate_right": 0.025}  # the stack's base is wide
 # The middle plate (the base of the stack, never lifted) sits low; the two outer plates sit high, so
 # the hand that reaches between two plates passes above the middle one.
 STAND_HEIGHT = {"plate_left": 0.08, "plate_middle": 0.03, "plate_right": 0.08}
@@ -83,10 +83,10 @@ class PlateStack(Task):
         plant.RegisterCollisionGeometry(world, X_table, Box(*size), "table_top", rigid())
         plant.RegisterVisualGeometry(world, X_table, Box(*size), "table_top", [0.6, 0.42, 0.25, 1])
         for name, (x, y) in self.layout["stands"].items():
-            height = STAND_HEIGHT[name]
+            height, radius = STAND_HEIGHT[name], STAND_RADIUS[name]
             X = RigidTransform([x, y, TABLE_TOP_Z + height / 2])
-            plant.RegisterCollisionGeometry(world, X, Cylinder(STAND_RADIUS, height), f"stand_{name}", rigid())
-            plant.RegisterVisualGeometry(world, X, Cylinder(STAND_RADIUS, height), f"stand_{name}", [0.2, 0.2, 0.25, 1])
+            plant.RegisterCollisionGeometry(world, X, Cylinder(radius, height), f"stand_{name}", rigid())
+            plant.RegisterVisualGeometry(world, X, Cylinder(radius, height), f"stand_{name}", [0.2, 0.2, 0.25, 1])
         colors = {"plate_left": [0.9, 0.3, 0.25, 1], "plate_middle": [0.95, 0.95, 0.9, 1], "plate_right": [0.25, 0.45, 0.9, 1]}
         objects = plant.AddModelInstance("plates")
         for name in PLATES:
@@ -128,7 +128,7 @@ class PlateStack(Task):
         open_w, grip_w = r + 0.02, r - 0.012
         for level, name in enumerate(("plate_left", "plate_right"), start=1):
             p = poses[name][:3, 3]
-            place_z = base[2] + level * h + 0.003
+            place_z = base[2] + level * h + 0.005
             carry_z = max(p[2] + 0.015, base[2] + (level + 0.5) * h + 0.015)
             above = [base[0], base[1], carry_z]
             plan += [

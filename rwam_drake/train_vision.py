@@ -1,0 +1,133 @@
+"""Train the head-camera frame autoencoder: ``python -m rwam_drake.train_vision [--out weights/vision]``.
+
+Frames are rendered kinematically (no dynamics): the task's diagram with its head camera, the robot
+posed along the scripted expert's motion and along random smooth motions (``train_codec``), the plates
+at their seeded poses or scattered on the table. Seeded, single-threaded: reproduces the shipped
+weights. Rendered frames are cached in ``.cache/vision_frames``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import rwam_drake  # noqa: F401
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+CACHE = REPO / ".cache" / "vision_frames"
+
+
+def render_frames(task: str, seeds: list[int], per_seed: int, rng: np.random.Generator) -> np.ndarray:
+    from pydrake.math import RigidTransform
+    from rwam_drake import robots
+    from rwam_drake.robots import BODY_JOINTS, default_joint_positions, urdf_limits
+    from rwam_drake.tasks.base import TABLE_TOP_Z
+    from rwam_drake.train_codec import expert_motion, random_motion
+    from rwam_drake.world import WorldConfig, build_world, initialize
+
+    lim = urdf_limits()
+    lower = np.array([lim[n]["lower"] for n in BODY_JOINTS])
+    upper = np.array([lim[n]["upper"] for n in BODY_JOINTS])
+    frames = []
+    for seed in seeds:
+        world = build_world(task, seed, WorldConfig(camera=True, keep_frames=False))
+        ctx = world.diagram.CreateDefaultContext()
+        initialize(world, ctx)
+        plant, pc = world.plant, world.plant.GetMyMutableContextFromRoot(ctx)
+        cam = world.diagram.GetSubsystemByName("head_camera")
+        cc = cam.GetMyContextFromRoot(ctx)
+        motion = expert_motion(task, seed)
+        rand = random_motion(rng, lower, upper, default_joint_positions()[:29], seconds=20.0)
+        poses0 = world.task.initial_object_poses()
+        joints = [plant.GetJointByName(n, world.instance) for n in robots.ROBOT_JOINTS]
+        for k in range(per_seed):
+            use_expert = k % 2 == 0
+            src = motion if use_expert else rand
+            q = default_joint_positions()
+            q[:29] = src[rng.integers(len(src))]
+            q[29:] = rng.uniform(-0.3, 0.3, 14) + np.where(rng.random() < 0.5, 0.0, 1.0) * q[29:]
+            for j, v in zip(joints, q):
+                j.set_angle(pc, float(np.clip(v, j.position_lower_limits()[0], j.position_upper_limits()[0])))
+            for name, T in poses0.items():
+                T = T.copy()
+                if not use_expert or rng.random() < 0.3:  # scatter the objects on the table
+                    T[:2, 3] = [rng.uniform(0.28, 0.55), rng.uniform(-0.3, 0.3)]
+                    T[2, 3] = TABLE_TOP_Z + 0.0125 + (0.05 if rng.random() < 0.5 else 0.0)
+                plant.SetFreeBodyPose(pc, plant.GetBodyByName(name), RigidTransform(T))
+            img = cam.color_image_output_port().Eval(cc)
+            frames.append(np.array(img.data[:, :, :3], copy=True))
+    return np.stack(frames)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.train_vision", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", default=str(REPO / "weights" / "vision"))
+    p.add_argument("--task", default="plate_stack")
+    p.add_argument("--seeds", default="0-5")
+    p.add_argument("--per-seed", type=int, default=80)
+    p.add_argument("--steps", type=int, default=1500)
+    p.add_argument("--batch", type=int, default=16)
+    p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1)
+    args = p.parse_args(argv)
+    import torch
+    from rwam_drake.vision import FrameAutoencoder, save_vision
+
+    torch.set_num_threads(args.threads)
+    t0 = time.perf_counter()
+    a, b = (int(x) for x in (args.seeds.split("-") + args.seeds.split("-"))[:2]) if "-" in args.seeds else (int(args.seeds),) * 2
+    seeds = list(range(a, b + 1))
+    key = f"{args.task}_{args.seeds}_{args.per_seed}_{args.seed}"
+    path = CACHE / f"{key}.npy"
+    if path.exists():
+        frames = np.load(path)
+    else:
+        frames = render_frames(args.task, seeds, args.per_seed, np.random.default_rng(args.seed))
+        CACHE.mkdir(parents=True, exist_ok=True)
+        np.save(path, frames)
+    print(f"[vision] {len(frames)} frames ready in {time.perf_counter() - t0:.0f} s", flush=True)
+    n_test = max(8, len(frames) // 10)
+    perm = np.random.default_rng(args.seed).permutation(len(frames))
+    test, train = frames[perm[:n_test]], frames[perm[n_test:]]
+
+    gen = torch.Generator().manual_seed(args.seed)
+    with torch.random.fork_rng():
+        torch.manual_seed(args.seed)
+        model = FrameAutoencoder()
+    opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda i: min(1.0, (i + 1) / 50) * 0.5 * (1 + np.cos(np.pi * i / args.steps)))
+    X = FrameAutoencoder.to_tensor(train)
+    for step in range(args.steps):
+        idx = torch.randint(0, len(X), (args.batch,), generator=gen)
+        x = X[idx]
+        raw = model.encoder(x)
+        loss = torch.nn.functional.mse_loss(torch.sigmoid(model.decoder(raw)), x) + 1e-4 * raw.pow(2).mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        sched.step()
+        if step % 250 == 0 or step == args.steps - 1:
+            print(f"[vision] step {step:5d} mse {loss.item():.5f} t={time.perf_counter() - t0:.0f}s", flush=True)
+    model.eval()
+    with torch.inference_mode():
+        raw = torch.cat([model.encoder(X[i:i + 64]) for i in range(0, len(X), 64)])
+        tok = raw.flatten(2).transpose(1, 2).reshape(-1, model.config.dim)
+        model.mean.copy_(tok.mean(0))
+        model.std.copy_(tok.std(0).clamp_min(1e-3))
+        rec = model.decode(model.encode(test)).astype(np.float64)
+        test_psnr = float(10 * np.log10(255.0 ** 2 / np.mean((rec - test.astype(np.float64)) ** 2)))
+    extra = {"task": args.task, "seeds": args.seeds, "per_seed": args.per_seed, "frames": int(len(frames)),
+             "steps": args.steps, "batch": args.batch, "lr": args.lr, "seed": args.seed, "threads": args.threads,
+             "heldout_psnr_db": round(test_psnr, 2), "wall_s": round(time.perf_counter() - t0, 1)}
+    save_vision(args.out, model, extra)
+    print(json.dumps(extra, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
