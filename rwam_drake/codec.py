@@ -51,7 +51,8 @@ CODEC_FORMAT = 1
 def fsq_grid(x: torch.Tensor, levels: int = FSQ_LEVELS) -> torch.Tensor:
     """Nearest of ``levels`` evenly spaced values on [-1, 1] (no gradient)."""
     step = 2.0 / (levels - 1)
-    return torch.round((x.clamp(-1.0, 1.0) + 1.0) / step) * step - 1.0
+    x64 = x.double().clamp(-1.0, 1.0)  # float64, like quantize_latent: both give the same float32 values
+    return (torch.round((x64 + 1.0) / step) * step - 1.0).to(x.dtype)
 
 
 def fsq(x: torch.Tensor, levels: int = FSQ_LEVELS) -> torch.Tensor:
@@ -103,10 +104,17 @@ class MotionEncoder(nn.Module):
         self.levels = cfg.levels
         self.net = _mlp(STEPS * NUM_BODY + NUM_BODY, cfg.hidden_enc, cfg.layers_enc, LATENT_SIZE)
 
-    def forward(self, actions: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
+    def pre(self, actions: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
         delta = (actions - last[:, None, :]) * DELTA_GAIN
-        x = torch.cat([delta.flatten(1), last], dim=1)
-        return fsq(self.net(x), self.levels).view(-1, LATENT_TOKENS, LATENT_DIM)
+        return self.net(torch.cat([delta.flatten(1), last], dim=1))
+
+    def forward(self, actions: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
+        """Training path (straight-through gradient)."""
+        return fsq(self.pre(actions, last), self.levels).view(-1, LATENT_TOKENS, LATENT_DIM)
+
+    def quantized(self, actions: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
+        """Inference path: exactly on the FSQ grid."""
+        return fsq_grid(torch.tanh(self.pre(actions, last)), self.levels).view(-1, LATENT_TOKENS, LATENT_DIM)
 
 
 class MotionDecoder(nn.Module):
@@ -151,8 +159,8 @@ class MotionCodec(nn.Module):
         if x.shape[-2:] != (STEPS, NUM_BODY):
             raise ValueError(f"encode: targets must have shape (..., {STEPS}, {NUM_BODY}), got {x.shape}")
         last = np.asarray(last_target_rad).reshape(-1, NUM_BODY)
-        z = self.encoder(torch.from_numpy(self.normalize(x.reshape(-1, STEPS, NUM_BODY))),
-                         torch.from_numpy(self.normalize(last)))
+        z = self.encoder.quantized(torch.from_numpy(self.normalize(x.reshape(-1, STEPS, NUM_BODY))),
+                                   torch.from_numpy(self.normalize(last)))
         z = z.reshape(-1, LATENT_SIZE).numpy().copy()
         return z[0] if single else z
 

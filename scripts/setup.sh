@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 need_libs=()
-for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0; do
+for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 graphviz; do  # graphviz: dot for draw_diagrams
   dpkg -s "$pkg" >/dev/null 2>&1 || need_libs+=("$pkg")
 done
 if [ ${#need_libs[@]} -gt 0 ]; then

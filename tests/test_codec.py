@@ -1,0 +1,79 @@
+"""The SONIC-style motion-latent codec and the frame autoencoder (torch only, no simulator)."""
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from rwam_drake import codec as C
+from rwam_drake import vision as V
+from rwam_drake.robots import BODY_JOINTS, default_joint_positions, urdf_limits
+from rwam_drake.train_codec import random_motion
+
+torch.set_num_threads(1)
+
+
+def test_fsq_puts_values_on_32_levels_in_unit_interval_with_a_straight_through_gradient():
+    x = torch.linspace(-4, 4, 1001, requires_grad=True)
+    q = C.fsq(x)
+    levels = np.unique(q.detach().numpy().round(6))
+    assert len(levels) == 32 and levels.min() == -1.0 and levels.max() == 1.0
+    np.testing.assert_allclose(np.diff(levels), 2 / 31, atol=1e-5)
+    q.sum().backward()
+    np.testing.assert_allclose(x.grad.numpy(), (1 - torch.tanh(x.detach()) ** 2).numpy(), rtol=1e-4, atol=1e-6)
+    z = np.random.default_rng(0).normal(size=(3, 64))
+    g = C.quantize_latent(z)
+    assert np.array_equal(C.quantize_latent(g), g) and np.abs(g).max() <= 1.0
+
+
+def test_shipped_codec_shapes_and_recorded_heldout_rms():
+    codec, extra = C.load_codec()
+    assert extra["heldout_expert_rms_rad"] <= 0.02
+    d = default_joint_positions()[:29]
+    z = codec.encode(np.tile(d, (5, 1)), d)
+    assert z.shape == (64,) and np.abs(z).max() <= 1.0
+    assert np.array_equal(C.quantize_latent(z), z)  # already on the FSQ grid
+    with pytest.raises(ValueError, match="shape"):
+        codec.encode(np.zeros((4, 29)), d)
+
+
+def test_closed_loop_reconstruction_of_an_unseen_smooth_motion_is_within_2_centiradians():
+    codec, _ = C.load_codec()
+    lim = urdf_limits()
+    lower = np.array([lim[n]["lower"] for n in BODY_JOINTS])
+    upper = np.array([lim[n]["upper"] for n in BODY_JOINTS])
+    motion = random_motion(np.random.default_rng(424242), lower, upper, default_joint_positions()[:29], seconds=4.0)
+    out = C.decode_sequence(codec, motion)
+    rms = float(np.sqrt(np.mean((out - motion[1:1 + len(out)]) ** 2)))
+    assert rms <= 0.02, rms
+
+
+def test_codec_save_load_roundtrip_is_bitwise_and_bad_checkpoints_name_the_problem(tmp_path):
+    codec, _ = C.load_codec()
+    C.save_codec(tmp_path / "c", codec, {"note": "copy"})
+    again, extra = C.load_codec(tmp_path / "c")
+    assert extra == {"note": "copy"}
+    for (k, a), b in zip(codec.state_dict().items(), again.state_dict().values()):
+        assert torch.equal(a, b), k
+    with pytest.raises(FileNotFoundError, match="nothing.config.json"):
+        C.load_codec(tmp_path / "nothing")
+    meta = json.loads((tmp_path / "c" / "config.json").read_text())
+    meta["config"]["hidden_size"] = 3
+    (tmp_path / "c" / "config.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="hidden_size"):
+        C.load_codec(tmp_path / "c")
+
+
+def test_frame_autoencoder_latent_shape_dtype_and_bad_images():
+    model, extra = V.load_vision()
+    img = np.zeros((224, 320, 3), np.uint8)
+    img[100:, :] = (150, 100, 60)
+    z = model.encode(img)
+    assert z.shape == (16, 16) and z.dtype == np.float32 and np.all(np.isfinite(z))
+    back = model.decode(z)
+    assert back.shape == (224, 320, 3) and back.dtype == np.uint8
+    with pytest.raises(ValueError, match="uint8"):
+        model.encode(img.astype(np.float32))
+    with pytest.raises(ValueError, match="224, 320"):
+        model.encode(np.zeros((112, 160, 3), np.uint8))
+    assert extra["heldout_psnr_db"] > 15
