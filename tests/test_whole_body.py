@@ -104,3 +104,15 @@ def test_robot_stands_for_10_s_holding_its_default_pose():
     _, _, q, v, _ = world.layer.layout.split(x)
     assert np.max(np.abs(q - robots.default_joint_positions())) < 0.05
     assert np.max(np.abs(v)) < 0.05
+
+
+def test_pelvis_welded_mode_is_an_option_for_arm_debugging_not_the_default():
+    from rwam_drake.systems.expert import Waypoint
+    assert WorldConfig().weld_pelvis is False
+    world = build_world("plate_stack", 0, WorldConfig(camera=False, weld_pelvis=True), plan=[Waypoint(1.0, None)])
+    assert not world.plant.GetBodyByName("pelvis").is_floating_base_body()
+    assert world.plant.num_positions(world.instance) == 43
+    ctx = world.diagram.CreateDefaultContext()
+    initialize(world, ctx)
+    Simulator(world.diagram, ctx).AdvanceTo(0.5)
+    assert world.robot_summary(ctx).pelvis_xyz[2] == pytest.approx(PELVIS_HEIGHT_M)
