@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 from rwam_drake.tasks.base import END_REASONS, Task
+from rwam_drake.tasks.bead_pour import BeadPour
+from rwam_drake.tasks.doll_place import DollPlace
 from rwam_drake.tasks.plate_stack import PlateStack
 
-TASKS: dict[str, type[Task]] = {"plate_stack": PlateStack}
+TASKS: dict[str, type[Task]] = {"plate_stack": PlateStack, "doll_place": DollPlace, "bead_pour": BeadPour}
 
 
 def make_task(name: str, seed: int) -> Task:
