@@ -45,10 +45,12 @@ def digests(world: World, root_context) -> dict:
         data = np.ascontiguousarray(world.action_logger.FindLog(root_context).data().T, dtype=np.float64)
         out["actions_sha256"] = hashlib.sha256(data.tobytes()).hexdigest()
         out["actions_logged"] = int(data.shape[0])
-        recs = world.policy.replans
+        recs = world.policy.replans if world.policy is not None else []
         out["replans"] = [{"t": r.t, "cycle": r.cycle, "mode": r.mode, "compute_ms": round(r.compute_ms, 3),
                            "latency_ms": round(r.latency_ms, 3)} for r in recs]
         out["replan_compute_ms"] = [round(r.compute_ms, 3) for r in recs]
+        if world.policy is None:
+            return out
         out["untrained"] = bool(world.extras.get("policy_info", {}).get("untrained", False))
     return out
 

@@ -18,7 +18,7 @@ import tempfile
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
 
-POLICIES = ("expert", "rolling", "joint", "fast")
+POLICIES = ("expert", "expert_latent", "rolling", "joint", "fast")
 
 
 def _latency(value: str):
@@ -76,12 +76,13 @@ def make_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
-    learned = args.policy != "expert"
+    learned = args.policy not in ("expert", "expert_latent")
     if learned and args.checkpoint is None and not args.untrained:
         parser.error(f"--policy {args.policy} needs --checkpoint PATH (no trained policy is shipped yet); "
                      f"pass --untrained to run a randomly initialised policy")
     if not learned and (args.checkpoint or args.untrained or args.latency is not None):
         parser.error("--checkpoint/--untrained/--latency apply to learned policies (rolling, joint, fast) only")
+    # expert_latent: the scripted expert acting through the motion-latent codec (encode -> SonicDecoder)
     if args.checkpoint is not None and not os.path.isdir(args.checkpoint):
         parser.error(f"--checkpoint {args.checkpoint!r}: no such directory")
     from rwam_drake.episode import run_episode

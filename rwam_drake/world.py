@@ -22,7 +22,7 @@ from rwam_drake.tasks import make_task
 from rwam_drake.tasks.base import RobotSummary, Task
 
 PELVIS_HEIGHT_M = 0.757  # feet flat on the ground in the default pose
-POLICIES = ("expert", "rolling", "joint", "fast")
+POLICIES = ("expert", "expert_latent", "rolling", "joint", "fast")
 LEARNED_POLICIES = ("rolling", "joint", "fast")
 
 
@@ -118,6 +118,25 @@ def build_world(task: str | Task, seed: int = 0, config: WorldConfig | None = No
         commander.set_name("scripted_expert")
         builder.Connect(plant.get_state_output_port(instance), commander.GetInputPort("robot_state"))
         targets_source = commander
+    elif policy == "expert_latent":
+        from pydrake.systems.primitives import LogVectorOutput
+        from rwam_drake.codec import load_codec
+        from rwam_drake.systems.expert_latent import ExpertLatentCommander
+        from rwam_drake.systems.sonic import SonicDecoder
+        plan = task.make_expert_plan(task.initial_object_poses()) if plan is None else plan
+        codec = load_codec((policy_config or PolicyConfig()).codec_dir)[0]
+        commander = builder.AddSystem(ExpertLatentCommander(ScriptedExpert(plant, instance, plan), codec))
+        commander.set_name("expert_latent_commander")
+        decoder = builder.AddSystem(SonicDecoder(plant, instance, codec))
+        decoder.set_name("sonic_decoder")
+        builder.Connect(plant.get_state_output_port(instance), commander.GetInputPort("robot_state"))
+        builder.Connect(decoder.GetOutputPort("body_targets_rad"), commander.GetInputPort("current_command_rad"))
+        builder.Connect(commander.GetOutputPort("action"), decoder.GetInputPort("action"))
+        builder.Connect(commander.GetOutputPort("action_stamp"), decoder.GetInputPort("action_stamp"))
+        builder.Connect(plant.get_state_output_port(instance), decoder.GetInputPort("robot_state"))
+        action_logger = LogVectorOutput(commander.GetOutputPort("action"), builder, 0.1)
+        action_logger.set_name("action_logger")
+        targets_source = decoder
     else:
         from pydrake.systems.primitives import LogVectorOutput
         from rwam_drake.codec import load_codec
@@ -149,7 +168,7 @@ def build_world(task: str | Task, seed: int = 0, config: WorldConfig | None = No
     recorder = None
     # A learned policy renders when it replans; the 10 Hz recorder (a render every 0.1 s) runs for the
     # expert as before, and for a learned policy only when its frames are kept (e.g. --video).
-    if camera is not None and (policy == "expert" or config.keep_frames):
+    if camera is not None and (policy in ("expert", "expert_latent") or config.keep_frames):
         recorder = builder.AddSystem(FrameRecorder(config.camera_period_s, keep=config.keep_frames))
         recorder.set_name("frame_recorder")
         builder.Connect(camera.color_image_output_port(), recorder.get_input_port(0))

@@ -55,9 +55,11 @@ class SonicDecoder(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         o = 2 + NUM_BODY
         self.DeclareVectorOutputPort("body_targets_rad", NUM_BODY,
-                                     lambda c, out: out.SetFromVector(c.get_discrete_state(self._x).value()[o:o + NUM_BODY]))
+                                     lambda c, out: out.SetFromVector(c.get_discrete_state(self._x).value()[o:o + NUM_BODY]),
+                                     {self.xd_ticket()})
         self.DeclareVectorOutputPort("hand_targets_rad", NUM_HAND,
-                                     lambda c, out: out.SetFromVector(c.get_discrete_state(self._x).value()[o + NUM_BODY:]))
+                                     lambda c, out: out.SetFromVector(c.get_discrete_state(self._x).value()[o + NUM_BODY:]),
+                                     {self.xd_ticket()})
         self.ticks = 0  # decoder evaluations (diagnostics)
 
     def _update(self, context, discrete_state):
