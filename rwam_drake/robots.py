@@ -215,7 +215,7 @@ def add_g1(plant, scene_graph=None, weld_pelvis: bool = False, pelvis_height: fl
     effort limits, SAP PD gains and reflected rotor inertia; robot self-collision filtered in
     ``scene_graph`` (the one the plant is registered with).
     Returns the model instance. ``weld_pelvis`` is for debugging arms only, never the default."""
-    from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
+    from pydrake.geometry import CollisionFilterDeclaration
     from pydrake.math import RigidTransform
     from pydrake.multibody.parsing import Parser
     from pydrake.multibody.tree import PdControllerGains

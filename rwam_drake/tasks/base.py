@@ -44,6 +44,39 @@ def off_table(xyz: np.ndarray, margin: float = 0.02) -> bool:
                 or not (TABLE_Y[0] - margin <= y <= TABLE_Y[1] + margin))
 
 
+def contact_properties(modulus_pa: float | None = None, mu: float = 1.0, dissipation: float | None = 2.0,
+                       hydroelastic: bool = True, resolution_m: float = 0.02):
+    """Proximity properties: friction + Hunt-Crossley dissipation, and hydroelastic as compliant
+    (``modulus_pa`` given), rigid (default) or none (``hydroelastic=False``: point contact)."""
+    from pydrake.geometry import AddCompliantHydroelasticProperties, AddContactMaterial, \
+        AddRigidHydroelasticProperties, ProximityProperties
+    from pydrake.multibody.plant import CoulombFriction
+    p = ProximityProperties()
+    if dissipation is None:  # Drake's default dissipation
+        AddContactMaterial(friction=CoulombFriction(mu, mu), properties=p)
+    else:
+        AddContactMaterial(dissipation=dissipation, friction=CoulombFriction(mu, mu), properties=p)
+    if modulus_pa is not None:
+        AddCompliantHydroelasticProperties(resolution_m, modulus_pa, p)
+    elif hydroelastic:
+        AddRigidHydroelasticProperties(resolution_m, p)
+    return p
+
+
+def add_ground_and_table(plant) -> None:
+    """The floor and the table every task shares (welded; the table top is rigid hydroelastic)."""
+    from pydrake.geometry import Box
+    from pydrake.math import RigidTransform
+    world = plant.world_body()
+    X_ground = RigidTransform([0, 0, -0.05])
+    plant.RegisterCollisionGeometry(world, X_ground, Box(4, 4, 0.1), "ground", contact_properties(dissipation=None, hydroelastic=False))
+    plant.RegisterVisualGeometry(world, X_ground, Box(4, 4, 0.1), "ground", [0.55, 0.55, 0.5, 1])
+    size = (TABLE_X[1] - TABLE_X[0], TABLE_Y[1] - TABLE_Y[0], 0.04)
+    X_table = RigidTransform([np.mean(TABLE_X), np.mean(TABLE_Y), TABLE_TOP_Z - 0.02])
+    plant.RegisterCollisionGeometry(world, X_table, Box(*size), "table_top", contact_properties(mu=0.8, dissipation=1.0))
+    plant.RegisterVisualGeometry(world, X_table, Box(*size), "table_top", [0.6, 0.42, 0.25, 1])
+
+
 class Task(ABC):
     """One manipulation task. Subclasses set ``name``, ``instruction``, ``time_limit_s``."""
 

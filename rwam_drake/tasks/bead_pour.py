@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rwam_drake.tasks.base import TABLE_TOP_Z, TABLE_X, TABLE_Y, Task, off_table
+from rwam_drake.tasks.base import TABLE_TOP_Z, Task, add_ground_and_table, contact_properties, off_table
 
 N_BEADS = 20
 BEAD_RADIUS = 0.0055
@@ -118,30 +118,16 @@ class BeadPour(Task):
 
     # ------------------------------------------------------------------ scene
     def add_to_plant(self, plant) -> None:
-        from pydrake.geometry import AddCompliantHydroelasticProperties, AddContactMaterial, \
-            AddRigidHydroelasticProperties, Box, Cylinder, ProximityProperties, Sphere
+        from pydrake.geometry import AddContactMaterial, Box, Cylinder, ProximityProperties, Sphere
         from pydrake.math import RigidTransform
         from pydrake.multibody.plant import CoulombFriction
         from pydrake.multibody.tree import SpatialInertia
 
         def props(modulus=None, mu=1.0, dissipation=2.0, rigid=True):
-            p = ProximityProperties()
-            AddContactMaterial(dissipation=dissipation, friction=CoulombFriction(mu, mu), properties=p)
-            if modulus is not None:
-                AddCompliantHydroelasticProperties(0.02, modulus, p)
-            elif rigid:
-                AddRigidHydroelasticProperties(0.02, p)
-            return p
+            return contact_properties(modulus, mu, dissipation, hydroelastic=rigid or modulus is not None)
 
+        add_ground_and_table(plant)
         world = plant.world_body()
-        ground = ProximityProperties()
-        AddContactMaterial(friction=CoulombFriction(1.0, 1.0), properties=ground)
-        plant.RegisterCollisionGeometry(world, RigidTransform([0, 0, -0.05]), Box(4, 4, 0.1), "ground", ground)
-        plant.RegisterVisualGeometry(world, RigidTransform([0, 0, -0.05]), Box(4, 4, 0.1), "ground", [0.55, 0.55, 0.5, 1])
-        size = (TABLE_X[1] - TABLE_X[0], TABLE_Y[1] - TABLE_Y[0], 0.04)
-        X_table = RigidTransform([np.mean(TABLE_X), np.mean(TABLE_Y), TABLE_TOP_Z - 0.02])
-        plant.RegisterCollisionGeometry(world, X_table, Box(*size), "table_top", props(mu=0.8, dissipation=1.0))
-        plant.RegisterVisualGeometry(world, X_table, Box(*size), "table_top", [0.6, 0.42, 0.25, 1])
         bx, by = self.layout["bottle_xy"]
         X_stand = RigidTransform([bx, by, TABLE_TOP_Z + STAND_H / 2])
         plant.RegisterCollisionGeometry(world, X_stand, Cylinder(STAND_R, STAND_H), "bottle_stand", props())

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rwam_drake.tasks.base import TABLE_TOP_Z, TABLE_X, TABLE_Y, Task
+from rwam_drake.tasks.base import TABLE_TOP_Z, Task, add_ground_and_table, contact_properties
 
 DOLL_BODY_AXES = (0.060, 0.040, 0.032)   # semi-axes of the body ellipsoid (x along the dog) [m]
 DOLL_HEAD_AXES = (0.030, 0.030, 0.028)
@@ -30,7 +30,7 @@ BOX_WALL_H = 0.06                        # wall height above the table [m]
 BOX_WALL_T = 0.012
 CUSHION_H, CUSHION_R = 0.05, 0.03      # the doll sits on a welded cushion stand (palms reach its sides)
 BOX_FLOOR_T = 0.01
-BOX_MASS = 0.4
+BOX_MASS = 2.5                           # a sturdy wooden box: a light one was lifted and flipped by the hands (seed 1)
 INSTRUCTIONS = ("put the doll in the box", "place the toy dog inside the box", "put the plush dog into the box")
 
 
@@ -70,30 +70,15 @@ class DollPlace(Task):
 
     # ------------------------------------------------------------------ scene
     def add_to_plant(self, plant) -> None:
-        from pydrake.geometry import AddCompliantHydroelasticProperties, AddContactMaterial, \
-            AddRigidHydroelasticProperties, Box, Cylinder, Ellipsoid, ProximityProperties
+        from pydrake.geometry import Box, Cylinder, Ellipsoid
         from pydrake.math import RigidTransform
-        from pydrake.multibody.plant import CoulombFriction
         from pydrake.multibody.tree import SpatialInertia, UnitInertia
 
         def props(modulus=None, mu=1.0, dissipation=2.0):
-            p = ProximityProperties()
-            AddContactMaterial(dissipation=dissipation, friction=CoulombFriction(mu, mu), properties=p)
-            if modulus is None:
-                AddRigidHydroelasticProperties(0.02, p)
-            else:
-                AddCompliantHydroelasticProperties(0.01, modulus, p)
-            return p
+            return contact_properties(modulus, mu, dissipation, resolution_m=0.02 if modulus is None else 0.01)
 
+        add_ground_and_table(plant)
         world = plant.world_body()
-        ground = ProximityProperties()
-        AddContactMaterial(friction=CoulombFriction(1.0, 1.0), properties=ground)
-        plant.RegisterCollisionGeometry(world, RigidTransform([0, 0, -0.05]), Box(4, 4, 0.1), "ground", ground)
-        plant.RegisterVisualGeometry(world, RigidTransform([0, 0, -0.05]), Box(4, 4, 0.1), "ground", [0.55, 0.55, 0.5, 1])
-        size = (TABLE_X[1] - TABLE_X[0], TABLE_Y[1] - TABLE_Y[0], 0.04)
-        X_table = RigidTransform([np.mean(TABLE_X), np.mean(TABLE_Y), TABLE_TOP_Z - 0.02])
-        plant.RegisterCollisionGeometry(world, X_table, Box(*size), "table_top", props(mu=0.8, dissipation=1.0))
-        plant.RegisterVisualGeometry(world, X_table, Box(*size), "table_top", [0.6, 0.42, 0.25, 1])
 
         X_c = RigidTransform([*self.layout["doll_xy"], TABLE_TOP_Z + CUSHION_H / 2])
         plant.RegisterCollisionGeometry(world, X_c, Cylinder(CUSHION_R, CUSHION_H), "doll_cushion", props(mu=1.0))

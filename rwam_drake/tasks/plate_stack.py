@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rwam_drake.tasks.base import TABLE_TOP_Z, TABLE_X, TABLE_Y, Task
+from rwam_drake.tasks.base import TABLE_TOP_Z, Task, add_ground_and_table, contact_properties
 
 PLATE_RADIUS = 0.055
 PLATE_THICKNESS = 0.025
@@ -61,27 +61,13 @@ class PlateStack(Task):
 
     # ------------------------------------------------------------------ scene
     def add_to_plant(self, plant) -> None:
-        from pydrake.geometry import AddCompliantHydroelasticProperties, AddContactMaterial, \
-            AddRigidHydroelasticProperties, Box, Cylinder, ProximityProperties
+        from pydrake.geometry import Cylinder
         from pydrake.math import RigidTransform
-        from pydrake.multibody.plant import CoulombFriction
-        from pydrake.multibody.tree import SpatialInertia, UnitInertia
+        from pydrake.multibody.tree import SpatialInertia
 
-        def rigid(mu=0.8):
-            p = ProximityProperties()
-            AddContactMaterial(dissipation=1.0, friction=CoulombFriction(mu, mu), properties=p)
-            AddRigidHydroelasticProperties(0.02, p)
-            return p
-
+        add_ground_and_table(plant)
         world = plant.world_body()
-        ground = ProximityProperties()
-        AddContactMaterial(friction=CoulombFriction(1.0, 1.0), properties=ground)
-        plant.RegisterCollisionGeometry(world, RigidTransform([0, 0, -0.05]), Box(4, 4, 0.1), "ground", ground)
-        plant.RegisterVisualGeometry(world, RigidTransform([0, 0, -0.05]), Box(4, 4, 0.1), "ground", [0.55, 0.55, 0.5, 1])
-        size = (TABLE_X[1] - TABLE_X[0], TABLE_Y[1] - TABLE_Y[0], 0.04)
-        X_table = RigidTransform([np.mean(TABLE_X), np.mean(TABLE_Y), TABLE_TOP_Z - 0.02])
-        plant.RegisterCollisionGeometry(world, X_table, Box(*size), "table_top", rigid())
-        plant.RegisterVisualGeometry(world, X_table, Box(*size), "table_top", [0.6, 0.42, 0.25, 1])
+        rigid = lambda: contact_properties(mu=0.8, dissipation=1.0)  # noqa: E731
         for name, (x, y) in self.layout["stands"].items():
             height, radius = STAND_HEIGHT[name], STAND_RADIUS[name]
             X = RigidTransform([x, y, TABLE_TOP_Z + height / 2])
@@ -92,9 +78,7 @@ class PlateStack(Task):
         for name in PLATES:
             inertia = SpatialInertia.SolidCylinderWithMass(PLATE_MASS, PLATE_RADIUS, PLATE_THICKNESS, [0, 0, 1])
             body = plant.AddRigidBody(name, objects, inertia)
-            p = ProximityProperties()
-            AddContactMaterial(dissipation=2.0, friction=CoulombFriction(1.0, 1.0), properties=p)
-            AddCompliantHydroelasticProperties(0.02, 2e6, p)
+            p = contact_properties(modulus_pa=2e6, mu=1.0, dissipation=2.0, resolution_m=0.02)
             shape = Cylinder(PLATE_RADIUS, PLATE_THICKNESS)
             plant.RegisterCollisionGeometry(body, RigidTransform(), shape, name, p)
             plant.RegisterVisualGeometry(body, RigidTransform(), shape, name, colors[name])
