@@ -1,6 +1,6 @@
 """Success rate and real-time factor of a task's scripted expert over seeded randomizations.
 
-``python -m rwam_drake.expert_eval --task plate_stack --seeds 0-19 [--json out.json]`` runs the
+``python -m rwam_drake.expert_eval --task plate_stack --seeds 0-19 [--policy expert_latent] [--json out.json]`` runs the
 episodes one after another (camera on at 10 Hz, as in data collection), prints a table, and writes
 JSON with every episode's result."""
 from __future__ import annotations
@@ -26,6 +26,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.expert_eval", description=__doc__)
     p.add_argument("--task", required=True, choices=sorted(TASKS))
     p.add_argument("--seeds", default="0-19", type=parse_seeds, help="e.g. 0-19 or 0,3,5-7")
+    p.add_argument("--policy", default="expert", choices=("expert", "expert_latent"),
+                   help="expert_latent: the expert acting through the motion-latent codec (encode -> decode)")
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
     from rwam_drake.episode import run_episode
@@ -33,12 +35,12 @@ def main(argv=None) -> int:
 
     rows = []
     for seed in args.seeds:
-        result, _ = run_episode(args.task, seed, "expert", config=WorldConfig(keep_frames=False), progress=True)
+        result, _ = run_episode(args.task, seed, args.policy, config=WorldConfig(keep_frames=False), progress=True)
         print(result.line(), f"rtf={result.realtime_factor:.2f}", flush=True)
         rows.append(result.to_json())
     n_ok = sum(r["success"] for r in rows)
     sim, wall = sum(r["sim_s"] for r in rows), sum(r["wall_s"] for r in rows)
-    summary = {"task": args.task, "seeds": args.seeds, "successes": n_ok, "episodes": len(rows),
+    summary = {"task": args.task, "policy": args.policy, "seeds": args.seeds, "successes": n_ok, "episodes": len(rows),
                "success_rate": n_ok / max(len(rows), 1), "realtime_factor": sim / max(wall, 1e-9),
                "reasons": {k: sum(r["reason"] == k for r in rows) for k in sorted({r["reason"] for r in rows})}}
     print(f"{args.task}: {n_ok}/{len(rows)} successes, real-time factor {summary['realtime_factor']:.2f}, "
