@@ -109,11 +109,11 @@ class PlateStack(Task):
         lifted = squeeze_palms([0.02, 0.0, TABLE_TOP_Z + 0.12], r + 0.10)
         ready = squeeze_palms([0.22, 0.0, TABLE_TOP_Z + 0.20], r + 0.08)
         plan = [Waypoint(1.0, None), W(2.0, lifted, joint_space=True), W(1.5, ready)]
-        open_w, grip_w = r + 0.02, r - 0.012
+        open_w, grip_w = r + 0.02, r - 0.016
         for level, name in enumerate(("plate_left", "plate_right"), start=1):
             p = poses[name][:3, 3]
             place_z = base[2] + level * h + 0.005
-            carry_z = max(p[2] + 0.015, base[2] + (level + 0.5) * h + 0.015)
+            carry_z = max(p[2] + 0.015, base[2] + (level + 0.5) * h + 0.035)
             above = [base[0], base[1], carry_z]
             plan += [
                 W(2.0, squeeze_palms(p + [0, 0, 0.07], open_w)),   # above the plate, hands open
@@ -121,7 +121,7 @@ class PlateStack(Task):
                 W(1.0, squeeze_palms(p, grip_w)),                  # squeeze
                 W(0.5, squeeze_palms(p, grip_w)),
                 W(1.0, squeeze_palms([p[0], p[1], carry_z], grip_w)),  # lift off the stand
-                W(2.0, squeeze_palms(above, grip_w)),              # carry over the stack
+                W(2.5, squeeze_palms(above, grip_w)),              # carry over the stack
                 W(1.5, squeeze_palms([base[0], base[1], place_z], grip_w)),  # lower onto it
                 W(0.5, squeeze_palms([base[0], base[1], place_z], grip_w)),
                 W(1.0, squeeze_palms([base[0], base[1], place_z], open_w)),  # release
