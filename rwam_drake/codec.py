@@ -24,8 +24,6 @@ Both are stored in the codec's ``config.json`` so a checkpoint is self-contained
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -202,20 +200,9 @@ def decode_sequence(codec: MotionCodec, targets_rad: np.ndarray, lag_ticks: int 
 
 # ---------------------------------------------------------------------- checkpoints
 def save_codec(path_dir, codec: MotionCodec, extra: dict | None = None) -> Path:
-    from safetensors.torch import save_file
-    d = Path(path_dir)
-    d.mkdir(parents=True, exist_ok=True)
-    tensors = {k: v.detach().cpu().contiguous() for k, v in codec.state_dict().items()}
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
-    os.close(fd)
-    save_file(tensors, tmp)
-    os.replace(tmp, d / "codec.safetensors")
+    from rwam_drake.wam.checkpoint import save_weights_dir
     meta = {"format_version": CODEC_FORMAT, "config": asdict(codec.config), "extra": extra or {}}
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(meta, f, indent=2, sort_keys=True)
-    os.replace(tmp, d / "config.json")
-    return d
+    return save_weights_dir(path_dir, "codec.safetensors", codec.state_dict(), meta)
 
 
 def load_codec(path_dir=None) -> tuple[MotionCodec, dict]:

@@ -13,8 +13,6 @@ convolutions and a bilinear resize to 224 x 320. About 70 k parameters.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -123,19 +121,9 @@ class FrameAutoencoder(nn.Module):
 
 
 def save_vision(path_dir, model: FrameAutoencoder, extra: dict | None = None) -> Path:
-    from safetensors.torch import save_file
-    d = Path(path_dir)
-    d.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
-    os.close(fd)
-    save_file({k: v.detach().contiguous() for k, v in model.state_dict().items()}, tmp)
-    os.replace(tmp, d / "vision.safetensors")
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump({"format_version": VISION_FORMAT, "config": asdict(model.config), "extra": extra or {}}, f,
-                  indent=2, sort_keys=True)
-    os.replace(tmp, d / "config.json")
-    return d
+    from rwam_drake.wam.checkpoint import save_weights_dir
+    meta = {"format_version": VISION_FORMAT, "config": asdict(model.config), "extra": extra or {}}
+    return save_weights_dir(path_dir, "vision.safetensors", model.state_dict(), meta)
 
 
 def load_vision(path_dir=None) -> tuple[FrameAutoencoder, dict]:

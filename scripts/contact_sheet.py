@@ -5,15 +5,11 @@ import sys
 import cv2
 import numpy as np
 
+from rwam_drake.systems.camera import read_mp4
+
 
 def main(video: str, out: str, times: str, fps: float = 10.0, cols: int = 4) -> None:
-    cap = cv2.VideoCapture(video)
-    frames = []
-    while True:
-        ok, f = cap.read()
-        if not ok:
-            break
-        frames.append(f)
+    frames = read_mp4(video)
     if not frames:
         raise SystemExit(f"{video}: no frames")
     tiles = []

@@ -3,12 +3,12 @@ import json
 import subprocess
 import sys
 
-import cv2
-import numpy as np
+
 import pytest
 
 from rwam_drake import simulate
 from rwam_drake.episode import run_episode
+from rwam_drake.systems.camera import read_mp4
 from rwam_drake.world import WorldConfig
 
 SHORT_S = 1.5
@@ -38,13 +38,7 @@ def test_smoke_episode_writes_video_and_json_and_prints_the_result_line(tmp_path
     data = json.loads(js.read_text())
     assert {"task", "seed", "success", "reason", "sim_s", "wall_s", "realtime_factor"} <= set(data)
     assert data["reason"] == "timeout" and data["realtime_factor"] > 0
-    cap = cv2.VideoCapture(str(video))
-    frames = []
-    while True:
-        ok, f = cap.read()
-        if not ok:
-            break
-        frames.append(f)
+    frames = read_mp4(video)
     assert len(frames) == 11 and frames[0].shape == (224, 320, 3)
     # a real rendering: the brown table fills the middle of the view, not a blank image
     assert frames[0].std() > 20

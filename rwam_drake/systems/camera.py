@@ -60,6 +60,18 @@ def _rgba_model():
     return Value(ImageRgba8U(WIDTH, HEIGHT))
 
 
+def read_mp4(path) -> list[np.ndarray]:
+    """All frames of a video file, as OpenCV reads them (BGR uint8, HxWx3)."""
+    import cv2
+    cap = cv2.VideoCapture(str(path))
+    frames = []
+    while True:
+        ok, f = cap.read()
+        if not ok:
+            return frames
+        frames.append(f)
+
+
 def write_mp4(path, frames: list[np.ndarray], fps: float = 10.0) -> None:
     """Write RGB frames as an mp4 (mpeg4 'mp4v': the codec the opencv wheel has), atomically."""
     import os

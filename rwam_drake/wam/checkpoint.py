@@ -12,7 +12,7 @@ from safetensors.torch import load_file, save_file
 from .config import WamConfig
 from .model import MoTDenoiser
 
-__all__ = ["save_checkpoint", "load_checkpoint", "WEIGHTS_NAME", "CONFIG_NAME", "FORMAT_VERSION"]
+__all__ = ["save_checkpoint", "load_checkpoint", "save_weights_dir", "WEIGHTS_NAME", "CONFIG_NAME", "FORMAT_VERSION"]
 
 WEIGHTS_NAME = "model.safetensors"
 CONFIG_NAME = "config.json"
@@ -32,14 +32,14 @@ def _atomic_write(path: Path, write) -> None:
         raise
 
 
-def save_checkpoint(path_dir, model: MoTDenoiser, config: WamConfig | None = None, extra: dict | None = None) -> Path:
-    """Write ``path_dir/model.safetensors`` and ``path_dir/config.json`` (config + ``extra``, JSON-able)."""
-    config = config or model.config
+def save_weights_dir(path_dir, weights_name: str, state_dict: dict, meta: dict,
+                     tensor_metadata: dict | None = None) -> Path:
+    """Write ``path_dir/weights_name`` (safetensors) and ``path_dir/config.json`` (``meta``), each atomically.
+    Shared by every model the project ships (denoiser, motion codec, frame autoencoder)."""
     d = Path(path_dir)
     d.mkdir(parents=True, exist_ok=True)
-    tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    _atomic_write(d / WEIGHTS_NAME, lambda p: save_file(tensors, p, metadata={"format_version": str(FORMAT_VERSION)}))
-    meta = {"format_version": FORMAT_VERSION, "config": config.to_dict(), "extra": extra or {}}
+    tensors = {k: v.detach().cpu().contiguous() for k, v in state_dict.items()}
+    _atomic_write(d / weights_name, lambda p: save_file(tensors, p, metadata=tensor_metadata))
     text = json.dumps(meta, indent=2, sort_keys=True)
 
     def write_json(p):
@@ -50,6 +50,14 @@ def save_checkpoint(path_dir, model: MoTDenoiser, config: WamConfig | None = Non
 
     _atomic_write(d / CONFIG_NAME, write_json)
     return d
+
+
+def save_checkpoint(path_dir, model: MoTDenoiser, config: WamConfig | None = None, extra: dict | None = None) -> Path:
+    """Write ``path_dir/model.safetensors`` and ``path_dir/config.json`` (config + ``extra``, JSON-able)."""
+    config = config or model.config
+    meta = {"format_version": FORMAT_VERSION, "config": config.to_dict(), "extra": extra or {}}
+    return save_weights_dir(path_dir, WEIGHTS_NAME, model.state_dict(), meta,
+                            tensor_metadata={"format_version": str(FORMAT_VERSION)})
 
 
 def load_checkpoint(path, expected_config: WamConfig | None = None, device="cpu"):
