@@ -24,24 +24,30 @@ from rwam_drake.tasks.base import TABLE_TOP_Z, Task, add_ground_and_table, conta
 N_BEADS = 20
 BEAD_RADIUS = 0.0055
 BEAD_MASS_RANGE = (0.0015, 0.0025)
-BOTTLE_OUTER = 0.066      # square cross-section, outer side [m]
+BOTTLE_OUTER = 0.066      # square floor, outer side [m]
 BOTTLE_WALL_T = 0.008
 BOTTLE_FLOOR_T = 0.01
-BOTTLE_H = 0.15
-BOTTLE_MASS = 0.10
-GRASP_H = 0.11            # the grip point (between the hands) this high above the bottle's bottom
+BOTTLE_H = 0.065          # short and wide-mouthed: the rim lies below the Dex3 thumbs in the grip
+BOTTLE_LIP = np.deg2rad(35.0)  # the front wall leans out this far from vertical: a pouring lip
+BOTTLE_MASS = 0.05
+BOTTLE_MODULUS = 3e5     # compliant hydroelastic [Pa]: the squeezing palms sink in to a patch
+BOTTLE_MU = 1.5           # a grippy (rubbery) surface
+GRASP_H = BOTTLE_H - 0.010  # the grip point this high above the bottle's bottom (1 cm below the rim)
+GRASP_DX = 0.01           # and this far forward of the floor's centre (over the lip-shifted centre of mass)
 STAND_H = 0.05
 STAND_R = 0.025
-GLASS_INNER = 0.10        # square, inner side
+GLASS_INNER = 0.12        # square, inner side
 GLASS_WALL_T = 0.008
 GLASS_FLOOR_T = 0.01
 GLASS_H = 0.045
 GLASS_MASS = 0.25
 SUCCESS_FRACTION = 0.8
-GRASP_PITCH = np.deg2rad(-30.0)   # palms pitched back (fingers up) while holding the bottle upright
-POUR_TILT = np.deg2rad(110.0)     # bottle tilt at the pour (past horizontal: the beads roll out)
-GRIP_X = 0.09                     # the grip point lies this far along the palm link's x axis (on the straight
-GRIP_Z = -0.02                    # fingers' root, clear of the folded-away thumb) and this far along its z axis
+GRASP_PITCH = 0.0                 # palms level (fingers forward) while holding the bottle upright
+POUR_TILT = np.deg2rad(80.0)      # bottle tilt at the pour: the lip then slopes 25 deg down to its edge
+GRIP_X = 0.0435                   # the grip point lies this far along the palm link's x axis (mid palm) and
+GRIP_Z = -0.030                   # this far along its z axis: the middle of the palm's thumb-free lower strip
+POUR_BACK = 0.04                  # the grip point this far behind the glass's centre while pouring
+POUR_Z = 0.19                     # and this high above the table (the fingers, pointing down, clear its rim)
 INSTRUCTIONS = ("pour the beads into the glass", "pour the beads from the bottle into the glass",
                 "empty the bottle of beads into the glass")
 BEADS = tuple(f"bead_{k:02d}" for k in range(N_BEADS))
@@ -58,6 +64,28 @@ def _pose(xyz, yaw=0.0) -> np.ndarray:
 def _Ry(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def bottle_parts() -> dict[str, tuple[tuple[float, float, float], tuple[float, float, float], float]]:
+    """The bottle's boxes, {name: ((dx, dy, dz), centre xyz, pitch about y)} in the bottle frame (origin at
+    the floor's bottom centre): a square floor, a vertical back wall, a front wall leaning out by
+    ``BOTTLE_LIP`` (the pouring lip, its inner face starting at the floor's inner front edge) and two side
+    walls that run from the back wall to the lip's top edge (they close the lip's sides)."""
+    t, outer, h = BOTTLE_WALL_T, BOTTLE_OUTER, BOTTLE_H
+    inner = outer - 2 * t
+    wall_h = h - BOTTLE_FLOOR_T
+    a = BOTTLE_LIP
+    # lip: its inner face runs from (inner/2, floor top) to (inner/2 + wall_h tan a, rim)
+    mid = np.array([inner / 2 + wall_h * np.tan(a) / 2, BOTTLE_FLOOR_T + wall_h / 2]) + t / 2 * np.array([np.cos(a), -np.sin(a)])
+    lip_len = wall_h / np.cos(a)
+    front = inner / 2 + wall_h * np.tan(a) + t * np.cos(a)   # the lip's outer top edge
+    side_len = front + outer / 2
+    zc = BOTTLE_FLOOR_T + wall_h / 2
+    return {"floor": ((outer, outer, BOTTLE_FLOOR_T), (0.0, 0.0, BOTTLE_FLOOR_T / 2), 0.0),
+            "wall_back": ((t, inner, wall_h), (-(inner + t) / 2, 0.0, zc), 0.0),
+            "lip": ((t, inner, lip_len), (mid[0], 0.0, mid[1]), a),
+            "wall_left": ((side_len, t, h), (front - side_len / 2, (inner + t) / 2, h / 2), 0.0),
+            "wall_right": ((side_len, t, h), (front - side_len / 2, -(inner + t) / 2, h / 2), 0.0)}
 
 
 def beads_in_glass(poses: dict[str, np.ndarray]) -> int:
@@ -111,7 +139,7 @@ class BeadPour(Task):
     def sample_layout(self, rng):
         side = 1.0 if rng.uniform() < 0.5 else -1.0   # +1: bottle on the left (y > 0)
         bottle = (0.28 + rng.uniform(-0.01, 0.01), side * 0.12 + rng.uniform(-0.01, 0.01))
-        glass = (0.41 + rng.uniform(-0.01, 0.01), -side * 0.02 + rng.uniform(-0.01, 0.01))
+        glass = (0.36 + rng.uniform(-0.01, 0.01), -side * 0.03 + rng.uniform(-0.01, 0.01))
         jitter = rng.uniform(-0.0004, 0.0004, size=(N_BEADS, 2))  # beads start 1 mm apart: never overlapping
         return {"bottle_xy": bottle, "glass_xy": glass, "bead_mass": float(rng.uniform(*BEAD_MASS_RANGE)),
                 "bead_jitter": jitter.tolist(), "instruction": int(rng.integers(len(INSTRUCTIONS)))}
@@ -119,7 +147,7 @@ class BeadPour(Task):
     # ------------------------------------------------------------------ scene
     def add_to_plant(self, plant) -> None:
         from pydrake.geometry import AddContactMaterial, Box, Cylinder, ProximityProperties, Sphere
-        from pydrake.math import RigidTransform
+        from pydrake.math import RigidTransform, RotationMatrix
         from pydrake.multibody.plant import CoulombFriction
         from pydrake.multibody.tree import SpatialInertia
 
@@ -135,28 +163,37 @@ class BeadPour(Task):
 
         objects = plant.AddModelInstance("bead_pour_objects")
 
-        def open_box(name, mass, inner, wall_t, floor_t, height, modulus, color):
-            """A square open-top container: frame at the floor's bottom centre."""
-            outer = inner + 2 * wall_t
-            body = plant.AddRigidBody(name, objects, SpatialInertia.SolidBoxWithMass(
-                mass, outer, outer, height).Shift([0.0, 0.0, -height / 2]))
-            wall_h = height - floor_t
-            zc = floor_t + wall_h / 2
-            off = (inner + wall_t) / 2
-            parts = {"floor": ((outer, outer, floor_t), (0, 0, floor_t / 2)),
-                     "wall_front": ((wall_t, outer, wall_h), (off, 0, zc)),
-                     "wall_back": ((wall_t, outer, wall_h), (-off, 0, zc)),
-                     "wall_left": ((inner, wall_t, wall_h), (0, off, zc)),
-                     "wall_right": ((inner, wall_t, wall_h), (0, -off, zc))}
-            for part, (dims, xyz) in parts.items():
-                plant.RegisterCollisionGeometry(body, RigidTransform(list(xyz)), Box(*dims), f"{name}_{part}",
-                                                props(modulus, mu=1.0))
-                plant.RegisterVisualGeometry(body, RigidTransform(list(xyz)), Box(*dims), f"{name}_{part}", color)
-            return body
+        def add_box(body, name, dims, xyz, pitch, modulus, color, mu=1.0):
+            X = RigidTransform(RotationMatrix.MakeYRotation(pitch), list(xyz))
+            plant.RegisterCollisionGeometry(body, X, Box(*dims), name, props(modulus, mu=mu))
+            plant.RegisterVisualGeometry(body, X, Box(*dims), name, color)
 
-        open_box("bottle", BOTTLE_MASS, BOTTLE_OUTER - 2 * BOTTLE_WALL_T, BOTTLE_WALL_T, BOTTLE_FLOOR_T, BOTTLE_H,
-                 1e6, [0.3, 0.6, 0.35, 0.9])
-        open_box("glass", GLASS_MASS, GLASS_INNER, GLASS_WALL_T, GLASS_FLOOR_T, GLASS_H, 1e6, [0.75, 0.85, 0.95, 0.8])
+        def composite_inertia(mass, parts):
+            """Uniform-density inertia of the boxes (about the body origin)."""
+            vols = {k: float(np.prod(d)) for k, (d, _, _) in parts.items()}
+            M = SpatialInertia.Zero()
+            for k, (dims, xyz, pitch) in parts.items():
+                Mk = SpatialInertia.SolidBoxWithMass(mass * vols[k] / sum(vols.values()), *dims)
+                M += Mk.ReExpress(RotationMatrix.MakeYRotation(pitch)).Shift(-np.asarray(xyz, float))
+            return M
+
+        # the bottle: a short wide-mouthed cup with a pouring lip at its front
+        parts = bottle_parts()
+        bottle = plant.AddRigidBody("bottle", objects, composite_inertia(BOTTLE_MASS, parts))
+        for part, (dims, xyz, pitch) in parts.items():
+            add_box(bottle, f"bottle_{part}", dims, xyz, pitch, BOTTLE_MODULUS, [0.3, 0.6, 0.35, 0.9], BOTTLE_MU)
+        # the glass: a square open-top container, frame at the floor's bottom centre
+        gi, gt, gh, gf = GLASS_INNER, GLASS_WALL_T, GLASS_H, GLASS_FLOOR_T
+        go, wall_h, off = gi + 2 * gt, gh - gf, (gi + gt) / 2
+        zc = gf + wall_h / 2
+        gparts = {"floor": ((go, go, gf), (0, 0, gf / 2), 0.0),
+                  "wall_front": ((gt, go, wall_h), (off, 0, zc), 0.0),
+                  "wall_back": ((gt, go, wall_h), (-off, 0, zc), 0.0),
+                  "wall_left": ((gi, gt, wall_h), (0, off, zc), 0.0),
+                  "wall_right": ((gi, gt, wall_h), (0, -off, zc), 0.0)}
+        glass = plant.AddRigidBody("glass", objects, composite_inertia(GLASS_MASS, gparts))
+        for part, (dims, xyz, pitch) in gparts.items():
+            add_box(glass, f"glass_{part}", dims, xyz, pitch, 1e6, [0.75, 0.85, 0.95, 0.8])
         m = self.layout["bead_mass"]
         bead_props = ProximityProperties()   # point contact: no hydroelastic properties
         AddContactMaterial(dissipation=5.0, point_stiffness=400.0, friction=CoulombFriction(0.6, 0.6),
@@ -205,33 +242,35 @@ class BeadPour(Task):
 
         hw = BOTTLE_OUTER / 2
         b, g = poses["bottle"][:3, 3], poses["glass"][:3, 3]
-        grasp = b + [0.0, 0.0, GRASP_H]
+        grasp = b + [GRASP_DX, 0.0, GRASP_H]
         hands = grip_hands()
         W = lambda duration, palms, **kw: Waypoint(duration, palms, hands=hands, **kw)  # noqa: E731
         P = lambda c, w, a=0.0: pitched_squeeze_palms(c, w, GRASP_PITCH + a)  # noqa: E731
         lifted = squeeze_palms([0.02, 0.0, TABLE_TOP_Z + 0.12], hw + 0.10)
-        ready = squeeze_palms([0.22, 0.0, TABLE_TOP_Z + 0.25], hw + 0.05)  # above the bottle's top
-        open_w, grip_w = hw + 0.022, hw - 0.010
-        lift = grasp + [0.0, 0.0, 0.05]
-        # pour from behind the glass: tilted, the mouth comes over the glass's near half and the
-        # fingers (pointing down) stay behind its near wall, above the rim
-        pour = np.array([g[0] - 0.068, g[1], TABLE_TOP_Z + 0.14])
-        behind = pour + [-0.02, 0.0, 0.0]
+        open_w, grip_w = hw + 0.025, hw - 0.018
+        # the hands come over the bottle from above and behind it, wide open
+        pre = P(grasp + [-0.06, 0.0, 0.12], hw + 0.05)
+        above = P(grasp + [0.0, 0.0, 0.07], open_w)
+        lift = grasp + [0.0, 0.0, 0.06]
+        # pour from behind the glass's centre, high enough that the fingers (pointing down when tilted)
+        # stay above its rim; the beads leave over the lip into the glass's middle
+        pour = np.array([g[0] - POUR_BACK, g[1], TABLE_TOP_Z + POUR_Z])
         return [
-            Waypoint(1.0, None), W(2.0, lifted, joint_space=True), W(1.5, ready),
-            W(1.5, P(grasp + [0, 0, 0.08], open_w), joint_space=True),  # above the bottle, palms pitched
-            W(1.5, P(grasp, open_w)),                                   # down beside its walls
+            Waypoint(1.0, None), W(2.0, lifted, joint_space=True), W(2.0, pre, joint_space=True),
+            W(1.5, above),                                              # above the bottle
+            W(1.5, P(grasp, open_w)),                                   # down beside its side walls
             W(1.0, P(grasp, grip_w)),                                   # squeeze
             W(0.5, P(grasp, grip_w)),
             W(1.0, P(lift, grip_w)),                                    # lift off the stand
-            W(2.0, P(behind, grip_w)),                                  # carry behind the glass
-            W(1.5, P(pour, grip_w, np.deg2rad(50.0))),                  # tilt: start
-            W(2.0, P(pour, grip_w, POUR_TILT)),                         # tilt: mouth down over the glass
-            W(2.0, P(pour, grip_w, POUR_TILT)),                         # let the beads run out
-            W(2.0, P(behind, grip_w)),                                  # upright again
+            W(2.5, P(pour, grip_w)),                                    # carry behind the glass, upright
+            W(1.5, P(pour, grip_w, np.deg2rad(50.0))),                  # tilt: the lip comes level
+            W(2.5, P(pour, grip_w, POUR_TILT)),                         # tilt on: the beads roll out
+            W(1.5, P(pour, grip_w, POUR_TILT)),                         # let the last ones run out
+            W(1.2, P(pour, grip_w, np.deg2rad(40.0))),                  # upright again, through a mid tilt
+            W(1.5, P(pour, grip_w)),                                    # (so the palms stay on the walls)
             W(2.0, P(lift, grip_w)),                                    # back over the stand
             W(1.0, P(grasp + [0, 0, 0.003], grip_w)),                   # set it down
             W(0.8, P(grasp, open_w)),                                   # release
-            W(1.0, P(grasp + [0, 0, 0.08], open_w)),                    # withdraw up
-            W(1.5, ready), W(1.5, lifted), Waypoint(2.0, None, joint_space=True),
+            W(1.0, above),                                              # withdraw up
+            W(1.5, pre), W(1.5, lifted, joint_space=True), Waypoint(2.0, None, joint_space=True),
         ]
