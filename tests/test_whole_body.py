@@ -4,7 +4,8 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from rwam_drake import robots
-from rwam_drake.systems.whole_body import BalanceCorrector, WholeBodyIK, support_polygon, signed_distance_inside
+from rwam_drake.systems.whole_body import (ANKLE_PITCH_JOINTS, BalanceCorrector, WholeBodyIK, ankle_gravity_torques,
+                                           signed_distance_inside, support_polygon)
 from rwam_drake.world import PELVIS_HEIGHT_M, WorldConfig, build_world, initialize
 
 
@@ -78,16 +79,49 @@ def test_layer_rejects_non_finite_targets_naming_the_ports():
         layer.targets(ctx)
 
 
-def test_feedforward_torque_is_pinocchio_gravity_on_waist_arms_and_hands():
+def test_feedforward_torque_is_pinocchio_gravity_on_waist_arms_and_hands_and_the_gravity_moment_on_the_ankles():
     world = _stand_world(1.0)
     ctx = world.diagram.CreateDefaultContext()
     initialize(world, ctx)
     tau = world.layer.GetOutputPort("feedforward_torque_Nm").Eval(world.layer.GetMyContextFromRoot(ctx))
     pin = world.layer.pin
-    g = pin.gravity_torques(pin.configuration([0, 0, PELVIS_HEIGHT_M], [1, 0, 0, 0], robots.default_joint_positions()))
+    q = pin.configuration([0, 0, PELVIS_HEIGHT_M], [1, 0, 0, 0], robots.default_joint_positions())
+    g = pin.gravity_torques(q)
     np.testing.assert_allclose(tau[12:], g[12:], atol=1e-9)
-    assert np.all(tau[:12] == 0.0)
     assert abs(tau[robots.ROBOT_JOINTS.index("left_shoulder_pitch_joint")]) > 0.1
+    ankles = list(ANKLE_PITCH_JOINTS)
+    np.testing.assert_allclose(tau[ankles], ankle_gravity_torques(pin, q), atol=1e-9)
+    others = np.setdiff1d(np.arange(12), ankles)
+    assert np.all(tau[others] == 0.0)  # the rest of the legs are carried by the feet
+    # half each of m g (com_x - ankle_x): the standing CoM is a little ahead of the ankles
+    ankle_x = pin.frame_pose(q, "left_ankle_pitch_link")[0, 3]
+    expected = 0.5 * pin.pin.computeTotalMass(pin.model) * 9.81 * (pin.com(q)[0] - ankle_x)
+    np.testing.assert_allclose(tau[ankles], [expected, expected], rtol=0.02)
+
+
+def test_robot_reaching_forward_keeps_its_commanded_ankle_lean():
+    """A forward reach puts the CoM ~6 cm ahead of the ankles; the ankle feed-forward keeps the ankle
+    PD from sagging under that moment (without it the body leaned ~0.05 rad further and, in longer
+    reaches, tipped onto its toes)."""
+    from rwam_drake.systems.expert import Waypoint, paddle_hands, squeeze_palms
+    # hands up in front of the chest first (as the experts do: a swing from the hanging arms catches the
+    # table's edge), then forward over the plates
+    lifted, reach = squeeze_palms([0.02, 0.0, 0.85], 0.15), squeeze_palms([0.34, 0.0, 0.95], 0.10)
+    hands = paddle_hands()
+    world = build_world("plate_stack", 0, WorldConfig(camera=False),
+                        plan=[Waypoint(0.5, None), Waypoint(1.5, lifted, hands=hands, joint_space=True),
+                              Waypoint(1.5, reach, hands=hands), Waypoint(3.0, reach, hands=hands)])
+    ctx = world.diagram.CreateDefaultContext()
+    initialize(world, ctx)
+    Simulator(world.diagram, ctx).AdvanceTo(4.5)  # holding the reach since 3.5 s
+    x = world.plant.get_state_output_port(world.instance).Eval(world.plant.GetMyContextFromRoot(ctx))
+    xyz, quat, q, _, _ = world.layer.layout.split(x)
+    pin = world.layer.pin
+    com_x = pin.com(pin.configuration(xyz, quat, q))[0]
+    assert com_x > 0.04  # the reach really moved the CoM forward
+    desired = world.layer.GetOutputPort("desired_state").Eval(world.layer.GetMyContextFromRoot(ctx))[:43]
+    ankles = list(ANKLE_PITCH_JOINTS)
+    assert np.max(np.abs(q[ankles] - desired[ankles])) < 0.015
 
 
 def test_robot_stands_for_10_s_holding_its_default_pose():

@@ -8,7 +8,8 @@ learned policy + decoder) and the G1 MultibodyPlant's built-in PD controllers. A
     they are now, projects outside the support polygon (shrunk by ``com_margin_m``), it leans the
     legs (ankle pitch, hip/ankle roll synergies) to bring it back,
 and its outputs give the desired state [q; v] for the 43 actuators and gravity feed-forward torques
-(Pinocchio RNEA at the measured configuration) for the waist, arm and hand joints.
+at the measured configuration: Pinocchio RNEA for the waist, arm and hand joints, and for the two
+ankle pitch joints half each of the body's gravity moment about them (``ankle_gravity_torques``).
 
 ``WholeBodyIK`` is the task-space inverse kinematics the experts plan with: damped least squares on
 Pinocchio over the waist and both arms, for palm targets, with the legs (feet) held and a posture
@@ -27,6 +28,22 @@ FOOT_POINTS = np.array([[-0.05, 0.025, -0.03], [-0.05, -0.025, -0.03], [0.12, 0.
 FEET = ("left_ankle_roll_link", "right_ankle_roll_link")
 PALMS = ("left_hand_palm_link", "right_hand_palm_link")
 GRAVITY_FF_JOINTS = np.arange(12, NUM_JOINTS)  # waist, arms, hands: the legs are carried by the feet
+ANKLE_PITCH_JOINTS = (robots.ROBOT_JOINTS.index("left_ankle_pitch_joint"), robots.ROBOT_JOINTS.index("right_ankle_pitch_joint"))
+
+
+def ankle_gravity_torques(pin: robots.G1Pinocchio, q: np.ndarray) -> np.ndarray:
+    """Ankle pitch torques (left, right) that hold the whole body's gravity moment about the ankle
+    pitch axes, shared equally. Without them the ankle PD sags by m g c / (2 kp - m g h): with the CoM
+    6 cm ahead of the ankles (reaching forward) that is ~0.05 rad, which moves the CoM another 4 cm
+    forward and, in a long forward reach, over the toes (doll_place seed 6 fell this way)."""
+    model, data = pin.model, pin.data
+    com = pin.com(q)  # also runs the forward kinematics for oMi
+    weight = np.array([0.0, 0.0, -float(data.mass[0]) * 9.81])
+    out = np.zeros(2)
+    for k, name in enumerate(("left_ankle_pitch_joint", "right_ankle_pitch_joint")):
+        M = data.oMi[model.getJointId(name)]
+        out[k] = 0.5 * np.cross(com - M.translation, weight) @ M.rotation[:, 1]  # RY joint: axis = local y
+    return out
 
 
 def support_polygon(pin: robots.G1Pinocchio, q: np.ndarray) -> np.ndarray:
@@ -245,4 +262,6 @@ class WholeBodyLayer(LeafSystem):
         tau = np.zeros(NUM_JOINTS)
         q = self.pin.configuration(xyz, quat, qj)
         tau[GRAVITY_FF_JOINTS] = self.pin.gravity_torques(q)[GRAVITY_FF_JOINTS]
+        if self.floating:
+            tau[list(ANKLE_PITCH_JOINTS)] = ankle_gravity_torques(self.pin, q)
         output.SetFromVector(tau)
