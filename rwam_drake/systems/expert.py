@@ -40,6 +40,16 @@ def paddle_hands() -> np.ndarray:
     return np.r_[left, right]
 
 
+def grip_hands() -> np.ndarray:
+    """14 hand targets: index and middle fingers straight (pushed against their joint limits by a
+    squeeze, so they act rigid), thumb swung to the upper half of the palm and curled back, so the palm's
+    front, the finger roots and the thumb root form the gripping face (for objects as tall as the palm;
+    ``paddle_hands`` suits thin ones, whose top edge the folded thumb hooks over)."""
+    left = np.array([-1.047, 1.047, 1.745, 0.0, 0.0, 0.0, 0.0])
+    right = np.array([-1.047, -1.047, -1.745, 0.0, 0.0, 0.0, 0.0])
+    return np.r_[left, right]
+
+
 def squeeze_palms(center, half_width: float, above_m: float = 0.042) -> dict[str, np.ndarray]:
     """Palm-link poses for a two-hand squeeze: palm faces at center_y +- half_width, facing each other,
     palm centres at the object's x and ``above_m`` above its centre. With the thumbs folded along the
