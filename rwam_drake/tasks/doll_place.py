@@ -3,9 +3,10 @@
 Scene. A table in front of the standing G1; a plush dog (one free body: a body ellipsoid and a head
 ellipsoid welded to it, compliant hydroelastic with a low modulus, light) lying on a low welded cushion stand (so the palms reach its sides) beside an
 open box (one free body: a floor and four walls, compliant hydroelastic so it rests flat on the table;
-the walls are low so the hands pass over them). Contact grasp: the two palms squeeze the doll's body
-across its width (palms facing each other, fingers straight, thumbs folded: ``paddle_hands``), carry it
-over the box wall, lower it onto the box floor and open.
+the walls are low so the hands pass over them). Contact grasp: the two palms, level with the doll's
+centre, squeeze its body across its width (palms facing each other, fingers straight, thumbs swung up
+and curled back: ``grip_hands``; the thumb roots take most of the squeeze), carry it over the box wall,
+lower it until the hands are just above the walls and open: the doll drops ~5 cm onto the box floor.
 
 Randomization (seeded): which side the doll is on (left/right of the box), the doll's x, y within
 +-1 cm and yaw within +-15 deg, its mass in [0.08, 0.14] kg, the box's x, y within +-1 cm and yaw
@@ -25,12 +26,16 @@ DOLL_HEAD_OFFSET = (0.065, 0.0, 0.030)   # head centre in the doll frame
 DOLL_MASS_RANGE = (0.08, 0.14)           # kg
 DOLL_MODULUS = 3e5                       # Pa: plush
 
-BOX_INNER = (0.17, 0.23)                 # inner x, y size [m]
+BOX_INNER = (0.17, 0.21)                 # inner x, y size [m]
 BOX_WALL_H = 0.06                        # wall height above the table [m]
 BOX_WALL_T = 0.012
 CUSHION_H, CUSHION_R = 0.05, 0.03      # the doll sits on a welded cushion stand (palms reach its sides)
 BOX_FLOOR_T = 0.01
 BOX_MASS = 2.5                           # a sturdy wooden box: a light one was lifted and flipped by the hands (seed 1)
+# Palm centres level with the doll's centre: higher (as for a plate) the folded thumbs pressed on its
+# back and the palms missed its flanks, and it slipped out during the carry.
+GRASP_ABOVE_M = 0.0
+GRASP_SQUEEZE_M = 0.02                   # palms close this far inside the doll's half-width
 INSTRUCTIONS = ("put the doll in the box", "place the toy dog inside the box", "put the plush dog into the box")
 
 
@@ -61,8 +66,8 @@ class DollPlace(Task):
 
     def sample_layout(self, rng):
         side = 1.0 if rng.uniform() < 0.5 else -1.0   # +1: doll on the left (y > 0), box on the right
-        doll = (0.30 + rng.uniform(-0.01, 0.01), side * 0.13 + rng.uniform(-0.01, 0.01))
-        box = (0.33 + rng.uniform(-0.01, 0.01), -side * 0.10 + rng.uniform(-0.01, 0.01))
+        doll = (0.30 + rng.uniform(-0.01, 0.01), side * 0.14 + rng.uniform(-0.01, 0.01))
+        box = (0.33 + rng.uniform(-0.01, 0.01), -side * 0.11 + rng.uniform(-0.01, 0.01))
         return {"doll_xy": doll, "doll_yaw": float(rng.uniform(-0.26, 0.26)),
                 "doll_mass": float(rng.uniform(*DOLL_MASS_RANGE)),
                 "box_xy": box, "box_yaw": float(rng.uniform(-0.09, 0.09)),
@@ -127,19 +132,24 @@ class DollPlace(Task):
 
     # ------------------------------------------------------------------ expert
     def make_expert_plan(self, poses):
-        from rwam_drake.systems.expert import Waypoint, paddle_hands, squeeze_palms
+        from rwam_drake.systems.expert import Waypoint, grip_hands
+        from rwam_drake.systems.expert import squeeze_palms as _sq
 
         hw = DOLL_BODY_AXES[1]
         d = poses["doll"][:3, 3]
         b = poses["box"]
-        hands = paddle_hands()
+        hands = grip_hands()
         W = lambda duration, palms, **kw: Waypoint(duration, palms, hands=hands, **kw)  # noqa: E731
-        lifted = squeeze_palms([0.02, 0.0, TABLE_TOP_Z + 0.12], hw + 0.10)
-        ready = squeeze_palms([0.22, 0.0, TABLE_TOP_Z + 0.20], hw + 0.08)
-        open_w, grip_w = hw + 0.025, hw - 0.02
+        squeeze_palms = lambda c, w: _sq(c, w, above_m=GRASP_ABOVE_M)  # noqa: E731
+        lifted = _sq([0.02, 0.0, TABLE_TOP_Z + 0.12], hw + 0.10)
+        ready = _sq([0.22, 0.0, TABLE_TOP_Z + 0.20], hw + 0.08)
+        open_w, grip_w = hw + 0.025, hw - GRASP_SQUEEZE_M
         carry_z = TABLE_TOP_Z + BOX_WALL_H + DOLL_BODY_AXES[2] + 0.04
-        target = b[:3, 3] + b[:3, :3] @ [0.015, 0.0, 0.0]  # a little forward: the wrists clear the back wall
-        place_z = b[2, 3] + BOX_FLOOR_T + DOLL_BODY_AXES[2] + 0.012
+        target = b[:3, 3] + b[:3, :3] @ [0.02, 0.0, 0.0]  # a little forward: the wrists clear the back wall
+        # Released with the palms (and the straight fingers, which reach past the front wall) just above
+        # the walls: the doll drops ~5 cm onto the floor instead of the hands pressing on the walls
+        # (lower, the fingers and wrists met the front and back walls in plan_check).
+        place_z = b[2, 3] + BOX_WALL_H + 0.03
         tx, ty = target[0], target[1]
         return [
             Waypoint(1.0, None), W(2.0, lifted, joint_space=True), W(1.5, ready),
