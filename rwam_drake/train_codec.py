@@ -1,8 +1,10 @@
 """Train the SONIC-style motion-latent codec: ``python -m rwam_drake.train_codec [--out weights/codec]``.
 
 Data (all kinematic, no simulator):
-  * expert motions: the task's ``ScriptedExpert.targets_at`` sampled at 50 Hz over the plan with the
-    pelvis at its nominal pose, for ``--train-seeds`` (held out: ``--test-seeds``);
+  * expert motions: each task's ``ScriptedExpert.targets_at`` (``--tasks``; the shipped weights use
+    plate_stack, the default; ``--tasks plate_stack,doll_place,bead_pour`` trains on all three) sampled
+    at 50 Hz over the plan with the pelvis at its nominal pose, for ``--train-seeds`` (held out:
+    ``--test-seeds``);
   * randomized smooth reachable motions: minimum-jerk moves between random postures inside the URDF
     limits (legs and waist near the standing pose, arms over most of their range), random durations.
 Training: AdamW, cosine schedule, teacher forcing with noise on the decoder's "last action" and
@@ -106,7 +108,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.train_codec", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default=str(REPO / "weights" / "codec"))
-    p.add_argument("--task", default="plate_stack")
+    p.add_argument("--tasks", default="plate_stack",
+                   help="comma-separated tasks whose expert motions the codec is trained on")
     p.add_argument("--train-seeds", default="0-9")
     p.add_argument("--test-seeds", default="100-102")
     p.add_argument("--random-seqs", type=int, default=300)
@@ -134,9 +137,15 @@ def main(argv=None) -> int:
         torch.manual_seed(args.seed)
         codec = C.MotionCodec(cfg)
 
-    print(f"[codec] expert motions {args.task} seeds {args.train_seeds} / held out {args.test_seeds}", flush=True)
-    train_seqs = [expert_motion(args.task, s) for s in seeds(args.train_seeds)]
-    test_seqs = [expert_motion(args.task, s) for s in seeds(args.test_seeds)]
+    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    from rwam_drake.tasks import TASKS
+    unknown = [t for t in tasks if t not in TASKS]
+    if unknown:
+        p.error(f"--tasks: unknown task(s) {unknown}; choose from {sorted(TASKS)}")
+    print(f"[codec] expert motions {tasks} seeds {args.train_seeds} / held out {args.test_seeds}", flush=True)
+    train_seqs = [expert_motion(t, s) for t in tasks for s in seeds(args.train_seeds)]
+    test_seqs = {t: [expert_motion(t, s) for s in seeds(args.test_seeds)] for t in tasks}
+    n_expert_seqs = len(train_seqs)
     n_expert = sum(len(s) for s in train_seqs)
     rng = np.random.default_rng(args.seed)
     train_seqs += [random_motion(rng, lower, upper, default) for _ in range(args.random_seqs)]
@@ -145,7 +154,7 @@ def main(argv=None) -> int:
 
     parts = [windows(codec.normalize(s)) for s in train_seqs]
     # weight expert windows up: they are what the policy will be trained to emit
-    w = np.concatenate([np.full(len(pt[0]), 4.0 if i < len(seeds(args.train_seeds)) else 1.0) for i, pt in enumerate(parts)])
+    w = np.concatenate([np.full(len(pt[0]), 4.0 if i < n_expert_seqs else 1.0) for i, pt in enumerate(parts)])
     last = torch.from_numpy(np.concatenate([pt[0] for pt in parts]).astype(np.float32))
     fut = torch.from_numpy(np.concatenate([pt[1] for pt in parts]).astype(np.float32))
     hist = torch.from_numpy(np.concatenate([pt[2] for pt in parts]).astype(np.float32))
@@ -195,13 +204,15 @@ def main(argv=None) -> int:
         err = [C.decode_sequence(codec, s) - s[1:1 + (len(s) - 1) // 5 * 5] for s in seqs]
         e = np.concatenate(err)
         return float(np.sqrt(np.mean(e ** 2))), float(np.max(np.abs(e)))
-    test_rms, test_max = rms(test_seqs)
+    per_task = {t: rms(seqs) for t, seqs in test_seqs.items()}
+    test_rms, test_max = rms([s for seqs in test_seqs.values() for s in seqs])
     train_rms, _ = rms(train_seqs[:2])
     wall = time.perf_counter() - t0
-    extra = {"task": args.task, "train_seeds": args.train_seeds, "test_seeds": args.test_seeds,
+    extra = {"tasks": tasks, "train_seeds": args.train_seeds, "test_seeds": args.test_seeds,
              "random_seqs": args.random_seqs, "steps": args.steps, "batch": args.batch, "lr": args.lr,
-             "seed": args.seed, "threads": args.threads, "expert_source_key": expert_source_key(args.task),
+             "seed": args.seed, "threads": args.threads, "expert_source_key": {t: expert_source_key(t) for t in tasks},
              "heldout_expert_rms_rad": test_rms, "heldout_expert_max_abs_rad": test_max,
+             "heldout_expert_rms_rad_per_task": {t: r for t, (r, _) in per_task.items()},
              "train_expert_rms_rad": train_rms, "wall_s": round(wall, 1)}
     C.save_codec(args.out, codec, extra)
     print(json.dumps(extra, indent=2))
