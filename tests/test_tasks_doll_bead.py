@@ -111,6 +111,8 @@ def test_spilled_beads_are_not_object_lost_but_a_lost_glass_or_bottle_is():
 
 
 def test_bead_pour_tilts_the_bottle_in_its_expert_plan():
+    """The pour really tips the bottle: the palms pitch forward by POUR_TILT about the squeeze axis,
+    far enough that the pouring lip slopes down towards its edge (tilt + lip lean > 90 deg)."""
     task = make_task("bead_pour", 0)
     plan = task.make_expert_plan(task.initial_object_poses())
     tilts = []
@@ -118,7 +120,24 @@ def test_bead_pour_tilts_the_bottle_in_its_expert_plan():
         if wp.palms is not None:
             R = wp.palms["left_hand_palm_link"][:3, :3]
             tilts.append(np.degrees(np.arctan2(-R[2, 0], R[0, 0])))  # palm pitch about world y
-    assert max(tilts) - min(tilts) >= 100.0
+    assert max(tilts) - min(tilts) >= 75.0
+    assert np.degrees(bp.POUR_TILT + bp.BOTTLE_LIP) >= 90.0 + 20.0
+
+
+def test_bead_pour_bottle_is_a_closed_cup_with_a_lip():
+    parts = bp.bottle_parts()
+    assert set(parts) == {"floor", "wall_back", "lip", "wall_left", "wall_right"}
+    inner = bp.BOTTLE_OUTER - 2 * bp.BOTTLE_WALL_T
+    (t, _, length), (x, _, z), a = parts["lip"]
+    # the lip's inner face runs from the floor's inner front edge up to the rim
+    d, n = np.array([np.sin(a), np.cos(a)]), np.array([np.cos(a), -np.sin(a)])
+    bottom = np.array([x, z]) - t / 2 * n - length / 2 * d
+    top = np.array([x, z]) - t / 2 * n + length / 2 * d
+    assert np.allclose(bottom, [inner / 2, bp.BOTTLE_FLOOR_T]) and np.isclose(top[1], bp.BOTTLE_H)
+    # the side walls span from the back wall to the lip's outer top edge
+    (sl, _, sh), (sx, sy, _), _ = parts["wall_left"]
+    assert np.isclose(sx - sl / 2, -bp.BOTTLE_OUTER / 2) and sh == bp.BOTTLE_H
+    assert sx + sl / 2 >= x + length / 2 * np.sin(a) + t / 2 * np.cos(a) - 1e-9
 
 
 # ---------------------------------------------------------------- both

@@ -1,13 +1,20 @@
 """bead_pour: a bottle holding beads and a glass on the table; pour the beads into the glass.
 
-Scene. A table in front of the standing G1; a square bottle (one free body: a floor and four walls
-around a hollow, open at the top, compliant hydroelastic so a two-palm squeeze gives contact patches)
-standing on a welded stand (so its sides are at the palms' height), holding ``N_BEADS`` beads (each a
-free sphere, point contact), and a square glass (one free body, open top) further forward. Contact
-grasp: the two palms squeeze the bottle's side walls with the palms pitched back (fingers up) by
-``GRASP_PITCH``; the bottle is carried behind the glass and the palms pitch forward about the squeeze
-axis by ``POUR_TILT`` in total, so the bottle's mouth points down over the glass and the beads roll
-out; the bottle is tilted back upright, returned to its stand and released.
+Scene. A table in front of the standing G1; a short, wide-mouthed bottle (a cup: one free body of
+boxes, compliant hydroelastic so a two-palm squeeze gives contact patches: a square floor, a vertical
+back wall, a front wall leaning out by ``BOTTLE_LIP`` as a pouring lip, and two side walls that close
+the lip's sides) standing on a welded stand (so its side walls are at the palms' height), holding
+``N_BEADS`` beads (each a free sphere, point contact), and a square glass (one free body, open top)
+further forward, on the other side of the middle.
+
+Contact grasp: the two palms, level (fingers forward), squeeze the bottle's side walls with the lower,
+thumb-free strip of the palm (``GRIP_X``, ``GRIP_Z`` in the palm frame) 1 cm below the rim, so the
+Dex3 thumbs (folded up, they stand out of the palm face) pass over the rim instead of pressing on the
+wall. The bottle is lifted, carried upright to behind the glass's centre, high enough that the fingers
+clear the glass's rim when they point down, and the palms pitch forward about the squeeze axis by
+``POUR_TILT`` (80 deg): past 55 deg the lip slopes down to its edge and the beads roll out over it and
+drop into the glass. Nothing holds the beads or the bottle but contact forces. The bottle is then
+tilted back upright, returned to its stand and released.
 
 Randomization (seeded): which side the bottle is on, the bottle's and the glass's x, y within +-1 cm,
 the beads' mass in [1.5, 2.5] g (one value per episode) and a small jitter of their starting
@@ -36,18 +43,19 @@ GRASP_H = BOTTLE_H - 0.010  # the grip point this high above the bottle's bottom
 GRASP_DX = 0.01           # and this far forward of the floor's centre (over the lip-shifted centre of mass)
 STAND_H = 0.05
 STAND_R = 0.025
-GLASS_INNER = 0.12        # square, inner side
+GLASS_INNER = 0.15        # square, inner side: wide enough that the fingers dip in clear of its walls
 GLASS_WALL_T = 0.008
 GLASS_FLOOR_T = 0.01
-GLASS_H = 0.045
+GLASS_H = 0.07
 GLASS_MASS = 0.25
 SUCCESS_FRACTION = 0.8
 GRASP_PITCH = 0.0                 # palms level (fingers forward) while holding the bottle upright
 POUR_TILT = np.deg2rad(80.0)      # bottle tilt at the pour: the lip then slopes 25 deg down to its edge
 GRIP_X = 0.0435                   # the grip point lies this far along the palm link's x axis (mid palm) and
 GRIP_Z = -0.030                   # this far along its z axis: the middle of the palm's thumb-free lower strip
-POUR_BACK = 0.04                  # the grip point this far behind the glass's centre while pouring
-POUR_Z = 0.19                     # and this high above the table (the fingers, pointing down, clear its rim)
+POUR_BACK = 0.06                  # the grip point this far behind the glass's centre while pouring
+POUR_Z = 0.18                     # and this high above the table (the fingers, pointing down, dip into the
+                                  # glass between its walls, above its floor)
 INSTRUCTIONS = ("pour the beads into the glass", "pour the beads from the bottle into the glass",
                 "empty the bottle of beads into the glass")
 BEADS = tuple(f"bead_{k:02d}" for k in range(N_BEADS))
@@ -101,9 +109,9 @@ def beads_in_glass(poses: dict[str, np.ndarray]) -> int:
 
 
 def grip_hands() -> np.ndarray:
-    """14 hand targets: index and middle fingers straight (pushed against their joint limits by a
-    squeeze, so they act rigid), thumb swung to the upper half of the palm and curled back, so the
-    palm's front and the finger roots form a flat, thumb-free gripping face."""
+    """14 hand targets: index and middle fingers straight, thumb swung to the upper half of the palm and
+    curled back, so the palm's lower half (palm-frame z < -1.5 cm, the whole palm length) is a flat,
+    thumb-free gripping strip; the thumb stands out of the palm face above it."""
     left = np.array([-1.047, 1.047, 1.745, 0.0, 0.0, 0.0, 0.0])
     right = np.array([-1.047, -1.047, -1.745, 0.0, 0.0, 0.0, 0.0])
     return np.r_[left, right]
