@@ -23,7 +23,6 @@ Both are stored in the codec's ``config.json`` so a checkpoint is self-contained
 """
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -207,29 +206,8 @@ def save_codec(path_dir, codec: MotionCodec, extra: dict | None = None) -> Path:
 
 def load_codec(path_dir=None) -> tuple[MotionCodec, dict]:
     """Load a codec directory (default: the shipped ``weights/codec``). Returns (codec.eval(), extra)."""
-    from safetensors.torch import load_file
-    d = Path(path_dir) if path_dir is not None else WEIGHTS_DIR
-    cfg_path, w_path = d / "config.json", d / "codec.safetensors"
-    for p in (cfg_path, w_path):
-        if not p.is_file():
-            raise FileNotFoundError(f"codec checkpoint file missing: {p} (run `python -m rwam_drake.train_codec`)")
-    meta = json.loads(cfg_path.read_text())
-    raw = meta.get("config")
-    if not isinstance(raw, dict):
-        raise ValueError(f"{cfg_path}: missing field 'config'")
-    known = set(CodecConfig.__dataclass_fields__)
-    unknown = sorted(set(raw) - known)
-    if unknown:
-        raise ValueError(f"{cfg_path}: unknown CodecConfig field(s) {unknown}")
-    raw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in raw.items()}
-    codec = MotionCodec(CodecConfig(**raw))
-    state = load_file(str(w_path))
-    own = codec.state_dict()
-    if set(state) != set(own):
-        raise ValueError(f"{w_path}: tensors do not match {cfg_path}: missing {sorted(set(own) - set(state))[:5]}, "
-                         f"unexpected {sorted(set(state) - set(own))[:5]}")
-    for k, v in state.items():
-        if tuple(v.shape) != tuple(own[k].shape):
-            raise ValueError(f"{w_path}: tensor '{k}' has shape {tuple(v.shape)}, config implies {tuple(own[k].shape)}")
-    codec.load_state_dict(state)
+    from rwam_drake.wam.checkpoint import config_from_fields, load_state_checked, read_weights_meta
+    meta, cfg_path, w_path = read_weights_meta(path_dir if path_dir is not None else WEIGHTS_DIR, "codec.safetensors",
+                                               "codec checkpoint", "run `python -m rwam_drake.train_codec`")
+    codec = load_state_checked(MotionCodec(config_from_fields(CodecConfig, meta["config"], cfg_path)), w_path, cfg_path)
     return codec.eval(), meta.get("extra", {})

@@ -12,7 +12,6 @@ convolutions and a bilinear resize to 224 x 320. About 70 k parameters.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -128,20 +127,8 @@ def save_vision(path_dir, model: FrameAutoencoder, extra: dict | None = None) ->
 
 def load_vision(path_dir=None) -> tuple[FrameAutoencoder, dict]:
     """Load a frame-autoencoder directory (default: the shipped ``weights/vision``)."""
-    from safetensors.torch import load_file
-    d = Path(path_dir) if path_dir is not None else WEIGHTS_DIR
-    cfg_path, w_path = d / "config.json", d / "vision.safetensors"
-    for p in (cfg_path, w_path):
-        if not p.is_file():
-            raise FileNotFoundError(f"frame-encoder checkpoint file missing: {p} (run `python -m rwam_drake.train_vision`)")
-    meta = json.loads(cfg_path.read_text())
-    raw = meta.get("config")
-    if not isinstance(raw, dict) or set(raw) - set(VisionConfig.__dataclass_fields__):
-        raise ValueError(f"{cfg_path}: field 'config' missing or has unknown fields")
-    model = FrameAutoencoder(VisionConfig(**raw))
-    state = load_file(str(w_path))
-    own = model.state_dict()
-    if set(state) != set(own) or any(tuple(state[k].shape) != tuple(own[k].shape) for k in own):
-        raise ValueError(f"{w_path}: tensors do not match the architecture in {cfg_path}")
-    model.load_state_dict(state)
+    from rwam_drake.wam.checkpoint import config_from_fields, load_state_checked, read_weights_meta
+    meta, cfg_path, w_path = read_weights_meta(path_dir if path_dir is not None else WEIGHTS_DIR, "vision.safetensors",
+                                               "frame-encoder checkpoint", "run `python -m rwam_drake.train_vision`")
+    model = load_state_checked(FrameAutoencoder(config_from_fields(VisionConfig, meta["config"], cfg_path)), w_path, cfg_path)
     return model.eval(), meta.get("extra", {})

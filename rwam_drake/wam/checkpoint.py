@@ -12,7 +12,8 @@ from safetensors.torch import load_file, save_file
 from .config import WamConfig
 from .model import MoTDenoiser
 
-__all__ = ["save_checkpoint", "load_checkpoint", "save_weights_dir", "WEIGHTS_NAME", "CONFIG_NAME", "FORMAT_VERSION"]
+__all__ = ["save_checkpoint", "load_checkpoint", "save_weights_dir", "read_weights_meta", "load_state_checked",
+           "config_from_fields", "WEIGHTS_NAME", "CONFIG_NAME", "FORMAT_VERSION"]
 
 WEIGHTS_NAME = "model.safetensors"
 CONFIG_NAME = "config.json"
@@ -52,6 +53,46 @@ def save_weights_dir(path_dir, weights_name: str, state_dict: dict, meta: dict,
     return d
 
 
+def read_weights_meta(path_dir, weights_name: str, what: str = "checkpoint", hint: str = "") -> tuple[dict, Path, Path]:
+    """Check a weights directory holds ``config.json`` and ``weights_name``; return (meta, cfg_path, w_path).
+    Errors name the missing file (``what`` says which model, ``hint`` how to make one)."""
+    d = Path(path_dir)
+    cfg_path, w_path = d / CONFIG_NAME, d / weights_name
+    for p in (cfg_path, w_path):
+        if not p.is_file():
+            raise FileNotFoundError(f"{what} file missing: {p}" + (f" ({hint})" if hint else ""))
+    try:
+        meta = json.loads(cfg_path.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{cfg_path}: not valid JSON ({e})") from None
+    if not isinstance(meta.get("config"), dict):
+        raise ValueError(f"{cfg_path}: missing field 'config'")
+    return meta, cfg_path, w_path
+
+
+def config_from_fields(cls, raw: dict, cfg_path):
+    """Build a config dataclass from JSON fields; unknown fields are named (lists become tuples)."""
+    unknown = sorted(set(raw) - set(cls.__dataclass_fields__))
+    if unknown:
+        raise ValueError(f"{cfg_path}: unknown {cls.__name__} field(s) {unknown}")
+    return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in raw.items()})
+
+
+def load_state_checked(model, w_path, cfg_path, device="cpu"):
+    """Load safetensors weights into ``model``; a missing, unexpected or mis-shaped tensor is named."""
+    state = load_file(str(w_path), device=str(device))
+    own = model.state_dict()
+    missing = sorted(set(own) - set(state))
+    unexpected = sorted(set(state) - set(own))
+    if missing or unexpected:
+        raise ValueError(f"{w_path}: tensors do not match {cfg_path}: missing {missing[:5]}, unexpected {unexpected[:5]}")
+    for k, v in state.items():
+        if tuple(v.shape) != tuple(own[k].shape):
+            raise ValueError(f"{w_path}: tensor '{k}' has shape {tuple(v.shape)}, config implies {tuple(own[k].shape)}")
+    model.load_state_dict(state)
+    return model
+
+
 def save_checkpoint(path_dir, model: MoTDenoiser, config: WamConfig | None = None, extra: dict | None = None) -> Path:
     """Write ``path_dir/model.safetensors`` and ``path_dir/config.json`` (config + ``extra``, JSON-able)."""
     config = config or model.config
@@ -65,33 +106,13 @@ def load_checkpoint(path, expected_config: WamConfig | None = None, device="cpu"
 
     ``expected_config``: if given, every architecture field must match (the error names the field).
     """
-    d = Path(path)
-    cfg_path, w_path = d / CONFIG_NAME, d / WEIGHTS_NAME
-    for p in (cfg_path, w_path):
-        if not p.is_file():
-            raise FileNotFoundError(f"checkpoint file missing: {p}")
-    try:
-        meta = json.loads(cfg_path.read_text())
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{cfg_path}: not valid JSON ({e})") from None
-    if "config" not in meta:
-        raise ValueError(f"{cfg_path}: missing field 'config'")
+    meta, cfg_path, w_path = read_weights_meta(path, WEIGHTS_NAME)
     config = WamConfig.from_dict(meta["config"], source=str(cfg_path))
     if expected_config is not None:
         for name in WamConfig.ARCH_FIELDS:
             a, b = getattr(config, name), getattr(expected_config, name)
             if a != b:
                 raise ValueError(f"{cfg_path}: config field '{name}' is {a!r}, expected {b!r}")
-    model = MoTDenoiser(config)
-    state = load_file(str(w_path), device=str(device))
-    own = model.state_dict()
-    missing = sorted(set(own) - set(state))
-    unexpected = sorted(set(state) - set(own))
-    if missing or unexpected:
-        raise ValueError(f"{w_path}: tensors do not match {cfg_path}: missing {missing[:5]}, unexpected {unexpected[:5]}")
-    for k, v in state.items():
-        if tuple(v.shape) != tuple(own[k].shape):
-            raise ValueError(f"{w_path}: tensor '{k}' has shape {tuple(v.shape)}, config implies {tuple(own[k].shape)}")
-    model.load_state_dict(state)
+    model = load_state_checked(MoTDenoiser(config), w_path, cfg_path, device)
     model.to(device).eval()
     return model, config, meta.get("extra", {})
