@@ -11,14 +11,7 @@ import os
 import tempfile
 
 import rwam_drake  # noqa: F401
-
-
-def parse_seeds(text: str) -> list[int]:
-    out = []
-    for part in text.split(","):
-        a, _, b = part.partition("-")
-        out += list(range(int(a), int(b) + 1)) if b else [int(a)]
-    return out
+from rwam_drake.cli import parse_seeds
 
 
 def main(argv=None) -> int:

@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
+from rwam_drake.cli import add_training_args, parse_seeds
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
@@ -113,11 +114,7 @@ def main(argv=None) -> int:
     p.add_argument("--train-seeds", default="0-9")
     p.add_argument("--test-seeds", default="100-102")
     p.add_argument("--random-seqs", type=int, default=300)
-    p.add_argument("--steps", type=int, default=6000)
-    p.add_argument("--batch", type=int, default=256)
-    p.add_argument("--lr", type=float, default=2e-3)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=1)
+    add_training_args(p, steps=6000, batch=256, lr=2e-3)
     args = p.parse_args(argv)
 
     import torch
@@ -126,7 +123,7 @@ def main(argv=None) -> int:
 
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
-    seeds = lambda s: list(range(int(s.split("-")[0]), int(s.split("-")[-1]) + 1))  # noqa: E731
+    seeds = parse_seeds
     lim = urdf_limits()
     lower = np.array([lim[n]["lower"] for n in BODY_JOINTS])
     upper = np.array([lim[n]["upper"] for n in BODY_JOINTS])

@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401
+from rwam_drake.cli import add_training_args, parse_seeds
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
@@ -69,19 +70,14 @@ def main(argv=None) -> int:
     p.add_argument("--task", default="plate_stack")
     p.add_argument("--seeds", default="0-5")
     p.add_argument("--per-seed", type=int, default=80)
-    p.add_argument("--steps", type=int, default=1500)
-    p.add_argument("--batch", type=int, default=16)
-    p.add_argument("--lr", type=float, default=2e-3)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=1)
+    add_training_args(p, steps=1500, batch=16, lr=2e-3)
     args = p.parse_args(argv)
     import torch
     from rwam_drake.vision import FrameAutoencoder, save_vision
 
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
-    a, b = (int(x) for x in (args.seeds.split("-") + args.seeds.split("-"))[:2]) if "-" in args.seeds else (int(args.seeds),) * 2
-    seeds = list(range(a, b + 1))
+    seeds = parse_seeds(args.seeds)
     key = f"{args.task}_{args.seeds}_{args.per_seed}_{args.seed}"
     path = CACHE / f"{key}.npy"
     if path.exists():

@@ -1,0 +1,25 @@
+"""Pieces the command-line entry points share: seed lists and the training options."""
+from __future__ import annotations
+
+import argparse
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-19"``, ``"0,3,5-7"`` or ``"4"`` -> a list of seeds (argparse ``type=``)."""
+    out = []
+    try:
+        for part in text.split(","):
+            a, _, b = part.strip().partition("-")
+            out += list(range(int(a), int(b) + 1)) if b else [int(a)]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds {text!r}: expected e.g. 0-19 or 0,3,5-7") from None
+    return out
+
+
+def add_training_args(p: argparse.ArgumentParser, steps: int, batch: int, lr: float) -> None:
+    """--steps, --batch, --lr, --seed, --threads (single-threaded by default: the weights reproduce bitwise)."""
+    p.add_argument("--steps", type=int, default=steps)
+    p.add_argument("--batch", type=int, default=batch)
+    p.add_argument("--lr", type=float, default=lr)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1, help="torch threads (1: bitwise reproducible)")
