@@ -3,18 +3,21 @@
 Scene. A table in front of the standing G1; a short, wide-mouthed bottle (a cup: one free body of
 boxes, compliant hydroelastic so a two-palm squeeze gives contact patches: a square floor, a vertical
 back wall, a front wall leaning out by ``BOTTLE_LIP`` as a pouring lip, and two side walls that close
-the lip's sides) standing on a welded stand (so its side walls are at the palms' height), holding
-``N_BEADS`` beads (each a free sphere, point contact), and a square glass (one free body, open top)
-further forward, on the other side of the middle.
+the lip's sides) standing on a welded stand wider than its floor (so its side walls are at the
+palms' height, and it can be set back down on it), holding
+``N_BEADS`` beads (each a free sphere, point contact), and a wide square glass (one free body, open
+top, ``GLASS_INNER`` inside, ``GLASS_H`` tall) further forward, on the other side of the middle.
 
 Contact grasp: the two palms, level (fingers forward), squeeze the bottle's side walls with the lower,
 thumb-free strip of the palm (``GRIP_X``, ``GRIP_Z`` in the palm frame) 1 cm below the rim, so the
 Dex3 thumbs (folded up, they stand out of the palm face) pass over the rim instead of pressing on the
-wall. The bottle is lifted, carried upright to behind the glass's centre, high enough that the fingers
-clear the glass's rim when they point down, and the palms pitch forward about the squeeze axis by
+wall. The bottle is lifted, carried upright to ``POUR_BACK`` behind the glass's centre and ``POUR_Z``
+above the table, and the palms pitch forward about the squeeze axis by
 ``POUR_TILT`` (80 deg): past 55 deg the lip slopes down to its edge and the beads roll out over it and
-drop into the glass. Nothing holds the beads or the bottle but contact forces. The bottle is then
-tilted back upright, returned to its stand and released.
+drop into the glass (the fingers, now pointing down, dip into the wide glass between its walls,
+above its floor). Nothing holds the beads or the bottle but contact forces. The bottle is then
+tilted back upright, returned to its stand and released (an episode usually ends as a success before
+that: success ends it once it has held for ``settle_s``).
 
 Randomization (seeded): which side the bottle is on, the bottle's and the glass's x, y within +-1 cm,
 the beads' mass in [1.5, 2.5] g (one value per episode) and a small jitter of their starting
@@ -42,7 +45,7 @@ BOTTLE_MU = 1.5           # a grippy (rubbery) surface
 GRASP_H = BOTTLE_H - 0.010  # the grip point this high above the bottle's bottom (1 cm below the rim)
 GRASP_DX = 0.01           # and this far forward of the floor's centre (over the lip-shifted centre of mass)
 STAND_H = 0.05
-STAND_R = 0.025
+STAND_R = 0.04            # wider than the bottle's floor: it is set back down on it
 GLASS_INNER = 0.15        # square, inner side: wide enough that the fingers dip in clear of its walls
 GLASS_WALL_T = 0.008
 GLASS_FLOOR_T = 0.01
@@ -276,9 +279,9 @@ class BeadPour(Task):
             W(1.5, P(pour, grip_w, POUR_TILT)),                         # let the last ones run out
             W(1.2, P(pour, grip_w, np.deg2rad(40.0))),                  # upright again, through a mid tilt
             W(1.5, P(pour, grip_w)),                                    # (so the palms stay on the walls)
-            W(2.0, P(lift, grip_w)),                                    # back over the stand
-            W(1.0, P(grasp + [0, 0, 0.003], grip_w)),                   # set it down
-            W(0.8, P(grasp, open_w)),                                   # release
+            W(3.0, P(lift, grip_w)),                                    # back over the stand
+            W(1.5, P(grasp, grip_w)),                                   # set it down
+            W(1.0, P(grasp, open_w)),                                   # release
             W(1.0, above),                                              # withdraw up
-            W(1.5, pre), W(1.5, lifted, joint_space=True), Waypoint(2.0, None, joint_space=True),
+            W(1.0, pre), W(1.2, lifted, joint_space=True), Waypoint(1.8, None, joint_space=True),
         ]
