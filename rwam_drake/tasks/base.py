@@ -77,11 +77,22 @@ def add_ground_and_table(plant) -> None:
     plant.RegisterVisualGeometry(world, X_table, Box(*size), "table_top", [0.6, 0.42, 0.25, 1])
 
 
+def pose_yaw(xyz, yaw: float = 0.0) -> np.ndarray:
+    """4x4 pose at ``xyz`` turned by ``yaw`` about world z."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    T = np.eye(4)
+    T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    T[:3, 3] = xyz
+    return T
+
+
 class Task(ABC):
-    """One manipulation task. Subclasses set ``name``, ``instruction``, ``time_limit_s``."""
+    """One manipulation task. Subclasses set ``name``, ``instruction`` (or ``instructions``, one
+    wording of which the seeded layout picks as ``layout["instruction"]``), ``time_limit_s``."""
 
     name: str
     instruction: str
+    instructions: tuple[str, ...] = ()
     time_limit_s: float
     # success must hold this long (at the 10 Hz monitor) before an episode ends early as a success
     settle_s: float = 1.0
@@ -90,6 +101,8 @@ class Task(ABC):
         self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
         self.layout = self.sample_layout(self.rng)
+        if self.instructions:
+            self.instruction = self.instructions[self.layout["instruction"]]
 
     @abstractmethod
     def sample_layout(self, rng: np.random.Generator) -> dict:

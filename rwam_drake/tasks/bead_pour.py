@@ -29,7 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rwam_drake.tasks.base import TABLE_TOP_Z, Task, add_ground_and_table, contact_properties, off_table
+from rwam_drake.tasks.base import (TABLE_TOP_Z, Task, add_ground_and_table, contact_properties, off_table,
+                                   pose_yaw as _pose)
 
 N_BEADS = 20
 BEAD_RADIUS = 0.0055
@@ -62,14 +63,6 @@ POUR_Z = 0.18                     # and this high above the table (the fingers, 
 INSTRUCTIONS = ("pour the beads into the glass", "pour the beads from the bottle into the glass",
                 "empty the bottle of beads into the glass")
 BEADS = tuple(f"bead_{k:02d}" for k in range(N_BEADS))
-
-
-def _pose(xyz, yaw=0.0) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    T = np.eye(4)
-    T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
-    T[:3, 3] = xyz
-    return T
 
 
 def _Ry(a: float) -> np.ndarray:
@@ -142,10 +135,7 @@ def pitched_squeeze_palms(center, half_width: float, pitch: float, grip_x: float
 class BeadPour(Task):
     name = "bead_pour"
     time_limit_s = 32.0
-
-    def __init__(self, seed: int):
-        super().__init__(seed)
-        self.instruction = INSTRUCTIONS[self.layout["instruction"]]
+    instructions = INSTRUCTIONS
 
     def sample_layout(self, rng):
         side = 1.0 if rng.uniform() < 0.5 else -1.0   # +1: bottle on the left (y > 0)

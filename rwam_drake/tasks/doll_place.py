@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rwam_drake.tasks.base import TABLE_TOP_Z, Task, add_ground_and_table, contact_properties
+from rwam_drake.tasks.base import TABLE_TOP_Z, Task, add_ground_and_table, contact_properties, pose_yaw as _pose
 
 DOLL_BODY_AXES = (0.060, 0.040, 0.032)   # semi-axes of the body ellipsoid (x along the dog) [m]
 DOLL_HEAD_AXES = (0.030, 0.030, 0.028)
@@ -39,14 +39,6 @@ GRASP_SQUEEZE_M = 0.02                   # palms close this far inside the doll'
 INSTRUCTIONS = ("put the doll in the box", "place the toy dog inside the box", "put the plush dog into the box")
 
 
-def _pose(xyz, yaw=0.0) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    T = np.eye(4)
-    T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
-    T[:3, 3] = xyz
-    return T
-
-
 def doll_in_box(doll: np.ndarray, box: np.ndarray, margin: float = 0.02) -> bool:
     """True when the doll's centre lies inside the box's inner volume (footprint shrunk by ``margin``,
     between the floor top and the wall top), in the box's own frame."""
@@ -59,10 +51,7 @@ def doll_in_box(doll: np.ndarray, box: np.ndarray, margin: float = 0.02) -> bool
 class DollPlace(Task):
     name = "doll_place"
     time_limit_s = 25.0
-
-    def __init__(self, seed: int):
-        super().__init__(seed)
-        self.instruction = INSTRUCTIONS[self.layout["instruction"]]
+    instructions = INSTRUCTIONS
 
     def sample_layout(self, rng):
         side = 1.0 if rng.uniform() < 0.5 else -1.0   # +1: doll on the left (y > 0), box on the right
