@@ -1,8 +1,8 @@
 """Train the SONIC-style motion-latent codec: ``python -m rwam_drake.train_codec [--out weights/codec]``.
 
 Data (all kinematic, no simulator):
-  * expert motions: each task's ``ScriptedExpert.targets_at`` (``--tasks``; the shipped weights use
-    plate_stack, the default; ``--tasks plate_stack,doll_place,bead_pour`` trains on all three) sampled
+  * expert motions: each task's ``ScriptedExpert.targets_at`` (``--tasks``, default all three, as the
+    shipped weights) sampled
     at 50 Hz over the plan with the pelvis at its nominal pose, for ``--train-seeds`` (held out:
     ``--test-seeds``);
   * randomized smooth reachable motions: minimum-jerk moves between random postures inside the URDF
@@ -109,7 +109,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.train_codec", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default=str(REPO / "weights" / "codec"))
-    p.add_argument("--tasks", default="plate_stack",
+    p.add_argument("--tasks", default="plate_stack,doll_place,bead_pour",
                    help="comma-separated tasks whose expert motions the codec is trained on")
     p.add_argument("--train-seeds", default="0-9")
     p.add_argument("--test-seeds", default="100-102")
