@@ -184,12 +184,8 @@ def _fmt_load(load) -> str:
 
 
 def _parse_windows(text: str):
-    if text in ("", "none"):
-        return []
-    if "-" in text:
-        a, b = text.split("-")
-        return list(range(int(a), int(b) + 1))
-    return [int(x) for x in text.split(",")]
+    from rwam_drake.cli import parse_seeds
+    return [] if text in ("", "none") else parse_seeds(text)
 
 
 def main(argv=None) -> dict:

@@ -2,9 +2,8 @@
 
 Data (all kinematic, no simulator):
   * expert motions: each task's ``ScriptedExpert.targets_at`` (``--tasks``, default all three, as the
-    shipped weights) sampled
-    at 50 Hz over the plan with the pelvis at its nominal pose, for ``--train-seeds`` (held out:
-    ``--test-seeds``);
+    shipped weights) sampled at 50 Hz over the plan with the pelvis at its nominal pose, for
+    ``--train-seeds`` (held out: ``--test-seeds``);
   * randomized smooth reachable motions: minimum-jerk moves between random postures inside the URDF
     limits (legs and waist near the standing pose, arms over most of their range), random durations.
 Training: AdamW, cosine schedule, teacher forcing with noise on the decoder's "last action" and
@@ -123,7 +122,6 @@ def main(argv=None) -> int:
 
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
-    seeds = parse_seeds
     lim = urdf_limits()
     lower = np.array([lim[n]["lower"] for n in BODY_JOINTS])
     upper = np.array([lim[n]["upper"] for n in BODY_JOINTS])
@@ -140,8 +138,8 @@ def main(argv=None) -> int:
     if unknown:
         p.error(f"--tasks: unknown task(s) {unknown}; choose from {sorted(TASKS)}")
     print(f"[codec] expert motions {tasks} seeds {args.train_seeds} / held out {args.test_seeds}", flush=True)
-    train_seqs = [expert_motion(t, s) for t in tasks for s in seeds(args.train_seeds)]
-    test_seqs = {t: [expert_motion(t, s) for s in seeds(args.test_seeds)] for t in tasks}
+    train_seqs = [expert_motion(t, s) for t in tasks for s in parse_seeds(args.train_seeds)]
+    test_seqs = {t: [expert_motion(t, s) for s in parse_seeds(args.test_seeds)] for t in tasks}
     n_expert_seqs = len(train_seqs)
     n_expert = sum(len(s) for s in train_seqs)
     rng = np.random.default_rng(args.seed)

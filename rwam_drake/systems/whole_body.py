@@ -28,7 +28,8 @@ FOOT_POINTS = np.array([[-0.05, 0.025, -0.03], [-0.05, -0.025, -0.03], [0.12, 0.
 FEET = ("left_ankle_roll_link", "right_ankle_roll_link")
 PALMS = ("left_hand_palm_link", "right_hand_palm_link")
 GRAVITY_FF_JOINTS = np.arange(12, NUM_JOINTS)  # waist, arms, hands: the legs are carried by the feet
-ANKLE_PITCH_JOINTS = (robots.ROBOT_JOINTS.index("left_ankle_pitch_joint"), robots.ROBOT_JOINTS.index("right_ankle_pitch_joint"))
+ANKLE_PITCH_NAMES = ("left_ankle_pitch_joint", "right_ankle_pitch_joint")
+ANKLE_PITCH_JOINTS = [robots.ROBOT_JOINTS.index(n) for n in ANKLE_PITCH_NAMES]
 
 
 def ankle_gravity_torques(pin: robots.G1Pinocchio, q: np.ndarray) -> np.ndarray:
@@ -36,12 +37,12 @@ def ankle_gravity_torques(pin: robots.G1Pinocchio, q: np.ndarray) -> np.ndarray:
     pitch axes, shared equally. Without them the ankle PD sags by m g c / (2 kp - m g h): with the CoM
     6 cm ahead of the ankles (reaching forward) that is ~0.05 rad, which moves the CoM another 4 cm
     forward and, in a long forward reach, over the toes (doll_place seed 6 fell this way)."""
-    model, data = pin.model, pin.data
+    data = pin.data
     com = pin.com(q)  # also runs the forward kinematics for oMi
     weight = np.array([0.0, 0.0, -float(data.mass[0]) * 9.81])
     out = np.zeros(2)
-    for k, name in enumerate(("left_ankle_pitch_joint", "right_ankle_pitch_joint")):
-        M = data.oMi[model.getJointId(name)]
+    for k, name in enumerate(ANKLE_PITCH_NAMES):
+        M = data.oMi[pin.model.getJointId(name)]
         out[k] = 0.5 * np.cross(com - M.translation, weight) @ M.rotation[:, 1]  # RY joint: axis = local y
     return out
 
@@ -263,5 +264,5 @@ class WholeBodyLayer(LeafSystem):
         q = self.pin.configuration(xyz, quat, qj)
         tau[GRAVITY_FF_JOINTS] = self.pin.gravity_torques(q)[GRAVITY_FF_JOINTS]
         if self.floating:
-            tau[list(ANKLE_PITCH_JOINTS)] = ankle_gravity_torques(self.pin, q)
+            tau[ANKLE_PITCH_JOINTS] = ankle_gravity_torques(self.pin, q)
         output.SetFromVector(tau)
