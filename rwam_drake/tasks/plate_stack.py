@@ -24,6 +24,11 @@ STAND_RADIUS = {"plate_left": 0.025, "plate_middle": 0.045, "plate_right": 0.025
 # the hand that reaches between two plates passes above the middle one.
 STAND_HEIGHT = {"plate_left": 0.08, "plate_middle": 0.03, "plate_right": 0.08}
 PLATES = ("plate_left", "plate_middle", "plate_right")
+# Palm centres this high above the plate's centre. The palm link is 88 mm tall, flat over its middle
+# 60 mm and bevelled beyond, so the rim is gripped by the lower, bevelled strip; higher, a few millimetres
+# of command error leave only the bevel on the rim and it rides up off the plate at the lift. Lower, the
+# palms' bottom edges would meet the plate below when setting down (here they stay ~1 cm above it).
+GRASP_ABOVE_M = 0.036
 
 
 def _pose(xyz, R=np.eye(3)) -> np.ndarray:
@@ -99,7 +104,10 @@ class PlateStack(Task):
 
     # ------------------------------------------------------------------ expert
     def make_expert_plan(self, poses):
-        from rwam_drake.systems.expert import Waypoint, paddle_hands, squeeze_palms
+        from rwam_drake.systems.expert import Waypoint, paddle_hands
+        from rwam_drake.systems.expert import squeeze_palms as _squeeze
+
+        squeeze_palms = lambda c, w: _squeeze(c, w, above_m=GRASP_ABOVE_M)  # noqa: E731
 
         r, h = PLATE_RADIUS, PLATE_THICKNESS
         base = poses["plate_middle"][:3, 3]
