@@ -1,4 +1,4 @@
-"""Pieces the command-line entry points share: seed lists and the training options."""
+"""Pieces the command-line entry points share: seed lists, the plant time step, the training options."""
 from __future__ import annotations
 
 import argparse
@@ -23,3 +23,22 @@ def add_training_args(p: argparse.ArgumentParser, steps: int, batch: int, lr: fl
     p.add_argument("--lr", type=float, default=lr)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch threads (1: bitwise reproducible)")
+
+
+def time_step_ms(text: str) -> float:
+    """A plant time step in milliseconds (argparse ``type=``), positive and at most 10 ms."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"time step {text!r}: expected milliseconds, e.g. 2 or 4") from None
+    if not 0.0 < v <= 10.0:
+        raise argparse.ArgumentTypeError(f"time step {text!r} ms: expected 0 < ms <= 10")
+    return v
+
+
+def add_time_step_arg(p: argparse.ArgumentParser) -> None:
+    """--time-step-ms (default: ``WorldConfig.time_step_s``)."""
+    from rwam_drake.world import WorldConfig
+    default_ms = 1000 * WorldConfig.time_step_s
+    p.add_argument("--time-step-ms", type=time_step_ms, default=default_ms,
+                   help=f"plant (SAP) time step in ms (default {default_ms:g})")

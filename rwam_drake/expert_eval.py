@@ -11,7 +11,7 @@ import os
 import tempfile
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import parse_seeds
+from rwam_drake.cli import add_time_step_arg, parse_seeds
 
 
 def main(argv=None) -> int:
@@ -22,18 +22,19 @@ def main(argv=None) -> int:
     p.add_argument("--policy", default="expert", choices=("expert", "expert_latent"),
                    help="expert_latent: the expert acting through the motion-latent codec (encode -> decode)")
     p.add_argument("--json", default=None)
+    add_time_step_arg(p)
     args = p.parse_args(argv)
     from rwam_drake.episode import run_episode
     from rwam_drake.world import WorldConfig
 
     rows = []
     for seed in args.seeds:
-        result, _ = run_episode(args.task, seed, args.policy, config=WorldConfig(keep_frames=False), progress=True)
+        result, _ = run_episode(args.task, seed, args.policy, config=WorldConfig(keep_frames=False, time_step_s=args.time_step_ms / 1000), progress=True)
         print(result.line(), f"rtf={result.realtime_factor:.2f}", flush=True)
         rows.append(result.to_json())
     n_ok = sum(r["success"] for r in rows)
     sim, wall = sum(r["sim_s"] for r in rows), sum(r["wall_s"] for r in rows)
-    summary = {"task": args.task, "policy": args.policy, "seeds": args.seeds, "successes": n_ok, "episodes": len(rows),
+    summary = {"task": args.task, "policy": args.policy, "time_step_ms": args.time_step_ms, "seeds": args.seeds, "successes": n_ok, "episodes": len(rows),
                "success_rate": n_ok / max(len(rows), 1), "realtime_factor": sim / max(wall, 1e-9),
                "reasons": {k: sum(r["reason"] == k for r in rows) for k in sorted({r["reason"] for r in rows})}}
     print(f"{args.task}: {n_ok}/{len(rows)} successes, real-time factor {summary['realtime_factor']:.2f}, "

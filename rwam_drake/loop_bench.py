@@ -17,12 +17,13 @@ import sys
 import time
 
 import rwam_drake  # noqa: F401
+from rwam_drake.cli import add_time_step_arg
 
 
-def run(policy: str, seconds: float, weld: bool, checkpoint, latency, threads: int, profile: bool):
+def run(policy: str, seconds: float, weld: bool, checkpoint, latency, threads: int, profile: bool, time_step_s: float):
     from pydrake.systems.analysis import Simulator
     from rwam_drake.world import PolicyConfig, WorldConfig, build_world, initialize
-    world = build_world("plate_stack", 0, WorldConfig(keep_frames=False, weld_pelvis=weld), policy,
+    world = build_world("plate_stack", 0, WorldConfig(keep_frames=False, weld_pelvis=weld, time_step_s=time_step_s), policy,
                         policy_config=PolicyConfig(checkpoint=checkpoint, untrained=checkpoint is None,
                                                    latency=latency, threads=threads))
     ctx = world.diagram.CreateDefaultContext()
@@ -50,11 +51,12 @@ def main(argv=None) -> int:
     p.add_argument("--latency", default=None)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--json", default=None)
+    add_time_step_arg(p)
     args = p.parse_args(argv)
-    world, wall, _ = run(args.policy, args.seconds, args.weld_pelvis, args.checkpoint, args.latency, args.threads, False)
+    world, wall, _ = run(args.policy, args.seconds, args.weld_pelvis, args.checkpoint, args.latency, args.threads, False, args.time_step_ms / 1000)
     replans = [round(r.compute_ms, 2) for r in world.policy.replans]
     periods = args.seconds / 0.1
-    _, wall_p, prof = run(args.policy, args.seconds, args.weld_pelvis, args.checkpoint, args.latency, args.threads, True)
+    _, wall_p, prof = run(args.policy, args.seconds, args.weld_pelvis, args.checkpoint, args.latency, args.threads, True, args.time_step_ms / 1000)
     st = pstats.Stats(prof)
     cum = {}
     for (fname, _, func), (_, _, _, ct, _) in st.stats.items():
@@ -67,7 +69,7 @@ def main(argv=None) -> int:
     per = {k: round(1000 * v / periods, 2) for k, v in cum.items()}
     known = cum.get("policy_update", 0) + cum.get("decoder", 0) + cum.get("whole_body_update", 0) + cum.get("whole_body_feedforward", 0)
     per["rest_plant_and_framework"] = round(1000 * (wall_p - known) / periods, 2)
-    out = {"policy": args.policy, "sim_s": args.seconds, "weld_pelvis": args.weld_pelvis,
+    out = {"policy": args.policy, "sim_s": args.seconds, "weld_pelvis": args.weld_pelvis, "time_step_ms": args.time_step_ms,
            "wall_s": round(wall, 2), "realtime_factor": round(args.seconds / wall, 3),
            "ms_per_control_period": round(1000 * wall / periods, 2), "replan_compute_ms": replans,
            "profiled_wall_s": round(wall_p, 2), "profiled_ms_per_period": per}

@@ -17,6 +17,7 @@ import sys
 import tempfile
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
+from rwam_drake.cli import add_time_step_arg
 
 POLICIES = ("expert", "expert_latent", "rolling", "joint", "fast")
 
@@ -70,6 +71,7 @@ def make_parser() -> argparse.ArgumentParser:
                    help="latency-aware execution: a new chunk takes effect after its compute time (default none)")
     p.add_argument("--instruction", default=None, help="instruction for a learned policy (default: the task's)")
     p.add_argument("--threads", type=int, default=1, help="torch threads for a learned policy (default 1)")
+    add_time_step_arg(p)
     return p
 
 
@@ -89,7 +91,7 @@ def main(argv=None) -> int:
     from rwam_drake.systems.camera import write_mp4
     from rwam_drake.world import PolicyConfig, WorldConfig
 
-    config = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat)
+    config = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat, time_step_s=args.time_step_ms / 1000)
     policy_config = None
     if learned:
         policy_config = PolicyConfig(checkpoint=args.checkpoint, untrained=args.untrained and args.checkpoint is None,
@@ -109,6 +111,7 @@ def main(argv=None) -> int:
         write_mp4(args.video, world.recorder.frames)
     if args.json:
         payload = result.to_json()
+        payload["time_step_ms"] = args.time_step_ms
         if "sim_error" in world.extras:
             payload["sim_error"] = world.extras["sim_error"]
         payload.update(world.extras["digests"])

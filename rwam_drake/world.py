@@ -1,4 +1,4 @@
-"""One function builds the diagram for a task: G1 + scene in a MultibodyPlant (SAP, 2 ms), the
+"""One function builds the diagram for a task: G1 + scene in a MultibodyPlant (SAP, 5 ms), the
 whole-body layer, the commander, the head camera and its recorder.
 
 Commanders (``policy``): ``"expert"`` (the task's ScriptedExpert -> whole-body layer), or a learned
@@ -44,7 +44,10 @@ class PolicyConfig:
 
 @dataclass
 class WorldConfig:
-    time_step_s: float = 0.002
+    # 5 ms: the plant's cost is per step, and the grasps hold at this step (every expert was re-evaluated
+    # at it); 2.2x faster than 2 ms side by side. It divides the 100 Hz layer's, the 50 Hz decoder's and
+    # the 10 Hz camera/policy periods, so every update falls on a plant step.
+    time_step_s: float = 0.005
     camera: bool = True
     camera_period_s: float = 0.1
     keep_frames: bool = True

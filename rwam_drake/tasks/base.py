@@ -44,6 +44,13 @@ def off_table(xyz: np.ndarray, margin: float = 0.02) -> bool:
                 or not (TABLE_Y[0] - margin <= y <= TABLE_Y[1] + margin))
 
 
+# Welded supports (stands, cushions) are meshed coarsely: in hydroelastic contact each face of the rigid
+# mesh under an object becomes contact-surface faces, one SAP constraint each, and a flat top needs few.
+# With 0.1 m a small cylinder is a triangular prism inscribed in it. (plate_stack standing still: 551 ->
+# 352 faces, 1.2x faster.)
+SUPPORT_RESOLUTION_M = 0.1
+
+
 def contact_properties(modulus_pa: float | None = None, mu: float = 1.0, dissipation: float | None = 2.0,
                        hydroelastic: bool = True, resolution_m: float = 0.02):
     """Proximity properties: friction + Hunt-Crossley dissipation, and hydroelastic as compliant

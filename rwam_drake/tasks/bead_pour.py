@@ -29,8 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rwam_drake.tasks.base import (TABLE_TOP_Z, Task, add_ground_and_table, contact_properties, off_table,
-                                   pose_yaw as _pose)
+from rwam_drake.tasks.base import (SUPPORT_RESOLUTION_M, TABLE_TOP_Z, Task, add_ground_and_table, contact_properties,
+                                   off_table, pose_yaw as _pose)
 
 N_BEADS = 20
 BEAD_RADIUS = 0.0055
@@ -159,7 +159,8 @@ class BeadPour(Task):
         world = plant.world_body()
         bx, by = self.layout["bottle_xy"]
         X_stand = RigidTransform([bx, by, TABLE_TOP_Z + STAND_H / 2])
-        plant.RegisterCollisionGeometry(world, X_stand, Cylinder(STAND_R, STAND_H), "bottle_stand", props())
+        plant.RegisterCollisionGeometry(world, X_stand, Cylinder(STAND_R, STAND_H), "bottle_stand",
+                                       contact_properties(mu=1.0, dissipation=2.0, resolution_m=SUPPORT_RESOLUTION_M))
         plant.RegisterVisualGeometry(world, X_stand, Cylinder(STAND_R, STAND_H), "bottle_stand", [0.2, 0.2, 0.25, 1])
 
         objects = plant.AddModelInstance("bead_pour_objects")

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rwam_drake.tasks.base import TABLE_TOP_Z, Task, add_ground_and_table, contact_properties, pose_yaw as _pose
+from rwam_drake.tasks.base import SUPPORT_RESOLUTION_M, TABLE_TOP_Z, Task, add_ground_and_table, contact_properties, pose_yaw as _pose
 
 DOLL_BODY_AXES = (0.060, 0.040, 0.032)   # semi-axes of the body ellipsoid (x along the dog) [m]
 DOLL_HEAD_AXES = (0.030, 0.030, 0.028)
@@ -75,7 +75,8 @@ class DollPlace(Task):
         world = plant.world_body()
 
         X_c = RigidTransform([*self.layout["doll_xy"], TABLE_TOP_Z + CUSHION_H / 2])
-        plant.RegisterCollisionGeometry(world, X_c, Cylinder(CUSHION_R, CUSHION_H), "doll_cushion", props(mu=1.0))
+        plant.RegisterCollisionGeometry(world, X_c, Cylinder(CUSHION_R, CUSHION_H), "doll_cushion",
+                                       contact_properties(mu=1.0, resolution_m=SUPPORT_RESOLUTION_M))
         plant.RegisterVisualGeometry(world, X_c, Cylinder(CUSHION_R, CUSHION_H), "doll_cushion", [0.6, 0.2, 0.3, 1])
 
         objects = plant.AddModelInstance("doll_place_objects")

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rwam_drake.tasks.base import TABLE_TOP_Z, Task, add_ground_and_table, contact_properties
+from rwam_drake.tasks.base import SUPPORT_RESOLUTION_M, TABLE_TOP_Z, Task, add_ground_and_table, contact_properties
 
 PLATE_RADIUS = 0.055
 PLATE_THICKNESS = 0.025
@@ -72,7 +72,7 @@ class PlateStack(Task):
 
         add_ground_and_table(plant)
         world = plant.world_body()
-        rigid = lambda: contact_properties(mu=0.8, dissipation=1.0)  # noqa: E731
+        rigid = lambda: contact_properties(mu=0.8, dissipation=1.0, resolution_m=SUPPORT_RESOLUTION_M)  # noqa: E731
         for name, (x, y) in self.layout["stands"].items():
             height, radius = STAND_HEIGHT[name], STAND_RADIUS[name]
             X = RigidTransform([x, y, TABLE_TOP_Z + height / 2])
