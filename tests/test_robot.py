@@ -80,3 +80,52 @@ def test_stl_reader_rejects_a_file_that_is_not_binary_stl(tmp_path):
     bad.write_bytes(b"solid ascii\n" + b"x" * 100)
     with pytest.raises(ValueError, match="bad.stl"):
         robots.read_binary_stl(bad)
+
+
+def _obj(path):
+    lines = path.read_text().splitlines()
+    v = np.array([[float(x) for x in ln.split()[1:4]] for ln in lines if ln.startswith("v ")])
+    f = [ln for ln in lines if ln.startswith("f ")]
+    return v, f
+
+
+def test_visual_meshes_are_decimated_for_the_camera_and_collision_meshes_stay_exact():
+    urdf = robots.prepared_urdf()
+    import xml.etree.ElementTree as ET
+    root = ET.parse(urdf).getroot()
+    src = robots.original_urdf().parent.parent / "meshes"
+    n_full = n_visual = 0
+    for link in root.iter("link"):
+        for col in link.iter("collision"):
+            for mesh in col.iter("mesh"):
+                name = mesh.get("filename")
+                assert not name.endswith("_visual.obj")
+                v, _ = _obj(urdf.parent / name)
+                tris, _ = robots.read_binary_stl(src / (name.split("/")[-1][:-4] + ".STL"))
+                assert np.allclose(v, np.unique(np.round(tris.reshape(-1, 3), 9), axis=0))  # exact geometry
+        for vis in link.iter("visual"):
+            for mesh in vis.iter("mesh"):
+                name = mesh.get("filename")
+                assert name.endswith("_visual.obj")
+                stl = src / (name.split("/")[-1][: -len("_visual.obj")] + ".STL")
+                tris, _ = robots.read_binary_stl(stl)
+                v, f = _obj(urdf.parent / name)
+                n_full, n_visual = n_full + len(tris), n_visual + len(f)
+                # merged vertices are means of vertices in one grid cell: the extent changes by less than a cell
+                orig = tris.reshape(-1, 3)
+                cell = robots.VISUAL_DECIMATE_CELL_M
+                assert np.all(np.abs(v.min(0) - orig.min(0)) < cell) and np.all(np.abs(v.max(0) - orig.max(0)) < cell)
+    assert n_visual < 0.4 * n_full
+
+
+def test_cluster_decimation_merges_a_fine_grid_and_keeps_the_winding():
+    n = 20  # a 1 cm square as 2 n^2 triangles, facing +z
+    xs = np.linspace(0.0, 0.01, n + 1)
+    verts = np.array([[x, y, 0.0] for y in xs for x in xs])
+    idx = lambda i, j: j * (n + 1) + i  # noqa: E731
+    faces = np.array([f for j in range(n) for i in range(n)
+                      for f in ([idx(i, j), idx(i + 1, j), idx(i + 1, j + 1)], [idx(i, j), idx(i + 1, j + 1), idx(i, j + 1)])])
+    v, f = robots.cluster_decimate(verts, faces, 0.004)
+    assert len(f) < len(faces) / 10 and len(v) < len(verts) / 10
+    normals = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    assert np.all(normals[:, 2] > 0)  # no face flipped

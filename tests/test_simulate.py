@@ -38,6 +38,7 @@ def test_smoke_episode_writes_video_and_json_and_prints_the_result_line(tmp_path
     data = json.loads(js.read_text())
     assert {"task", "seed", "success", "reason", "sim_s", "wall_s", "realtime_factor"} <= set(data)
     assert data["reason"] == "timeout" and data["realtime_factor"] > 0
+    assert data["time_step_ms"] == 1000 * WorldConfig.time_step_s
     frames = read_mp4(video)
     assert len(frames) == 11 and frames[0].shape == (224, 320, 3)
     # a real rendering: the brown table fills the middle of the view, not a blank image
@@ -49,9 +50,25 @@ def test_smoke_episode_writes_video_and_json_and_prints_the_result_line(tmp_path
     (["--task", "plate_stack", "--policy", "random"], "expert"),
     (["--task", "plate_stack", "--duration", "-3"], "positive"),
     (["--task", "plate_stack", "--json", "/no/such/folder/x.json"], "does not exist"),
+    (["--task", "plate_stack", "--time-step-ms", "0"], "0 < ms <= 10"),
+    (["--task", "plate_stack", "--time-step-ms", "fast"], "expected milliseconds"),
 ])
 def test_bad_arguments_exit_2_listing_valid_choices(argv, needle, capsys):
     with pytest.raises(SystemExit) as e:
         simulate.main(argv)
     assert e.value.code == 2
     assert needle in capsys.readouterr().err
+
+
+def test_every_periodic_update_falls_on_a_plant_step():
+    """The whole-body layer (100 Hz), the decoder (50 Hz) and the camera/policy (10 Hz) periods are whole
+    multiples of the default plant step, so no command changes between two plant steps."""
+    import inspect
+
+    from rwam_drake.codec import DT as DECODER_PERIOD_S
+    from rwam_drake.systems.policy import CONTROL_PERIOD_S
+    from rwam_drake.systems.whole_body import WholeBodyLayer
+    step = WorldConfig.time_step_s
+    layer_period = inspect.signature(WholeBodyLayer.__init__).parameters["period_s"].default
+    for period in (layer_period, DECODER_PERIOD_S, WorldConfig.camera_period_s, CONTROL_PERIOD_S):
+        assert abs(period / step - round(period / step)) < 1e-9, period
