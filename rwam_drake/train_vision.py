@@ -3,7 +3,8 @@
 Frames are rendered kinematically (no dynamics): the task's diagram with its head camera, the robot
 posed along the scripted expert's motion and along random smooth motions (``train_codec``), the plates
 at their seeded poses or scattered on the table. Seeded, single-threaded: reproduces the shipped
-weights. Rendered frames are cached in ``.cache/vision_frames``.
+weights. Rendered frames are cached in ``.cache/vision_frames``, keyed by the sources they depend on
+(``render_source_key``), so a change to the robot meshes, camera, task or expert renders them anew.
 """
 from __future__ import annotations
 
@@ -19,6 +20,16 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 CACHE = REPO / ".cache" / "vision_frames"
+
+
+def render_source_key(task: str) -> str:
+    """Hash of what the frames depend on: the expert/task/robot sources (``train_codec.expert_source_key``)
+    and the camera's."""
+    import hashlib
+
+    from rwam_drake.train_codec import expert_source_key
+    camera = REPO / "rwam_drake" / "systems" / "camera.py"
+    return hashlib.sha256(expert_source_key(task).encode() + camera.read_bytes()).hexdigest()[:12]
 
 
 def render_frames(task: str, seeds: list[int], per_seed: int, rng: np.random.Generator) -> np.ndarray:
@@ -78,7 +89,8 @@ def main(argv=None) -> int:
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
     seeds = parse_seeds(args.seeds)
-    key = f"{args.task}_{args.seeds}_{args.per_seed}_{args.seed}"
+    source_key = render_source_key(args.task)
+    key = f"{args.task}_{args.seeds}_{args.per_seed}_{args.seed}_{source_key}"
     path = CACHE / f"{key}.npy"
     if path.exists():
         frames = np.load(path)
@@ -119,7 +131,7 @@ def main(argv=None) -> int:
         test_psnr = float(10 * np.log10(255.0 ** 2 / np.mean((rec - test.astype(np.float64)) ** 2)))
     extra = {"task": args.task, "seeds": args.seeds, "per_seed": args.per_seed, "frames": int(len(frames)),
              "steps": args.steps, "batch": args.batch, "lr": args.lr, "seed": args.seed, "threads": args.threads,
-             "heldout_psnr_db": round(test_psnr, 2), "wall_s": round(time.perf_counter() - t0, 1)}
+             "render_source_key": source_key, "heldout_psnr_db": round(test_psnr, 2), "wall_s": round(time.perf_counter() - t0, 1)}
     save_vision(args.out, model, extra)
     print(json.dumps(extra, indent=2))
     return 0
