@@ -1,12 +1,14 @@
 """plate_stack: three plates on plate stands; stack them all on the middle one.
 
-Scene. A table in front of the standing G1; three small plates (r 6 cm, 2.5 cm thick, 0.15 kg,
-compliant hydroelastic so they rest flat on one another) each on a welded stand (r 2.5 cm, 5 cm tall)
-that lifts its rim clear of the table, so two hands can reach its sides. Contact grasp: the two hands
-squeeze a plate across a diameter between the backs of their palms (the Dex3 thumb stands off the
-palm face), so the plate's centre of mass lies on the line between the contacts and it does not droop.
+Scene. A table in front of the standing G1; three small plates (r 5.5 cm, 2.5 cm thick, 0.15 kg,
+compliant hydroelastic so they rest flat on one another), each on a welded stand that lifts its rim
+clear of the table, so two hands can reach its sides: the outer two on narrow stands 8 cm tall, the
+middle one (the base of the stack, never lifted) on a wide stand 3 cm tall. Contact grasp: the two palms
+squeeze a plate across a diameter, so the plate's centre of mass lies on the line between the contacts
+and it does not droop.
 
-Randomization (seeded): the middle plate's x, y within +-2 cm; the outer plates' offsets.
+Randomization (seeded): each stand's x within +-1.5 cm, the middle one's y within +-1.5 cm and the outer
+ones' y offsets within +-0.8 cm; each plate's yaw.
 Success: all three plates stacked: centres within 3 cm of the bottom plate in xy, consecutive
 heights one plate thickness apart (0.6x-1.6x), each tilted less than 20 degrees.
 """
@@ -24,10 +26,11 @@ STAND_RADIUS = {"plate_left": 0.025, "plate_middle": 0.045, "plate_right": 0.025
 # the hand that reaches between two plates passes above the middle one.
 STAND_HEIGHT = {"plate_left": 0.08, "plate_middle": 0.03, "plate_right": 0.08}
 PLATES = ("plate_left", "plate_middle", "plate_right")
-# Palm centres this high above the plate's centre. The palm link is 88 mm tall, flat over its middle
-# 60 mm and bevelled beyond, so the rim is gripped by the lower, bevelled strip; higher, a few millimetres
-# of command error leave only the bevel on the rim and it rides up off the plate at the lift. Lower, the
-# palms' bottom edges would meet the plate below when setting down (here they stay ~1 cm above it).
+# Palm centres this high above the plate's centre. The palm link is 88 mm tall, near-flat over its middle
+# and bevelled toward its lower edge. Here the rim's upper half meets the near-flat face. At 42 mm only the
+# bevel met it: the squeeze pushed the plate down, and with a few mm of palm error (codec replay) the palms
+# rode up off the rim at the lift. Lower, the palms' bottom edges would meet the plate below when setting
+# down (here they stay ~1 cm above it).
 GRASP_ABOVE_M = 0.036
 
 
