@@ -25,6 +25,17 @@ def add_training_args(p: argparse.ArgumentParser, steps: int, batch: int, lr: fl
     p.add_argument("--threads", type=int, default=1, help="torch threads (1: bitwise reproducible)")
 
 
+def positive_seconds(text: str) -> float:
+    """A duration in seconds > 0 (argparse ``type=``)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return v
+
+
 def time_step_ms(text: str) -> float:
     """A plant time step in milliseconds (argparse ``type=``), positive and at most 10 ms."""
     try:

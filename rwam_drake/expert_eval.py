@@ -1,17 +1,38 @@
 """Success rate and real-time factor of a task's scripted expert over seeded randomizations.
 
-``python -m rwam_drake.expert_eval --task plate_stack --seeds 0-19 [--policy expert_latent] [--json out.json]`` runs the
-episodes one after another (camera on at 10 Hz, as in data collection), prints a table, and writes
-JSON with every episode's result."""
+``python -m rwam_drake.expert_eval --task plate_stack --seeds 0-19 [--policy expert_latent] [--workers 2] [--json out.json]``
+runs the episodes (camera on at 10 Hz, as in data collection), prints a line per episode and a summary,
+and writes JSON with every episode's result, in seed order.
+
+With ``--workers N`` each episode runs in a fresh process, N at a time: pydrake never frees Python
+LeafSystems (RobotLocomotion/drake#23930, ~250 MB per episode), so a long run in one process grows
+without bound. Episodes are seeded, so the results do not depend on the process they ran in."""
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import json
+import multiprocessing
 import os
 import tempfile
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_time_step_arg, parse_seeds
+from rwam_drake.cli import add_time_step_arg, parse_seeds, positive_seconds
+
+
+def _episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, progress: bool):
+    """One judged episode -> (its result line, its JSON row)."""
+    from rwam_drake.episode import run_episode
+    from rwam_drake.world import WorldConfig
+    result, _ = run_episode(task, seed, policy, duration_s, WorldConfig(keep_frames=False, time_step_s=time_step_s),
+                            progress=progress)
+    return f"{result.line()} rtf={result.realtime_factor:.2f}", result.to_json()
+
+
+def _positive_int(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number >= 1")
+    return int(text)
 
 
 def main(argv=None) -> int:
@@ -22,19 +43,34 @@ def main(argv=None) -> int:
     p.add_argument("--policy", default="expert", choices=("expert", "expert_latent"),
                    help="expert_latent: the expert acting through the motion-latent codec (encode -> decode)")
     p.add_argument("--json", default=None)
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help="run each episode in a fresh process, this many at a time (default: all in this process)")
+    p.add_argument("--duration", type=positive_seconds, default=None, help="stop each episode after this many simulated seconds")
     add_time_step_arg(p)
     args = p.parse_args(argv)
-    from rwam_drake.episode import run_episode
-    from rwam_drake.world import WorldConfig
+    step_s = args.time_step_ms / 1000
 
     rows = []
-    for seed in args.seeds:
-        result, _ = run_episode(args.task, seed, args.policy, config=WorldConfig(keep_frames=False, time_step_s=args.time_step_ms / 1000), progress=True)
-        print(result.line(), f"rtf={result.realtime_factor:.2f}", flush=True)
-        rows.append(result.to_json())
+    if args.workers is None:
+        for seed in args.seeds:
+            line, row = _episode(args.task, seed, args.policy, step_s, args.duration, True)
+            print(line, flush=True)
+            rows.append(row)
+    else:
+        # spawn: a clean interpreter per episode (no forked pydrake state); one episode per process
+        ctx = multiprocessing.get_context("spawn")
+        with concurrent.futures.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool:
+            futures = [pool.submit(_episode, args.task, seed, args.policy, step_s, args.duration, False)
+                       for seed in args.seeds]
+            for done in concurrent.futures.as_completed(futures):
+                line, row = done.result()
+                print(line, flush=True)
+                rows.append(row)
+        rows.sort(key=lambda r: r["seed"])
     n_ok = sum(r["success"] for r in rows)
     sim, wall = sum(r["sim_s"] for r in rows), sum(r["wall_s"] for r in rows)
-    summary = {"task": args.task, "policy": args.policy, "time_step_ms": args.time_step_ms, "seeds": args.seeds, "successes": n_ok, "episodes": len(rows),
+    summary = {"task": args.task, "policy": args.policy, "time_step_ms": args.time_step_ms, "workers": args.workers,
+               "seeds": args.seeds, "successes": n_ok, "episodes": len(rows),
                "success_rate": n_ok / max(len(rows), 1), "realtime_factor": sim / max(wall, 1e-9),
                "reasons": {k: sum(r["reason"] == k for r in rows) for k in sorted({r["reason"] for r in rows})}}
     print(f"{args.task}: {n_ok}/{len(rows)} successes, real-time factor {summary['realtime_factor']:.2f}, "

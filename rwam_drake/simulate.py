@@ -17,7 +17,7 @@ import sys
 import tempfile
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
-from rwam_drake.cli import add_time_step_arg
+from rwam_drake.cli import add_time_step_arg, positive_seconds
 
 POLICIES = ("expert", "expert_latent", "rolling", "joint", "fast")
 
@@ -34,16 +34,6 @@ def _latency(value: str):
     return v / 1000.0
 
 
-def _positive(value: str) -> float:
-    try:
-        v = float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {value!r}")
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {value!r}")
-    return v
-
-
 def _writable(path: str) -> str:
     parent = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(parent):
@@ -58,7 +48,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", required=True, choices=sorted(TASKS), help="which task scene")
     p.add_argument("--policy", default="expert", choices=POLICIES, help="who drives the robot (default: expert)")
     p.add_argument("--seed", type=int, default=0, help="scene randomization seed (default 0)")
-    p.add_argument("--duration", type=_positive, default=None, help="stop after this many simulated seconds "
+    p.add_argument("--duration", type=positive_seconds, default=None, help="stop after this many simulated seconds "
                    "(default: the task's time limit)")
     p.add_argument("--video", type=_writable, default=None, help="write the head-camera frames (10 Hz) as mp4")
     p.add_argument("--meshcat", action="store_true", help="serve a Meshcat view on 127.0.0.1")
