@@ -58,6 +58,8 @@ POUR_TILT = np.deg2rad(80.0)      # bottle tilt at the pour: the lip then slopes
 GRIP_X = 0.0435                   # the grip point lies this far along the palm link's x axis (mid palm) and
 GRIP_Z = -0.030                   # this far along its z axis: the middle of the palm's thumb-free lower strip
 POUR_BACK = 0.06                  # the grip point this far behind the glass's centre while pouring
+POUR_X_MIN = 0.305                # but no nearer the body than this: nearer, the arms reach only 73-75 deg
+                                  # of the 80 commanded (too little: seed 18 poured 14 beads), here 78-79
 POUR_Z = 0.18                     # and this high above the table (the fingers, pointing down, dip into the
                                   # glass between its walls, above its floor)
 INSTRUCTIONS = ("pour the beads into the glass", "pour the beads from the bottle into the glass",
@@ -256,7 +258,7 @@ class BeadPour(Task):
         lift = grasp + [0.0, 0.0, 0.06]
         # pour from behind the glass's centre, high enough that the fingers (pointing down when tilted)
         # stay above its rim; the beads leave over the lip into the glass's middle
-        pour = np.array([g[0] - POUR_BACK, g[1], TABLE_TOP_Z + POUR_Z])
+        pour = np.array([max(g[0] - POUR_BACK, POUR_X_MIN), g[1], TABLE_TOP_Z + POUR_Z])
         return [
             Waypoint(1.0, None), W(2.0, lifted, joint_space=True), W(2.0, pre, joint_space=True),
             W(1.5, above),                                              # above the bottle
