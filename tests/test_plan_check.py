@@ -1,4 +1,5 @@
 """The kinematic clearance check, and the plate_stack plan it certifies."""
+from obj_mesh import read_obj
 from rwam_drake.plan_check import penetrations_along_plan
 
 
@@ -10,11 +11,8 @@ def test_plate_stack_plan_touches_only_the_plates_it_grasps():
 
 
 def _palm_vertices_world(frame, T):
-    import numpy as np
-
     from rwam_drake import robots
-    path = robots.prepared_urdf().parent / "meshes" / f"{frame}.obj"
-    v = np.array([[float(x) for x in line.split()[1:4]] for line in open(path) if line.startswith("v ")])
+    v, _ = read_obj(robots.prepared_urdf().parent / "meshes" / f"{frame}.obj")
     return v @ T[:3, :3].T + T[:3, 3]
 
 

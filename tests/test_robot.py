@@ -1,10 +1,14 @@
 """The G1 + Dex3 model: Drake and Pinocchio agree, actuators and gains come from the URDF and table."""
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
+from obj_mesh import read_obj
 from rwam_drake import robots
 
 
@@ -82,16 +86,8 @@ def test_stl_reader_rejects_a_file_that_is_not_binary_stl(tmp_path):
         robots.read_binary_stl(bad)
 
 
-def _obj(path):
-    lines = path.read_text().splitlines()
-    v = np.array([[float(x) for x in ln.split()[1:4]] for ln in lines if ln.startswith("v ")])
-    f = [ln for ln in lines if ln.startswith("f ")]
-    return v, f
-
-
 def test_visual_meshes_are_decimated_for_the_camera_and_collision_meshes_stay_exact():
     urdf = robots.prepared_urdf()
-    import xml.etree.ElementTree as ET
     root = ET.parse(urdf).getroot()
     src = robots.original_urdf().parent.parent / "meshes"
     n_full = n_visual = 0
@@ -100,16 +96,16 @@ def test_visual_meshes_are_decimated_for_the_camera_and_collision_meshes_stay_ex
             for mesh in col.iter("mesh"):
                 name = mesh.get("filename")
                 assert not name.endswith("_visual.obj")
-                v, _ = _obj(urdf.parent / name)
-                tris, _ = robots.read_binary_stl(src / (name.split("/")[-1][:-4] + ".STL"))
+                v, _ = read_obj(urdf.parent / name)
+                tris, _ = robots.read_binary_stl(src / (Path(name).stem + ".STL"))
                 assert np.allclose(v, np.unique(np.round(tris.reshape(-1, 3), 9), axis=0))  # exact geometry
         for vis in link.iter("visual"):
             for mesh in vis.iter("mesh"):
                 name = mesh.get("filename")
                 assert name.endswith("_visual.obj")
-                stl = src / (name.split("/")[-1][: -len("_visual.obj")] + ".STL")
+                stl = src / (Path(name).stem.removesuffix("_visual") + ".STL")
                 tris, _ = robots.read_binary_stl(stl)
-                v, f = _obj(urdf.parent / name)
+                v, f = read_obj(urdf.parent / name)
                 n_full, n_visual = n_full + len(tris), n_visual + len(f)
                 # merged vertices are means of vertices in one grid cell: the extent changes by less than a cell
                 orig = tris.reshape(-1, 3)
