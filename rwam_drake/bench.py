@@ -12,7 +12,6 @@ H = 16 W actions, the baselines H = 16.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -210,11 +209,8 @@ def main(argv=None) -> dict:
           f"CPU jiffies during run {m['cpu_jiffies_during_run']}")
     print(format_table(result))
     if args.json:
-        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
-        tmp = args.json + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(result, f, indent=2)
-        os.replace(tmp, args.json)
+        from rwam_drake.io import atomic_write_json
+        atomic_write_json(args.json, result)
         print(f"wrote {args.json}")
     return result
 

@@ -1,4 +1,5 @@
-"""Pieces the command-line entry points share: seed lists, the plant time step, the training options."""
+"""Pieces the command-line entry points share: seed lists, durations, latencies, the plant time step,
+torch threads, the training options."""
 from __future__ import annotations
 
 import argparse
@@ -47,9 +48,35 @@ def time_step_ms(text: str) -> float:
     return v
 
 
+def latency_ms(text: str):
+    """--latency (argparse ``type=``): ``none``, ``measured`` or milliseconds, the one convention
+    (``rwam_drake.policy.parse_latency_ms``)."""
+    from rwam_drake.policy import parse_latency_ms
+    try:
+        return parse_latency_ms(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def add_latency_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--latency", type=latency_ms, default=None, metavar="{none,measured,MS}",
+                   help="latency-aware execution: a new chunk takes effect after its compute time "
+                        "(measured, or fixed milliseconds; default none)")
+
+
+def add_threads_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1: bitwise reproducible)")
+
+
+def set_threads(n: int) -> None:
+    """Torch intra-op threads for this process (the entry points set them; library code never does)."""
+    from rwam_drake.wam.model import set_torch_threads
+    set_torch_threads(n)
+
+
 def add_time_step_arg(p: argparse.ArgumentParser) -> None:
     """--time-step-ms (default: ``WorldConfig.time_step_s``)."""
-    from rwam_drake.world import WorldConfig
+    from rwam_drake.scenario import WorldConfig
     default_ms = 1000 * WorldConfig.time_step_s
     p.add_argument("--time-step-ms", type=time_step_ms, default=default_ms,
                    help=f"plant (SAP) time step in ms (default {default_ms:g})")

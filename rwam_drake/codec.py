@@ -30,18 +30,19 @@ import numpy as np
 import torch
 from torch import nn
 
-NUM_BODY = 29
-LATENT_TOKENS, LATENT_DIM = 2, 32
-LATENT_SIZE = LATENT_TOKENS * LATENT_DIM  # 64
+from rwam_drake import g1
+from rwam_drake.g1 import LATENT_DIM, LATENT_SIZE, LATENT_TOKENS, NUM_BODY
+from rwam_drake.io import weights_dir
+
 FSQ_LEVELS = 32
-STEPS = 5           # 50 Hz ticks per 0.1 s latent
-DT = 0.02           # decoder period [s]
+STEPS = g1.DECODER_TICKS_PER_ACTION  # 50 Hz ticks per 0.1 s latent
+DT = g1.DECODER_PERIOD_S
 PROPRIO_SIZE = 3 + 3 * NUM_BODY  # base angular velocity + q + v + last action = 90
 ANG_VEL_SCALE = 0.25
 JOINT_VEL_SCALE = 0.05
 DELTA_GAIN = 5.0  # encoder input gain on (future - last) normalized actions
 
-WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights" / "codec"
+WEIGHTS_DIR = weights_dir("codec")
 CODEC_FORMAT = 1
 
 

@@ -14,33 +14,34 @@ from pathlib import Path
 
 import rwam_drake  # noqa: F401
 
-REPO = Path(__file__).resolve().parents[1]
+from rwam_drake.io import REPO_ROOT as REPO  # noqa: E402
 
 
 def diagram_dot(task: str, policy: str = "rolling", depth: int = 1) -> str:
-    from rwam_drake.world import PolicyConfig, WorldConfig, build_world
-    cfg = WorldConfig(keep_frames=False)
-    pc = PolicyConfig(untrained=True) if policy != "expert" else None
-    world = build_world(task, 0, cfg, policy, policy_config=pc)
-    return world.diagram.GetGraphvizString(max_depth=depth)
+    from rwam_drake.scenario import PolicyConfig, Scenario, WorldConfig
+    from rwam_drake.world import build_world
+    scenario = Scenario(task=task, commander=policy, policy=PolicyConfig(untrained=True),
+                        world=WorldConfig(keep_frames=False))
+    return build_world(scenario).diagram.GetGraphvizString(max_depth=depth)
 
 
 def render(dot_source: str, path: Path, fmt: str) -> Path:
     exe = shutil.which("dot")
     if exe is None:
         raise RuntimeError("the Graphviz 'dot' binary is missing: apt-get install -y graphviz")
-    path.with_suffix(".dot").write_text(dot_source)
-    out = path.with_suffix(f".{fmt}")
-    subprocess.run([exe, f"-T{fmt}", "-o", str(out)], input=dot_source.encode(), check=True)
-    return out
+    from rwam_drake.io import atomic_write, atomic_write_text
+    atomic_write_text(path.with_suffix(".dot"), dot_source)
+    return atomic_write(path.with_suffix(f".{fmt}"), lambda tmp: subprocess.run(
+        [exe, f"-T{fmt}", "-o", tmp], input=dot_source.encode(), check=True), suffix=f".{fmt}")
 
 
 def main(argv=None) -> int:
+    from rwam_drake.scenario import POLICIES
     from rwam_drake.tasks import TASKS
     p = argparse.ArgumentParser(prog="python -m rwam_drake.draw_diagrams", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", nargs="*", default=sorted(TASKS), choices=sorted(TASKS))
-    p.add_argument("--policy", default="rolling", choices=("expert", "rolling", "joint", "fast"))
+    p.add_argument("--policy", default="rolling", choices=POLICIES)
     p.add_argument("--out", default=str(REPO / "diagrams"))
     p.add_argument("--format", default="svg", choices=("svg", "png"))
     p.add_argument("--depth", type=int, default=1, help="Graphviz max_depth (1: the top-level systems)")

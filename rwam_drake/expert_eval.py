@@ -11,21 +11,20 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
-import json
 import multiprocessing
-import os
-import tempfile
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_time_step_arg, parse_seeds, positive_seconds
+from rwam_drake.cli import add_threads_arg, add_time_step_arg, parse_seeds, positive_seconds, set_threads
 
 
-def _episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, progress: bool):
+def _episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, progress: bool, threads: int):
     """One judged episode -> (its result line, its JSON row)."""
     from rwam_drake.episode import run_episode
-    from rwam_drake.world import WorldConfig
-    result, _ = run_episode(task, seed, policy, duration_s, WorldConfig(keep_frames=False, time_step_s=time_step_s),
-                            progress=progress)
+    from rwam_drake.scenario import Scenario, WorldConfig
+    set_threads(threads)
+    scenario = Scenario(task=task, seed=seed, commander=policy,
+                        world=WorldConfig(keep_frames=False, time_step_s=time_step_s))
+    result = run_episode(scenario, duration_s, progress=progress).result
     return f"{result.line()} rtf={result.realtime_factor:.2f}", result.to_json()
 
 
@@ -46,22 +45,23 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="run each episode in a fresh process, this many at a time (default: all in this process)")
     p.add_argument("--duration", type=positive_seconds, default=None, help="stop each episode after this many simulated seconds")
+    add_threads_arg(p)
     add_time_step_arg(p)
     args = p.parse_args(argv)
     step_s = args.time_step_ms / 1000
+    job = (args.policy, step_s, args.duration)
 
     rows = []
     if args.workers is None:
         for seed in args.seeds:
-            line, row = _episode(args.task, seed, args.policy, step_s, args.duration, True)
+            line, row = _episode(args.task, seed, *job, True, args.threads)
             print(line, flush=True)
             rows.append(row)
     else:
         # spawn: a clean interpreter per episode (no forked pydrake state); one episode per process
         ctx = multiprocessing.get_context("spawn")
         with concurrent.futures.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool:
-            futures = [pool.submit(_episode, args.task, seed, args.policy, step_s, args.duration, False)
-                       for seed in args.seeds]
+            futures = [pool.submit(_episode, args.task, seed, *job, False, args.threads) for seed in args.seeds]
             for done in concurrent.futures.as_completed(futures):
                 line, row = done.result()
                 print(line, flush=True)
@@ -76,10 +76,8 @@ def main(argv=None) -> int:
     print(f"{args.task}: {n_ok}/{len(rows)} successes, real-time factor {summary['realtime_factor']:.2f}, "
           f"reasons {summary['reasons']}")
     if args.json:
-        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(args.json)) or ".")
-        with os.fdopen(fd, "w") as f:
-            json.dump({"summary": summary, "episodes": rows}, f, indent=2)
-        os.replace(tmp, args.json)
+        from rwam_drake.io import atomic_write_json
+        atomic_write_json(args.json, {"summary": summary, "episodes": rows})
     return 0
 
 

@@ -17,15 +17,13 @@ import sys
 import time
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_time_step_arg
+from rwam_drake.cli import add_latency_arg, add_threads_arg, add_time_step_arg, positive_seconds, set_threads
 
 
-def run(policy: str, seconds: float, weld: bool, checkpoint, latency, threads: int, profile: bool, time_step_s: float):
+def run(scenario, seconds: float, profile: bool):
     from pydrake.systems.analysis import Simulator
-    from rwam_drake.world import PolicyConfig, WorldConfig, build_world, initialize
-    world = build_world("plate_stack", 0, WorldConfig(keep_frames=False, weld_pelvis=weld, time_step_s=time_step_s), policy,
-                        policy_config=PolicyConfig(checkpoint=checkpoint, untrained=checkpoint is None,
-                                                   latency=latency, threads=threads))
+    from rwam_drake.world import build_world, initialize
+    world = build_world(scenario)
     ctx = world.diagram.CreateDefaultContext()
     initialize(world, ctx)
     sim = Simulator(world.diagram, ctx)
@@ -38,29 +36,39 @@ def run(policy: str, seconds: float, weld: bool, checkpoint, latency, threads: i
     if prof:
         prof.disable()
     wall = time.perf_counter() - t0
-    return world, wall, prof
+    return world, ctx, wall, prof
 
 
 def main(argv=None) -> int:
+    from rwam_drake.episode import digests
+    from rwam_drake.g1 import CONTROL_PERIOD_S
+    from rwam_drake.io import atomic_write_json
+    from rwam_drake.scenario import LEARNED_POLICIES, PolicyConfig, Scenario, WorldConfig
     p = argparse.ArgumentParser(prog="python -m rwam_drake.loop_bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--policy", default="rolling", choices=("rolling", "joint", "fast"))
-    p.add_argument("--seconds", type=float, default=4.8)
+    p.add_argument("--policy", default="rolling", choices=LEARNED_POLICIES)
+    p.add_argument("--seconds", type=positive_seconds, default=4.8)
     p.add_argument("--weld-pelvis", action="store_true", help="pelvis welded (the untrained robot cannot fall)")
-    p.add_argument("--checkpoint", default=None)
-    p.add_argument("--latency", default=None)
-    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--checkpoint", default=None, help="policy checkpoint (default: an untrained policy)")
+    add_latency_arg(p)
+    add_threads_arg(p)
     p.add_argument("--json", default=None)
     add_time_step_arg(p)
     args = p.parse_args(argv)
-    world, wall, _ = run(args.policy, args.seconds, args.weld_pelvis, args.checkpoint, args.latency, args.threads, False, args.time_step_ms / 1000)
-    replans = [round(r.compute_ms, 2) for r in world.policy.replans]
-    periods = args.seconds / 0.1
-    _, wall_p, prof = run(args.policy, args.seconds, args.weld_pelvis, args.checkpoint, args.latency, args.threads, True, args.time_step_ms / 1000)
+    set_threads(args.threads)
+    scenario = Scenario(task="plate_stack", seed=0, commander=args.policy,
+                        policy=PolicyConfig(checkpoint=args.checkpoint, untrained=args.checkpoint is None,
+                                            latency_ms=args.latency),
+                        world=WorldConfig(keep_frames=False, weld_pelvis=args.weld_pelvis,
+                                          time_step_s=args.time_step_ms / 1000))
+    world, ctx, wall, _ = run(scenario, args.seconds, False)
+    replans = [round(ms, 2) for ms in digests(world, ctx)["replan_compute_ms"]]
+    periods = args.seconds / CONTROL_PERIOD_S
+    _, _, wall_p, prof = run(scenario, args.seconds, True)
     st = pstats.Stats(prof)
     cum = {}
     for (fname, _, func), (_, _, _, ct, _) in st.stats.items():
-        for key, (mod, name) in {"policy_update": ("policy.py", "_update"), "camera_render_and_encode": ("policy.py", "observe"),
+        for key, (mod, name) in {"policy_update": ("policy.py", "_update"), "camera_render": ("policy.py", "observe"), "frame_encode": ("policy.py", "encode"),
                                  "sampler_cycle": ("sampler.py", "cycle"), "decoder": ("sonic.py", "_update"),
                                  "whole_body_update": ("whole_body.py", "_update"),
                                  "whole_body_feedforward": ("whole_body.py", "_calc_ff")}.items():
@@ -75,8 +83,7 @@ def main(argv=None) -> int:
            "profiled_wall_s": round(wall_p, 2), "profiled_ms_per_period": per}
     print(json.dumps(out, indent=2))
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(out, f, indent=2)
+        atomic_write_json(args.json, out)
     return 0
 
 

@@ -12,33 +12,33 @@ import argparse
 import numpy as np
 
 import rwam_drake  # noqa: F401
-from rwam_drake import robots
-
-NOMINAL_PELVIS = ([0.0, 0.0, 0.757], [1.0, 0.0, 0.0, 0.0])
+from rwam_drake import g1
 
 
-def penetrations_along_plan(task: str, seed: int, period_s: float = 0.1, min_depth_m: float = 0.0):
+def penetrations_along_plan(task: str, seed: int, period_s: float = g1.CONTROL_PERIOD_S, min_depth_m: float = 0.0):
     """[(t, waypoint index, robot body, scene geometry, depth m)] along the expert plan."""
-    from rwam_drake.world import WorldConfig, build_world, initialize
+    from rwam_drake.scenario import Scenario, WorldConfig
+    from rwam_drake.world import build_world, initialize
 
-    world = build_world(task, seed, WorldConfig(camera=False))
+    world = build_world(Scenario(task=task, seed=seed, world=WorldConfig(camera=False)))
     context = world.diagram.CreateDefaultContext()
     initialize(world, context)
     plant, sg = world.plant, world.scene_graph
     pc = plant.GetMyMutableContextFromRoot(context)
     sgc = sg.GetMyContextFromRoot(context)
-    expert = world.commander
+    planner = world.commander.planner
     robot_bodies = {plant.get_body(i).name() for i in plant.GetBodyIndices(world.instance)}
-    joints = [plant.GetJointByName(n, world.instance) for n in robots.ROBOT_JOINTS]
-    q = expert.q_home.copy()
+    joints = [plant.GetJointByName(n, world.instance) for n in g1.ROBOT_JOINTS]
+    pelvis = (g1.NOMINAL_PELVIS_XYZ, g1.NOMINAL_PELVIS_QUAT_WXYZ)
+    knots = planner.solve_knots(*pelvis)
     out = []
-    for t in np.arange(0.0, expert.duration_s, period_s):
-        q = expert.targets_at(float(t), *NOMINAL_PELVIS, q)
+    for t in np.arange(0.0, planner.duration_s, period_s):
+        q = planner.targets_at(float(t), *pelvis, knots)
         for j, v in zip(joints, q):
             j.set_angle(pc, v)
         query = sg.get_query_output_port().Eval(sgc)
         inspector = query.inspector()
-        k = int(np.searchsorted(expert.t_knots, t, side="right")) - 1
+        k = planner.waypoint_index(t)
         for p in query.ComputePointPairPenetration():
             a = plant.GetBodyFromFrameId(inspector.GetFrameId(p.id_A)).name()
             b = plant.GetBodyFromFrameId(inspector.GetFrameId(p.id_B)).name()

@@ -5,16 +5,13 @@ so the STL meshes are converted to OBJ (with vertex normals) by this module into
 processed URDF is written beside them: the same kinematics and inertias, collision geometry kept only
 where the tasks need it (feet, forearms and hands), and mesh paths pointing at the cache.
 
-Joint order everywhere in this package (the 43-d robot state and the actuator order):
-``BODY_JOINTS`` (29, URDF order) followed by ``HAND_JOINTS`` (7 left, then 7 right).
+Joint names, their order and the standing pose are the G1 interface's (``rwam_drake.g1``).
 """
 from __future__ import annotations
 
 import csv
 import fnmatch
 import hashlib
-import os
-import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import lru_cache
@@ -23,41 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+from rwam_drake.g1 import PELVIS_HEIGHT_M, ROBOT_JOINTS
+from rwam_drake.io import REPO_ROOT, atomic_write_text, cache_root
+
 GAINS_CSV = REPO_ROOT / "robots" / "g1_gains.csv"
 URDF_NAME = "g1_29dof_with_hand_rev_1_0.urdf"
 
-_LEG = ["hip_pitch", "hip_roll", "hip_yaw", "knee", "ankle_pitch", "ankle_roll"]
-_ARM = ["shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_roll", "wrist_pitch", "wrist_yaw"]
-_HAND = ["thumb_0", "thumb_1", "thumb_2", "middle_0", "middle_1", "index_0", "index_1"]
-
-BODY_JOINTS = (
-    [f"left_{j}_joint" for j in _LEG]
-    + [f"right_{j}_joint" for j in _LEG]
-    + ["waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint"]
-    + [f"left_{j}_joint" for j in _ARM]
-    + [f"right_{j}_joint" for j in _ARM]
-)
-HAND_JOINTS = [f"left_hand_{j}_joint" for j in _HAND] + [f"right_hand_{j}_joint" for j in _HAND]
-ROBOT_JOINTS = BODY_JOINTS + HAND_JOINTS
-NUM_BODY, NUM_HAND, NUM_JOINTS = len(BODY_JOINTS), len(HAND_JOINTS), len(ROBOT_JOINTS)
-assert (NUM_BODY, NUM_HAND, NUM_JOINTS) == (29, 14, 43)
-
-LEG_WAIST = slice(0, 15)
-LEFT_ARM = slice(15, 22)
-RIGHT_ARM = slice(22, 29)
-LEFT_HAND = slice(29, 36)
-RIGHT_HAND = slice(36, 43)
-
-# Standing pose (public G1 defaults); the pelvis height it gives with feet flat on the ground.
-DEFAULT_POSE = {
-    "left_hip_pitch_joint": -0.312, "right_hip_pitch_joint": -0.312,
-    "left_knee_joint": 0.669, "right_knee_joint": 0.669,
-    "left_ankle_pitch_joint": -0.363, "right_ankle_pitch_joint": -0.363,
-    "left_shoulder_pitch_joint": 0.2, "right_shoulder_pitch_joint": 0.2,
-    "left_shoulder_roll_joint": 0.2, "right_shoulder_roll_joint": -0.2,
-    "left_elbow_joint": 0.6, "right_elbow_joint": 0.6,
-}
 # Links that keep their collision geometry (everything else on the robot is visual only).
 COLLISION_LINKS = (
     {f"{s}_ankle_roll_link" for s in ("left", "right")}
@@ -65,11 +33,6 @@ COLLISION_LINKS = (
     | {f"{s}_hand_{l}_link" for s in ("left", "right")
        for l in ("palm", "thumb_0", "thumb_1", "thumb_2", "middle_0", "middle_1", "index_0", "index_1")}
 )
-
-
-def default_joint_positions() -> np.ndarray:
-    """The 43-d standing pose in ROBOT_JOINTS order."""
-    return np.array([DEFAULT_POSE.get(n, 0.0) for n in ROBOT_JOINTS])
 
 
 def description_dir() -> Path:
@@ -89,7 +52,7 @@ def original_urdf() -> Path:
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("RWAM_CACHE", REPO_ROOT / ".cache")) / "g1"
+    return cache_root() / "g1"
 
 
 # ----------------------------------------------------------------------------- mesh conversion
@@ -140,7 +103,7 @@ def stl_to_obj(stl: Path, obj: Path, decimate_cell_m: float | None = None) -> No
     lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in verts]
     lines += [f"vn {x:.6g} {y:.6g} {z:.6g}" for x, y, z in normals]
     lines += [f"f {a + 1}//{k + 1} {b + 1}//{k + 1} {c + 1}//{k + 1}" for k, (a, b, c) in enumerate(faces)]
-    _atomic_write(obj, "\n".join(lines) + "\n")
+    atomic_write_text(obj, "\n".join(lines) + "\n")
 
 
 def _make_rigid_hydroelastic_convex(collision: ET.Element, mu: float = 1.0) -> None:
@@ -153,14 +116,6 @@ def _make_rigid_hydroelastic_convex(collision: ET.Element, mu: float = 1.0) -> N
     ET.SubElement(props, "drake:rigid_hydroelastic")
     ET.SubElement(props, "drake:mu_dynamic", value=str(mu))
     ET.SubElement(props, "drake:mu_static", value=str(mu))
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
 
 
 @lru_cache(maxsize=1)
@@ -192,7 +147,7 @@ def prepared_urdf() -> Path:
                     if not obj.exists():
                         stl_to_obj(stl, obj, VISUAL_DECIMATE_CELL_M if kind == "visual" else None)
                     mesh.set("filename", f"meshes/{name}")
-    _atomic_write(out, ET.tostring(tree.getroot(), encoding="unicode"))
+    atomic_write_text(out, ET.tostring(tree.getroot(), encoding="unicode"))
     return out
 
 
@@ -237,7 +192,7 @@ def joint_gains() -> dict[str, JointGains]:
 
 
 # ----------------------------------------------------------------------------- Drake
-def add_g1(plant, scene_graph=None, weld_pelvis: bool = False, pelvis_height: float = 0.757):
+def add_g1(plant, scene_graph=None, weld_pelvis: bool = False, pelvis_height: float = PELVIS_HEIGHT_M):
     """Parse the G1 into ``plant`` (before Finalize): 43 actuators in ROBOT_JOINTS order with URDF
     effort limits, SAP PD gains and reflected rotor inertia; robot self-collision filtered in
     ``scene_graph`` (the one the plant is registered with).
@@ -278,13 +233,6 @@ def joint_limits(plant, instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         lo.append(j.position_lower_limits()[0]); hi.append(j.position_upper_limits()[0])
         vel.append(j.velocity_upper_limits()[0])
     return np.array(lo), np.array(hi), np.array(vel)
-
-
-def robot_state_indices(plant, instance) -> tuple[np.ndarray, np.ndarray]:
-    """Indices into the plant's full position / velocity vectors of the 43 joints, ROBOT_JOINTS order."""
-    qi = np.array([plant.GetJointByName(n, instance).position_start() for n in ROBOT_JOINTS])
-    vi = np.array([plant.GetJointByName(n, instance).velocity_start() for n in ROBOT_JOINTS])
-    return qi, vi
 
 
 # ----------------------------------------------------------------------------- Pinocchio

@@ -1,9 +1,9 @@
 """Train the SONIC-style motion-latent codec: ``python -m rwam_drake.train_codec [--out weights/codec]``.
 
 Data (all kinematic, no simulator):
-  * expert motions: each task's ``ScriptedExpert.targets_at`` (``--tasks``, default all three, as the
-    shipped weights) sampled at 50 Hz over the plan with the pelvis at its nominal pose, for
-    ``--train-seeds`` (held out: ``--test-seeds``);
+  * expert motions: each task's plan through ``rwam_drake.planner.ExpertPlanner`` (``--tasks``, default
+    all three, as the shipped weights) sampled at 50 Hz with the pelvis at its nominal pose, for
+    ``--train-seeds`` (held out: ``--test-seeds``); no diagram is built;
   * randomized smooth reachable motions: minimum-jerk moves between random postures inside the URDF
     limits (legs and waist near the standing pose, arms over most of their range), random durations.
 Training: AdamW, cosine schedule, teacher forcing with noise on the decoder's "last action" and
@@ -11,7 +11,9 @@ lagged noisy joint positions/velocities as proprioception. Evaluation: closed-lo
 (decoder fed its own outputs, ``codec.decode_sequence``) on the held-out expert seeds.
 
 Seeded and single-threaded by default (``--threads 1``): the same command reproduces the shipped
-weights. Expert trajectories are cached in ``.cache/codec_data`` (keyed by task and seed).
+weights. Expert motions are cached in ``.cache/codec_data``, keyed by what they are sampled from (the
+plan's numbers and its IK knots), so edits to source text alone do not invalidate them; the weights'
+config records a digest of the motions they were trained on (``expert_motions_sha256``).
 """
 from __future__ import annotations
 
@@ -20,77 +22,72 @@ import hashlib
 import json
 import sys
 import time
-from pathlib import Path
 
 import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
+from rwam_drake import g1
 from rwam_drake.cli import add_training_args, parse_seeds
+from rwam_drake.io import atomic_save_npy, cache_root, weights_dir
+from rwam_drake.planner import min_jerk
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-CACHE = REPO / ".cache" / "codec_data"
-
-
-def expert_source_key(task: str) -> str:
-    """Hash of the expert's and the task's source: expert motions (and so the codec) depend on them."""
-    files = [REPO / "rwam_drake" / "systems" / "expert.py", REPO / "rwam_drake" / "systems" / "whole_body.py",
-             REPO / "rwam_drake" / "tasks" / f"{task}.py", REPO / "rwam_drake" / "robots.py"]
-    return hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()[:12]
+CACHE = cache_root() / "codec_data"
 
 
 def expert_motion(task: str, seed: int, rate_hz: float = 50.0) -> np.ndarray:
-    """(T, 29) body joint targets of the task's scripted expert, pelvis at the nominal pose."""
-    from rwam_drake.robots import NUM_BODY
-    from rwam_drake.world import PELVIS_HEIGHT_M, WorldConfig, build_world
-    key = expert_source_key(task)
+    """(T, 29) body joint targets of the task's scripted expert, pelvis at the nominal pose (cached)."""
+    from rwam_drake.planner import ExpertPlanner
+    from rwam_drake.tasks import make_task
+    t = make_task(task, seed)
+    planner = ExpertPlanner(t.make_expert_plan(t.initial_object_poses()))
+    pelvis = (g1.NOMINAL_PELVIS_XYZ, g1.NOMINAL_PELVIS_QUAT_WXYZ)
+    knots = planner.solve_knots(*pelvis)
+    key = hashlib.sha256(planner.digest().encode() + knots.tobytes() + np.float64(rate_hz).tobytes()).hexdigest()[:16]
     path = CACHE / f"{task}_{seed}_{key}.npy"
     if path.exists():
         return np.load(path)
-    world = build_world(task, seed, WorldConfig(camera=False))
-    ex = world.commander
-    xyz, quat = np.array([0.0, 0.0, PELVIS_HEIGHT_M]), np.array([1.0, 0.0, 0.0, 0.0])
-    q = ex.q_home.copy()
-    out = []
-    for t in np.arange(0.0, ex.duration_s, 1.0 / rate_hz):
-        q = ex.targets_at(float(t), xyz, quat, q)
-        out.append(q[:NUM_BODY].copy())
-    arr = np.array(out)
-    CACHE.mkdir(parents=True, exist_ok=True)
-    np.save(path, arr)
+    arr = np.array([planner.targets_at(float(tk), *pelvis, knots)[g1.BODY]
+                    for tk in np.arange(0.0, planner.duration_s, 1.0 / rate_hz)])
+    atomic_save_npy(path, arr)
     return arr
+
+
+def motions_digest(motions: list[np.ndarray]) -> str:
+    """SHA-256 of a list of motions (float64 bytes, in order)."""
+    h = hashlib.sha256()
+    for m in motions:
+        h.update(np.ascontiguousarray(m, np.float64).tobytes())
+    return h.hexdigest()
 
 
 def random_motion(rng: np.random.Generator, lower, upper, default, seconds: float = 10.0, rate_hz: float = 50.0):
     """Minimum-jerk moves between random postures inside [lower, upper] (29 body joints)."""
     span = upper - lower
-    width = np.full(29, 0.6)
-    width[:12] = 0.12     # legs near the standing pose
-    width[12:15] = 0.25   # waist
-    pts, t = [default.copy()], 0.0
+    width = np.full(g1.NUM_BODY, 0.6)
+    width[g1.LEGS] = 0.12    # legs near the standing pose
+    width[g1.WAIST] = 0.25   # waist
     T = int(seconds * rate_hz)
-    out = np.zeros((T, 29))
+    out = np.zeros((T, g1.NUM_BODY))
     k = 0
     cur = default.copy()
     while k < T:
         dur = rng.uniform(0.3, 2.5)
         n = max(2, int(dur * rate_hz))
         amp = rng.uniform(0.2, 1.0)
-        goal = default + amp * width * span * rng.uniform(-0.5, 0.5, 29)
+        goal = default + amp * width * span * rng.uniform(-0.5, 0.5, g1.NUM_BODY)
         if rng.random() < 0.3:  # sometimes move only one arm
-            side = slice(15, 22) if rng.random() < 0.5 else slice(22, 29)
+            side = g1.LEFT_ARM if rng.random() < 0.5 else g1.RIGHT_ARM
             g2 = cur.copy()
             g2[side] = goal[side]
             goal = g2
         if rng.random() < 0.1:
             goal = cur.copy()   # hold still
         goal = np.clip(goal, lower + 0.02, upper - 0.02)
-        s = np.linspace(0, 1, n + 1)[1:]
-        mj = s ** 3 * (10 - 15 * s + 6 * s * s)
+        mj = min_jerk(np.linspace(0, 1, n + 1)[1:])
         seg = cur + mj[:, None] * (goal - cur)
         m = min(n, T - k)
         out[k:k + m] = seg[:m]
         k += m
         cur = goal
-    del pts, t
     return out
 
 
@@ -107,7 +104,7 @@ def windows(seq_norm: np.ndarray):
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.train_codec", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", default=str(REPO / "weights" / "codec"))
+    p.add_argument("--out", default=str(weights_dir("codec")))
     p.add_argument("--tasks", default="plate_stack,doll_place,bead_pour",
                    help="comma-separated tasks whose expert motions the codec is trained on")
     p.add_argument("--train-seeds", default="0-9")
@@ -118,14 +115,15 @@ def main(argv=None) -> int:
 
     import torch
     from rwam_drake import codec as C
-    from rwam_drake.robots import BODY_JOINTS, default_joint_positions, urdf_limits
+    from rwam_drake.g1 import BODY_JOINTS, default_joint_positions
+    from rwam_drake.robots import urdf_limits
 
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
     lim = urdf_limits()
     lower = np.array([lim[n]["lower"] for n in BODY_JOINTS])
     upper = np.array([lim[n]["upper"] for n in BODY_JOINTS])
-    default = default_joint_positions()[:29]
+    default = default_joint_positions()[g1.BODY]
     cfg = C.CodecConfig(default=tuple(default.tolist()), scale=tuple(((upper - lower) / 2).tolist()))
     gen = torch.Generator().manual_seed(args.seed)
     with torch.random.fork_rng():   # seeded init without leaving the global RNG changed
@@ -205,7 +203,9 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t0
     extra = {"tasks": tasks, "train_seeds": args.train_seeds, "test_seeds": args.test_seeds,
              "random_seqs": args.random_seqs, "steps": args.steps, "batch": args.batch, "lr": args.lr,
-             "seed": args.seed, "threads": args.threads, "expert_source_key": {t: expert_source_key(t) for t in tasks},
+             "seed": args.seed, "threads": args.threads,
+             "expert_motions_sha256": {t: motions_digest([expert_motion(t, s) for s in parse_seeds(args.train_seeds)])
+                                       for t in tasks},
              "heldout_expert_rms_rad": test_rms, "heldout_expert_max_abs_rad": test_max,
              "heldout_expert_rms_rad_per_task": {t: r for t, (r, _) in per_task.items()},
              "train_expert_rms_rad": train_rms, "wall_s": round(wall, 1)}

@@ -4,7 +4,7 @@ Frames are rendered kinematically (no dynamics): the task's diagram with its hea
 posed along the scripted expert's motion and along random smooth motions (``train_codec``), the plates
 at their seeded poses or scattered on the table. Seeded, single-threaded: reproduces the shipped
 weights. Rendered frames are cached in ``.cache/vision_frames``, keyed by the sources they depend on
-(``render_source_key``), so a change to the robot meshes, camera, task or expert renders them anew.
+(``render_source_key``), so a change to the robot meshes, camera, task or planner renders them anew.
 """
 from __future__ import annotations
 
@@ -12,55 +12,55 @@ import argparse
 import json
 import sys
 import time
-from pathlib import Path
 
 import rwam_drake  # noqa: F401
+from rwam_drake import g1
 from rwam_drake.cli import add_training_args, parse_seeds
+from rwam_drake.io import REPO_ROOT, atomic_save_npy, cache_root, weights_dir
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-CACHE = REPO / ".cache" / "vision_frames"
+CACHE = cache_root() / "vision_frames"
 
 
 def render_source_key(task: str) -> str:
-    """Hash of what the frames depend on: the expert/task/robot sources (``train_codec.expert_source_key``)
-    and the camera's."""
+    """Hash of the sources the rendered frames depend on: robot (meshes), camera, task scene, planner."""
     import hashlib
-
-    from rwam_drake.train_codec import expert_source_key
-    camera = REPO / "rwam_drake" / "systems" / "camera.py"
-    return hashlib.sha256(expert_source_key(task).encode() + camera.read_bytes()).hexdigest()[:12]
+    src = REPO_ROOT / "rwam_drake"
+    files = [src / "robots.py", src / "systems" / "camera.py", src / "tasks" / "base.py", src / "tasks" / f"{task}.py",
+             src / "planner.py", src / "kinematics.py"]
+    return hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()[:12]
 
 
 def render_frames(task: str, seeds: list[int], per_seed: int, rng: np.random.Generator) -> np.ndarray:
     from pydrake.math import RigidTransform
-    from rwam_drake import robots
-    from rwam_drake.robots import BODY_JOINTS, default_joint_positions, urdf_limits
+    from rwam_drake.g1 import BODY_JOINTS, ROBOT_JOINTS, default_joint_positions
+    from rwam_drake.robots import urdf_limits
+    from rwam_drake.scenario import Scenario, WorldConfig
     from rwam_drake.tasks.base import TABLE_TOP_Z
     from rwam_drake.train_codec import expert_motion, random_motion
-    from rwam_drake.world import WorldConfig, build_world, initialize
+    from rwam_drake.world import build_world, initialize
 
     lim = urdf_limits()
     lower = np.array([lim[n]["lower"] for n in BODY_JOINTS])
     upper = np.array([lim[n]["upper"] for n in BODY_JOINTS])
     frames = []
     for seed in seeds:
-        world = build_world(task, seed, WorldConfig(camera=True, keep_frames=False))
+        world = build_world(Scenario(task=task, seed=seed, world=WorldConfig(camera=True, keep_frames=False)))
         ctx = world.diagram.CreateDefaultContext()
         initialize(world, ctx)
         plant, pc = world.plant, world.plant.GetMyMutableContextFromRoot(ctx)
         cam = world.diagram.GetSubsystemByName("head_camera")
         cc = cam.GetMyContextFromRoot(ctx)
         motion = expert_motion(task, seed)
-        rand = random_motion(rng, lower, upper, default_joint_positions()[:29], seconds=20.0)
+        rand = random_motion(rng, lower, upper, default_joint_positions()[g1.BODY], seconds=20.0)
         poses0 = world.task.initial_object_poses()
-        joints = [plant.GetJointByName(n, world.instance) for n in robots.ROBOT_JOINTS]
+        joints = [plant.GetJointByName(n, world.instance) for n in ROBOT_JOINTS]
         for k in range(per_seed):
             use_expert = k % 2 == 0
             src = motion if use_expert else rand
             q = default_joint_positions()
-            q[:29] = src[rng.integers(len(src))]
-            q[29:] = rng.uniform(-0.3, 0.3, 14) + np.where(rng.random() < 0.5, 0.0, 1.0) * q[29:]
+            q[g1.BODY] = src[rng.integers(len(src))]
+            q[g1.HANDS] = rng.uniform(-0.3, 0.3, g1.NUM_HAND) + np.where(rng.random() < 0.5, 0.0, 1.0) * q[g1.HANDS]
             for j, v in zip(joints, q):
                 j.set_angle(pc, float(np.clip(v, j.position_lower_limits()[0], j.position_upper_limits()[0])))
             for name, T in poses0.items():
@@ -77,7 +77,7 @@ def render_frames(task: str, seeds: list[int], per_seed: int, rng: np.random.Gen
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.train_vision", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", default=str(REPO / "weights" / "vision"))
+    p.add_argument("--out", default=str(weights_dir("vision")))
     p.add_argument("--task", default="plate_stack")
     p.add_argument("--seeds", default="0-5")
     p.add_argument("--per-seed", type=int, default=80)
@@ -96,8 +96,7 @@ def main(argv=None) -> int:
         frames = np.load(path)
     else:
         frames = render_frames(args.task, seeds, args.per_seed, np.random.default_rng(args.seed))
-        CACHE.mkdir(parents=True, exist_ok=True)
-        np.save(path, frames)
+        atomic_save_npy(path, frames)
     print(f"[vision] {len(frames)} frames ready in {time.perf_counter() - t0:.0f} s", flush=True)
     n_test = max(8, len(frames) // 10)
     perm = np.random.default_rng(args.seed).permutation(len(frames))

@@ -20,10 +20,12 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-HEIGHT, WIDTH = 224, 320
+from rwam_drake.g1 import IMAGE_HEIGHT as HEIGHT, IMAGE_WIDTH as WIDTH  # noqa: E402
+from rwam_drake.io import weights_dir  # noqa: E402
+
 TOKENS, DIM = 16, 16
 GRID = 4
-WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights" / "vision"
+WEIGHTS_DIR = weights_dir("vision")
 VISION_FORMAT = 1
 
 

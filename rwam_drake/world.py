@@ -1,76 +1,58 @@
-"""One function builds the diagram for a task: G1 + scene in a MultibodyPlant (SAP, 5 ms), the
-whole-body layer, the commander, the head camera and its recorder.
+"""One function builds a scenario's diagram: G1 + task scene in a MultibodyPlant (SAP), the whole-body
+layer, the head camera and its recorder, and the scenario's commander.
 
-Commanders (``policy``): ``"expert"`` (the task's ScriptedExpert -> whole-body layer), or a learned
-policy ``"rolling" | "joint" | "fast"``: head camera + robot state -> RollingWamPolicy (78-d action)
--> SonicDecoder (50 Hz) -> whole-body layer, with loggers for the executed actions and the decoded
-body targets. A learned policy needs a ``PolicyConfig`` (checkpoint, or ``untrained=True``)."""
+Commanders (``Scenario.commander``), each added by its own ``add_*`` function:
+
+* ``expert``: the task's ``ScriptedExpert`` -> whole-body layer;
+* ``expert_latent``: the expert through the motion-latent codec: ``ExpertLatentCommander`` (78-d action)
+  -> ``SonicDecoder`` -> whole-body layer (the path demonstrations take);
+* ``rolling`` / ``joint`` / ``fast``: head camera + robot state -> ``RollingWamPolicy`` (78-d action) ->
+  ``SonicDecoder`` (50 Hz) -> whole-body layer.
+
+Loggers record the executed actions (every 0.1 s), the decoded body targets (50 Hz) and, for a learned
+policy, its sampler cycles.
+"""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
+from pydrake.geometry import Meshcat, SceneGraph
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.sensors import RgbdSensor
 
-from rwam_drake import robots
+from rwam_drake import g1, robots
+from rwam_drake.scenario import POLICIES, Scenario, WorldConfig
 from rwam_drake.systems.camera import FrameRecorder, add_head_camera
-from rwam_drake.systems.expert import ScriptedExpert
 from rwam_drake.systems.whole_body import WholeBodyLayer
 from rwam_drake.tasks import make_task
 from rwam_drake.tasks.base import RobotSummary, Task
 
-PELVIS_HEIGHT_M = 0.757  # feet flat on the ground in the default pose
-POLICIES = ("expert", "expert_latent", "rolling", "joint", "fast")
-LEARNED_POLICIES = ("rolling", "joint", "fast")
-
-
-@dataclass
-class PolicyConfig:
-    """How a learned policy is made. ``checkpoint``: a ``rwam_drake.wam.save_checkpoint`` directory;
-    without one, ``untrained=True`` must be set (a seeded random initialisation runs). ``latency``:
-    None (chunks take effect at once), ``"measured"`` (their wall-clock compute time) or seconds.
-    ``instruction`` defaults to the task's; ``noise_seed`` to the episode seed."""
-    checkpoint: str | None = None
-    untrained: bool = False
-    latency: object = None
-    instruction: str | None = None
-    noise_seed: int | None = None
-    threads: int = 1
-    codec_dir: str | None = None   # default: weights/codec
-    vision_dir: str | None = None  # default: weights/vision
-
-
-@dataclass
-class WorldConfig:
-    # 5 ms: the plant's cost is per step, and the grasps hold at this step (every expert was re-evaluated
-    # at it); 2.2x faster than 2 ms side by side. It divides the 100 Hz layer's, the 50 Hz decoder's and
-    # the 10 Hz camera/policy periods, so every update falls on a plant step.
-    time_step_s: float = 0.005
-    camera: bool = True
-    camera_period_s: float = 0.1
-    keep_frames: bool = True
-    weld_pelvis: bool = False  # debugging only: never the default
-    meshcat: bool = False
-
 
 @dataclass
 class World:
+    scenario: Scenario
     task: Task
-    diagram: object
-    plant: object
-    scene_graph: object
-    instance: object
+    diagram: Diagram
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    instance: ModelInstanceIndex
     layer: WholeBodyLayer
-    commander: object
-    recorder: FrameRecorder | None
-    meshcat: object = None
-    extras: dict = field(default_factory=dict)
-    policy: object = None         # RollingWamPolicy (learned policies)
-    decoder: object = None        # SonicDecoder (learned policies)
-    action_logger: object = None  # VectorLogSink of the executed 78-d actions (every 0.1 s)
-    target_logger: object = None  # VectorLogSink of the decoded 29 body targets (50 Hz)
+    commander: LeafSystem                    # what drives the layer (directly or through the decoder)
+    camera: RgbdSensor | None = None
+    recorder: FrameRecorder | None = None
+    decoder: LeafSystem | None = None        # SonicDecoder (expert_latent and learned policies)
+    policy: LeafSystem | None = None         # RollingWamPolicy (learned policies)
+    action_logger: VectorLogSink | None = None  # the executed 78-d actions (every 0.1 s)
+    target_logger: VectorLogSink | None = None  # the decoded 29 body targets (50 Hz)
+    replan_logger: VectorLogSink | None = None  # the policy's ``replan`` port (every 0.1 s)
+    meshcat: Meshcat | None = None
+    policy_info: dict | None = None          # where the learned model came from ({"untrained": ...})
 
     def robot_summary(self, root_context) -> RobotSummary:
         pc = self.plant.GetMyContextFromRoot(root_context)
@@ -83,26 +65,115 @@ class World:
         return self.task.object_poses(self.plant, self.plant.GetMyContextFromRoot(root_context))
 
 
-def build_world(task: str | Task, seed: int = 0, config: WorldConfig | None = None, policy: str = "expert",
-                plan=None, policy_config: PolicyConfig | None = None) -> World:
-    """The diagram for ``task`` with seed ``seed``. ``plan`` overrides the expert's plan (tests).
-    ``policy_config`` configures a learned ``policy``."""
-    config = config or WorldConfig()
-    if policy not in POLICIES:
-        raise KeyError(f"unknown policy {policy!r}; valid policies: {', '.join(POLICIES)}")
-    if policy in LEARNED_POLICIES:
-        if not config.camera:
-            raise ValueError(f"policy {policy!r} needs the head camera: WorldConfig.camera must be True")
-        # load (and validate) everything before building anything
-        from rwam_drake.systems.policy import load_policy_model
-        policy_config = policy_config or PolicyConfig()
-        model, model_info = load_policy_model(policy_config.checkpoint, policy_config.untrained,
-                                              seed if policy_config.noise_seed is None else policy_config.noise_seed)
-    task = make_task(task, seed) if isinstance(task, str) else task
+@dataclass
+class Station:
+    """What the commanders are wired to."""
+    builder: DiagramBuilder
+    scenario: Scenario
+    task: Task
+    plant: MultibodyPlant
+    instance: ModelInstanceIndex
+    camera: RgbdSensor | None
+
+
+@dataclass
+class Commander:
+    """What an ``add_*`` function added: ``targets_source`` has the ``body_targets_rad`` /
+    ``hand_targets_rad`` outputs the whole-body layer takes."""
+    system: LeafSystem
+    targets_source: LeafSystem
+    decoder: LeafSystem | None = None
+    policy: LeafSystem | None = None
+    action_logger: VectorLogSink | None = None
+    target_logger: VectorLogSink | None = None
+    replan_logger: VectorLogSink | None = None
+    policy_info: dict | None = None
+
+
+def _robot_state(st: Station):
+    return st.plant.get_state_output_port(st.instance)
+
+
+def _planner(st: Station):
+    from rwam_drake.planner import ExpertPlanner
+    return ExpertPlanner(st.task.make_expert_plan(st.task.initial_object_poses()))
+
+
+def add_decoder(st: Station, action_source: LeafSystem, codec) -> tuple[LeafSystem, VectorLogSink, VectorLogSink]:
+    """SonicDecoder fed by ``action_source``'s ``action`` / ``action_stamp``, with loggers for the
+    executed actions (0.1 s) and the decoded body targets (50 Hz)."""
+    from rwam_drake.systems.sonic import SonicDecoder
+    b = st.builder
+    decoder = b.AddSystem(SonicDecoder(st.plant, st.instance, codec))
+    decoder.set_name("sonic_decoder")
+    b.Connect(action_source.GetOutputPort("action"), decoder.GetInputPort("action"))
+    b.Connect(action_source.GetOutputPort("action_stamp"), decoder.GetInputPort("action_stamp"))
+    b.Connect(_robot_state(st), decoder.GetInputPort("robot_state"))
+    action_logger = LogVectorOutput(action_source.GetOutputPort("action"), b, g1.CONTROL_PERIOD_S)
+    action_logger.set_name("action_logger")
+    target_logger = LogVectorOutput(decoder.GetOutputPort("body_targets_rad"), b, decoder.period_s)
+    target_logger.set_name("body_target_logger")
+    return decoder, action_logger, target_logger
+
+
+def add_expert(st: Station) -> Commander:
+    from rwam_drake.systems.expert import ScriptedExpert
+    expert = st.builder.AddSystem(ScriptedExpert(st.plant, st.instance, _planner(st)))
+    expert.set_name("scripted_expert")
+    st.builder.Connect(_robot_state(st), expert.GetInputPort("robot_state"))
+    return Commander(expert, expert)
+
+
+def add_expert_latent(st: Station) -> Commander:
+    from rwam_drake.codec import load_codec
+    from rwam_drake.systems.expert_latent import ExpertLatentCommander
+    codec = load_codec(st.scenario.policy.codec_dir)[0]
+    commander = st.builder.AddSystem(ExpertLatentCommander(st.plant, st.instance, _planner(st), codec))
+    commander.set_name("expert_latent_commander")
+    st.builder.Connect(_robot_state(st), commander.GetInputPort("robot_state"))
+    decoder, action_logger, target_logger = add_decoder(st, commander, codec)
+    st.builder.Connect(decoder.GetOutputPort("body_targets_rad"), commander.GetInputPort("current_command_rad"))
+    return Commander(commander, decoder, decoder, action_logger=action_logger, target_logger=target_logger)
+
+
+def add_wam_policy(st: Station) -> Commander:
+    """A learned policy (Rolling-WAM or a baseline, ``scenario.commander``) on the head camera."""
+    from rwam_drake.codec import load_codec
+    from rwam_drake.policy import WamPolicy, load_policy_model
+    from rwam_drake.systems.policy import RollingWamPolicy
+    from rwam_drake.vision import load_vision
+    sc, cfg, b = st.scenario, st.scenario.policy, st.builder
+    noise_seed = sc.seed if cfg.noise_seed is None else cfg.noise_seed
+    model, info = load_policy_model(cfg.checkpoint, cfg.untrained, noise_seed)
+    runtime = WamPolicy(model, load_vision(cfg.vision_dir)[0], cfg.instruction or st.task.instruction,
+                        method=sc.commander, seed=noise_seed, latency_ms=cfg.latency_ms)
+    policy = b.AddSystem(RollingWamPolicy(st.plant, st.instance, runtime))
+    policy.set_name(f"{sc.commander}_wam_policy")
+    b.Connect(st.camera.color_image_output_port(), policy.GetInputPort("camera_image"))
+    b.Connect(_robot_state(st), policy.GetInputPort("robot_state"))
+    decoder, action_logger, target_logger = add_decoder(st, policy, load_codec(cfg.codec_dir)[0])
+    replan_logger = LogVectorOutput(policy.GetOutputPort("replan"), b, g1.CONTROL_PERIOD_S)
+    replan_logger.set_name("replan_logger")
+    return Commander(policy, decoder, decoder, policy, action_logger, target_logger, replan_logger, info)
+
+
+COMMANDERS: dict[str, Callable[[Station], Commander]] = {
+    "expert": add_expert, "expert_latent": add_expert_latent,
+    "rolling": add_wam_policy, "joint": add_wam_policy, "fast": add_wam_policy,
+}
+assert tuple(COMMANDERS) == POLICIES
+
+
+def build_world(scenario: Scenario, task: Task | None = None) -> World:
+    """The diagram of ``scenario``. ``task``: a ``Task`` object to use instead of the registry's
+    ``make_task(scenario.task, scenario.seed)`` (a task defined outside the package)."""
+    scenario.validate()
+    config: WorldConfig = scenario.world
+    task = make_task(scenario.task, scenario.seed) if task is None else task
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(time_step=config.time_step_s, discrete_contact_approximation="sap"), builder)
-    instance = robots.add_g1(plant, scene_graph, weld_pelvis=config.weld_pelvis, pelvis_height=PELVIS_HEIGHT_M)
+    instance = robots.add_g1(plant, scene_graph, weld_pelvis=config.weld_pelvis)
     task.add_to_plant(plant)
     plant.Finalize()
 
@@ -113,88 +184,39 @@ def build_world(task: str | Task, seed: int = 0, config: WorldConfig | None = No
     builder.Connect(layer.GetOutputPort("feedforward_torque_Nm"), plant.get_actuation_input_port(instance))
 
     camera = add_head_camera(builder, plant, scene_graph, instance) if config.camera else None
-    pol = decoder = action_logger = target_logger = None
-    extras = {}
-    if policy == "expert":
-        plan = task.make_expert_plan(task.initial_object_poses()) if plan is None else plan
-        commander = builder.AddSystem(ScriptedExpert(plant, instance, plan))
-        commander.set_name("scripted_expert")
-        builder.Connect(plant.get_state_output_port(instance), commander.GetInputPort("robot_state"))
-        targets_source = commander
-    elif policy == "expert_latent":
-        from pydrake.systems.primitives import LogVectorOutput
-        from rwam_drake.codec import load_codec
-        from rwam_drake.systems.expert_latent import ExpertLatentCommander
-        from rwam_drake.systems.sonic import SonicDecoder
-        plan = task.make_expert_plan(task.initial_object_poses()) if plan is None else plan
-        codec = load_codec((policy_config or PolicyConfig()).codec_dir)[0]
-        commander = builder.AddSystem(ExpertLatentCommander(ScriptedExpert(plant, instance, plan), codec))
-        commander.set_name("expert_latent_commander")
-        decoder = builder.AddSystem(SonicDecoder(plant, instance, codec))
-        decoder.set_name("sonic_decoder")
-        builder.Connect(plant.get_state_output_port(instance), commander.GetInputPort("robot_state"))
-        builder.Connect(decoder.GetOutputPort("body_targets_rad"), commander.GetInputPort("current_command_rad"))
-        builder.Connect(commander.GetOutputPort("action"), decoder.GetInputPort("action"))
-        builder.Connect(commander.GetOutputPort("action_stamp"), decoder.GetInputPort("action_stamp"))
-        builder.Connect(plant.get_state_output_port(instance), decoder.GetInputPort("robot_state"))
-        action_logger = LogVectorOutput(commander.GetOutputPort("action"), builder, 0.1)
-        action_logger.set_name("action_logger")
-        targets_source = decoder
-    else:
-        from pydrake.systems.primitives import LogVectorOutput
-        from rwam_drake.codec import load_codec
-        from rwam_drake.systems.policy import CONTROL_PERIOD_S, RollingWamPolicy
-        from rwam_drake.systems.sonic import SonicDecoder
-        from rwam_drake.vision import load_vision
-        noise_seed = seed if policy_config.noise_seed is None else policy_config.noise_seed
-        pol = builder.AddSystem(RollingWamPolicy(
-            plant, instance, model, policy_config.instruction or task.instruction, method=policy, seed=noise_seed,
-            latency=policy_config.latency, vision=load_vision(policy_config.vision_dir)[0],
-            threads=policy_config.threads))
-        pol.set_name(f"{policy}_wam_policy")
-        decoder = builder.AddSystem(SonicDecoder(plant, instance, load_codec(policy_config.codec_dir)[0]))
-        decoder.set_name("sonic_decoder")
-        builder.Connect(camera.color_image_output_port(), pol.GetInputPort("camera_image"))
-        builder.Connect(plant.get_state_output_port(instance), pol.GetInputPort("robot_state"))
-        builder.Connect(pol.GetOutputPort("action"), decoder.GetInputPort("action"))
-        builder.Connect(pol.GetOutputPort("action_stamp"), decoder.GetInputPort("action_stamp"))
-        builder.Connect(plant.get_state_output_port(instance), decoder.GetInputPort("robot_state"))
-        action_logger = LogVectorOutput(pol.GetOutputPort("action"), builder, CONTROL_PERIOD_S)
-        action_logger.set_name("action_logger")
-        target_logger = LogVectorOutput(decoder.GetOutputPort("body_targets_rad"), builder, decoder.period_s)
-        target_logger.set_name("body_target_logger")
-        commander, targets_source = pol, decoder
-        extras["policy_info"] = model_info
-    builder.Connect(targets_source.GetOutputPort("body_targets_rad"), layer.GetInputPort("body_targets_rad"))
-    builder.Connect(targets_source.GetOutputPort("hand_targets_rad"), layer.GetInputPort("hand_targets_rad"))
+    station = Station(builder, scenario, task, plant, instance, camera)
+    cmd = COMMANDERS[scenario.commander](station)
+    for port in ("body_targets_rad", "hand_targets_rad"):
+        builder.Connect(cmd.targets_source.GetOutputPort(port), layer.GetInputPort(port))
 
     recorder = None
-    # A learned policy renders when it replans; the 10 Hz recorder (a render every 0.1 s) runs for the
-    # expert as before, and for a learned policy only when its frames are kept (e.g. --video).
-    if camera is not None and (policy in ("expert", "expert_latent") or config.keep_frames):
+    # A learned policy renders when it replans; the 10 Hz recorder (a render every 0.1 s, as in data
+    # collection) runs for the experts, and for a learned policy only when its frames are kept.
+    if camera is not None and (not scenario.learned or config.keep_frames):
         recorder = builder.AddSystem(FrameRecorder(config.camera_period_s, keep=config.keep_frames))
         recorder.set_name("frame_recorder")
         builder.Connect(camera.color_image_output_port(), recorder.get_input_port(0))
 
     meshcat = None
     if config.meshcat:
-        from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer
+        from pydrake.geometry import MeshcatParams, MeshcatVisualizer
         meshcat = Meshcat(MeshcatParams(host="127.0.0.1"))  # loopback only
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
 
     diagram = builder.Build()
     diagram.set_name(f"g1_{task.name}")
-    return World(task, diagram, plant, scene_graph, instance, layer, commander, recorder, meshcat, extras,
-                 pol, decoder, action_logger, target_logger)
+    return World(scenario, task, diagram, plant, scene_graph, instance, layer, cmd.system, camera, recorder,
+                 cmd.decoder, cmd.policy, cmd.action_logger, cmd.target_logger, cmd.replan_logger, meshcat,
+                 cmd.policy_info)
 
 
 def initialize(world: World, root_context) -> None:
     """Robot in its standing pose on the ground, objects at the task's seeded initial poses."""
     plant = world.plant
     pc = plant.GetMyMutableContextFromRoot(root_context)
-    q0 = robots.default_joint_positions()
-    for name, value in zip(robots.ROBOT_JOINTS, q0):
+    for name, value in zip(g1.ROBOT_JOINTS, g1.default_joint_positions()):
         plant.GetJointByName(name, world.instance).set_angle(pc, value)
-    if plant.GetBodyByName("pelvis", world.instance).is_floating_base_body():
-        plant.SetFreeBodyPose(pc, plant.GetBodyByName("pelvis", world.instance), RigidTransform([0, 0, PELVIS_HEIGHT_M]))
+    pelvis = plant.GetBodyByName("pelvis", world.instance)
+    if pelvis.is_floating_base_body():
+        plant.SetFreeBodyPose(pc, pelvis, RigidTransform(g1.NOMINAL_PELVIS_XYZ))
     world.task.set_initial_state(plant, pc)

@@ -7,7 +7,8 @@ import torch
 
 from rwam_drake import codec as C
 from rwam_drake import vision as V
-from rwam_drake.robots import BODY_JOINTS, default_joint_positions, urdf_limits
+from rwam_drake.g1 import BODY_JOINTS, default_joint_positions
+from rwam_drake.robots import urdf_limits
 from rwam_drake.train_codec import random_motion
 
 torch.set_num_threads(1)
@@ -26,9 +27,17 @@ def test_fsq_puts_values_on_32_levels_in_unit_interval_with_a_straight_through_g
     assert np.array_equal(C.quantize_latent(g), g) and np.abs(g).max() <= 1.0
 
 
-def test_shipped_codec_shapes_and_recorded_heldout_rms():
-    codec, extra = C.load_codec()
-    assert extra["heldout_expert_rms_rad"] <= 0.02
+def test_shipped_codec_reconstructs_a_held_out_expert_motion_within_2_centiradians():
+    from rwam_drake.train_codec import expert_motion
+    codec, _ = C.load_codec()
+    motion = expert_motion("doll_place", 100)  # a seed the codec was not trained on
+    out = C.decode_sequence(codec, motion)
+    rms = float(np.sqrt(np.mean((out - motion[1:1 + len(out)]) ** 2)))
+    assert rms <= 0.02, rms
+
+
+def test_codec_latent_is_on_the_fsq_grid_and_bad_shapes_are_named():
+    codec, _ = C.load_codec()
     d = default_joint_positions()[:29]
     z = codec.encode(np.tile(d, (5, 1)), d)
     assert z.shape == (64,) and np.abs(z).max() <= 1.0
@@ -64,8 +73,21 @@ def test_codec_save_load_roundtrip_is_bitwise_and_bad_checkpoints_name_the_probl
         C.load_codec(tmp_path / "c")
 
 
+def test_frame_autoencoder_reconstructs_a_head_camera_frame_above_15_db():
+    from rwam_drake.world import build_world, initialize
+    from worlds import scenario
+    world = build_world(scenario("plate_stack", 7, camera=True))  # a layout it was not trained on
+    ctx = world.diagram.CreateDefaultContext()
+    initialize(world, ctx)
+    rgb = np.array(world.camera.color_image_output_port().Eval(world.camera.GetMyContextFromRoot(ctx)).data[:, :, :3])
+    model, _ = V.load_vision()
+    rec = model.decode(model.encode(rgb)).astype(np.float64)
+    psnr = 10 * np.log10(255.0 ** 2 / np.mean((rec - rgb) ** 2))
+    assert psnr > 15, psnr
+
+
 def test_frame_autoencoder_latent_shape_dtype_and_bad_images():
-    model, extra = V.load_vision()
+    model, _ = V.load_vision()
     img = np.zeros((224, 320, 3), np.uint8)
     img[100:, :] = (150, 100, 60)
     z = model.encode(img)
@@ -76,4 +98,3 @@ def test_frame_autoencoder_latent_shape_dtype_and_bad_images():
         model.encode(img.astype(np.float32))
     with pytest.raises(ValueError, match="224, 320"):
         model.encode(np.zeros((112, 160, 3), np.uint8))
-    assert extra["heldout_psnr_db"] > 15

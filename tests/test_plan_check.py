@@ -23,7 +23,7 @@ def test_plate_grip_presses_the_palms_flat_face_on_the_rim_and_sets_down_clear_o
     points stay above the plate below."""
     import numpy as np
 
-    from rwam_drake.systems.expert import squeeze_palms
+    from rwam_drake.planner import squeeze_palms
     from rwam_drake.tasks.plate_stack import GRASP_ABOVE_M, PLATE_RADIUS, PLATE_THICKNESS
 
     h = PLATE_THICKNESS

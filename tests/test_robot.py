@@ -4,11 +4,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
 from obj_mesh import read_obj
+from rwam_drake import g1 as G1
 from rwam_drake import robots
 
 
@@ -22,10 +23,15 @@ def g1():
     return plant, sg, instance, diagram
 
 
-def test_joint_order_is_29_body_then_14_hand_joints():
-    assert robots.ROBOT_JOINTS[:12] == [n for n in robots.BODY_JOINTS if "hip" in n or "knee" in n or "ankle" in n]
-    assert robots.ROBOT_JOINTS[29:36] == [f"left_hand_{j}_joint" for j in robots._HAND]
-    assert len(set(robots.ROBOT_JOINTS)) == 43
+def test_the_named_joint_slices_select_the_joints_they_name():
+    names = np.array(G1.ROBOT_JOINTS)
+    assert all(("hip" in n or "knee" in n or "ankle" in n) for n in names[G1.LEGS])
+    assert all(n.startswith("waist") for n in names[G1.WAIST]) and names[G1.WAIST_YAW] == "waist_yaw_joint"
+    assert all(n.startswith("left_") and "hand" not in n for n in names[G1.LEFT_ARM])
+    assert all(n.startswith("right_") and "hand" not in n for n in names[G1.RIGHT_ARM])
+    assert all(n.startswith("left_hand_") for n in names[G1.LEFT_HAND])
+    assert all(n.startswith("right_hand_") for n in names[G1.RIGHT_HAND])
+    assert list(names[G1.HANDS]) == G1.HAND_JOINTS and len(set(names)) == len(names)
 
 
 def test_drake_and_pinocchio_forward_kinematics_agree_on_random_configurations(g1):
@@ -39,7 +45,7 @@ def test_drake_and_pinocchio_forward_kinematics_agree_on_random_configurations(g
         joints = rng.uniform(lo, hi)
         quat = rng.normal(size=4); quat /= np.linalg.norm(quat)
         xyz = rng.uniform(-1, 1, 3)
-        for name, value in zip(robots.ROBOT_JOINTS, joints):
+        for name, value in zip(G1.ROBOT_JOINTS, joints):
             plant.GetJointByName(name, instance).set_angle(ctx, value)
         from pydrake.common.eigen_geometry import Quaternion
         plant.SetFreeBodyPose(ctx, plant.GetBodyByName("pelvis"), RigidTransform(Quaternion(quat), xyz))
@@ -53,7 +59,7 @@ def test_every_joint_has_an_actuator_with_the_urdf_effort_limit_and_table_gains(
     plant, _, instance, _ = g1
     assert plant.num_actuators() == 43
     limits, gains = robots.urdf_limits(), robots.joint_gains()
-    for name in robots.ROBOT_JOINTS:
+    for name in G1.ROBOT_JOINTS:
         act = plant.GetJointActuatorByName(name.replace("_joint", "_motor"))
         assert act.joint().name() == name
         assert act.effort_limit() == pytest.approx(limits[name]["effort"])

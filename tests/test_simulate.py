@@ -8,16 +8,17 @@ import pytest
 
 from rwam_drake import simulate
 from rwam_drake.episode import run_episode
+from rwam_drake.scenario import WorldConfig
 from rwam_drake.systems.camera import read_mp4
-from rwam_drake.world import WorldConfig
+from worlds import scenario
 
 SHORT_S = 1.5
 
 
 def final_state_hex(seed: int) -> str:
-    result, world = run_episode("plate_stack", seed, duration_s=SHORT_S, config=WorldConfig(camera=False), progress=False)
-    ctx = world.plant.GetMyContextFromRoot(world.extras["context"])
-    return world.plant.GetPositionsAndVelocities(ctx).tobytes().hex()
+    ep = run_episode(scenario(seed=seed), SHORT_S, progress=False)
+    ctx = ep.world.plant.GetMyContextFromRoot(ep.context)
+    return ep.world.plant.GetPositionsAndVelocities(ctx).tobytes().hex()
 
 
 def test_same_seed_gives_identical_final_state_twice_in_one_process_and_in_another_process():
@@ -63,12 +64,14 @@ def test_bad_arguments_exit_2_listing_valid_choices(argv, needle, capsys):
 def test_every_periodic_update_falls_on_a_plant_step():
     """The whole-body layer (100 Hz), the decoder (50 Hz) and the camera/policy (10 Hz) periods are whole
     multiples of the default plant step, so no command changes between two plant steps."""
-    import inspect
-
-    from rwam_drake.codec import DT as DECODER_PERIOD_S
-    from rwam_drake.systems.policy import CONTROL_PERIOD_S
-    from rwam_drake.systems.whole_body import WholeBodyLayer
-    step = WorldConfig.time_step_s
-    layer_period = inspect.signature(WholeBodyLayer.__init__).parameters["period_s"].default
-    for period in (layer_period, DECODER_PERIOD_S, WorldConfig.camera_period_s, CONTROL_PERIOD_S):
-        assert abs(period / step - round(period / step)) < 1e-9, period
+    from rwam_drake.world import build_world
+    world = build_world(scenario(commander="rolling"))
+    step = world.plant.time_step()
+    periods = {}
+    for system in world.diagram.GetSystems():
+        attr = system.GetUniquePeriodicDiscreteUpdateAttribute() if hasattr(system, "GetUniquePeriodicDiscreteUpdateAttribute") else None
+        if attr is not None:
+            periods[system.get_name()] = attr.period_sec()
+    assert {"whole_body_layer", "sonic_decoder", "rolling_wam_policy"} <= set(periods)
+    for name, period in periods.items():
+        assert abs(period / step - round(period / step)) < 1e-9, (name, period)

@@ -74,8 +74,8 @@ def test_judge_reports_each_end_reason():
 def test_solver_failure_ends_the_episode_as_sim_error(monkeypatch):
     from pydrake.systems import analysis
     from rwam_drake import episode
-    from rwam_drake.systems.expert import Waypoint
-    from rwam_drake.world import WorldConfig, build_world
+    from rwam_drake.planner import Waypoint
+    from worlds import world_with_plan
 
     class Exploding(analysis.Simulator):
         def AdvanceTo(self, t):
@@ -84,10 +84,10 @@ def test_solver_failure_ends_the_episode_as_sim_error(monkeypatch):
             return super().AdvanceTo(t)
 
     monkeypatch.setattr(episode, "Simulator", Exploding)
-    world = build_world("plate_stack", 0, WorldConfig(camera=False), plan=[Waypoint(2.0, None)])
-    result, world = episode.run_episode("plate_stack", 0, world=world, progress=False)
+    world = world_with_plan([Waypoint(2.0, None)])
+    result = episode.run_episode(world.scenario, world=world, progress=False).result
     assert (result.reason, result.success) == ("sim_error", False)
-    assert "SAP" in world.extras["sim_error"]
+    assert "SAP" in result.sim_error
 
 
 def test_layouts_are_seeded_and_differ_between_seeds():

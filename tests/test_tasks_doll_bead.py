@@ -153,11 +153,11 @@ def test_layouts_repeat_for_a_seed_and_differ_across_seeds(name):
 
 def final_state_hex(name: str, seed: int, duration: float = 1.0) -> str:
     from rwam_drake.episode import run_episode
-    from rwam_drake.world import WorldConfig
-    result, world = run_episode(name, seed, duration_s=duration, config=WorldConfig(camera=False), progress=False)
-    assert result.reason == "timeout" and abs(result.sim_s - duration) < 1e-6
-    ctx = world.plant.GetMyContextFromRoot(world.extras["context"])
-    return world.plant.GetPositionsAndVelocities(ctx).tobytes().hex()
+    from worlds import scenario
+    ep = run_episode(scenario(name, seed), duration, progress=False)
+    assert ep.result.reason == "timeout" and abs(ep.result.sim_s - duration) < 1e-6
+    ctx = ep.world.plant.GetMyContextFromRoot(ep.context)
+    return ep.world.plant.GetPositionsAndVelocities(ctx).tobytes().hex()
 
 
 @pytest.mark.parametrize("name", ["doll_place", "bead_pour"])

@@ -8,7 +8,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageRgba8U, RgbdSensor
 
-WIDTH, HEIGHT = 320, 224
+from rwam_drake.g1 import IMAGE_HEIGHT as HEIGHT, IMAGE_WIDTH as WIDTH  # noqa: E402
 FOV_Y_RAD = np.deg2rad(58.0)  # the RealSense D435 colour camera's vertical field of view
 RENDERER = "vtk_renderer"
 
@@ -74,16 +74,17 @@ def read_mp4(path) -> list[np.ndarray]:
 
 def write_mp4(path, frames: list[np.ndarray], fps: float = 10.0) -> None:
     """Write RGB frames as an mp4 (mpeg4 'mp4v': the codec the opencv wheel has), atomically."""
-    import os
     import cv2
+    from rwam_drake.io import atomic_write
     if not frames:
         raise ValueError(f"{path}: no frames to write")
     h, w = frames[0].shape[:2]
-    tmp = f"{path}.tmp.mp4"
-    writer = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-    if not writer.isOpened():
-        raise RuntimeError(f"{path}: cv2.VideoWriter could not open an mp4v writer")
-    for f in frames:
-        writer.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
-    writer.release()
-    os.replace(tmp, path)
+
+    def write(tmp):
+        writer = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+        if not writer.isOpened():
+            raise RuntimeError(f"{path}: cv2.VideoWriter could not open an mp4v writer")
+        for f in frames:
+            writer.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+        writer.release()
+    atomic_write(path, write, suffix=".mp4")

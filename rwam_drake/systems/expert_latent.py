@@ -1,55 +1,57 @@
-"""The scripted expert acting through the motion-latent codec: the path demonstrations take.
+"""``ExpertLatentCommander``: the scripted expert acting through the motion-latent codec, the path
+demonstrations take.
 
-``ExpertLatentCommander`` (10 Hz) asks the task's ``ScriptedExpert`` for its body targets over the
-next 0.1 s (five 50 Hz ticks, from the measured pelvis pose), encodes them with the codec's encoder
+Every 0.1 s it asks the task's planner for the body targets at the decoder's next five 50 Hz ticks (from
+the measured pelvis pose), encodes them with the codec's encoder (given the decoder's current command)
 into the 64-d motion latent, and emits the 78-d action [latent | 7 left hand | 7 right hand] with an
-action stamp, exactly what a learned policy emits. The ``SonicDecoder`` then turns it back into body
-targets for the whole-body layer. If an expert episode still succeeds this way, the latent carries
-everything the motion needs."""
+action stamp: exactly what a learned policy emits. The ``SonicDecoder`` turns it back into body targets.
+If an expert episode still succeeds this way, the latent carries everything the motion needs.
+
+Input ports
+  ``robot_state`` (G1 instance state), ``current_command_rad`` (29: the decoder's body targets now).
+Output ports
+  ``action`` (78), ``action_stamp`` (1).
+Discrete state
+  ``action`` ([stamp, action]: 1 + 78); ``knots`` (see ``systems.expert.PlanKnots``).
+"""
 from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from rwam_drake import codec as C
-from rwam_drake.robots import NUM_BODY
-from rwam_drake.systems.expert import ScriptedExpert
-
-ACTION_SIZE = C.LATENT_SIZE + 14
+from rwam_drake import g1, robots
+from rwam_drake.planner import ExpertPlanner
+from rwam_drake.systems.expert import PlanKnots
 
 
 class ExpertLatentCommander(LeafSystem):
-    """Inputs: ``robot_state`` (G1 instance state), ``current_command_rad`` (29: the decoder's body
-    targets now). Outputs: ``action`` (78), ``action_stamp`` (1). Discrete state: [stamp, action]."""
-
-    def __init__(self, expert: ScriptedExpert, codec: C.MotionCodec, period_s: float = 0.1):
+    def __init__(self, plant, instance, planner: ExpertPlanner, codec: C.MotionCodec,
+                 period_s: float = g1.CONTROL_PERIOD_S):
         super().__init__()
-        self.expert, self.codec = expert, codec
-        self.layout = expert.layout
-        self.tick_s = period_s / C.STEPS
+        self.planner, self.codec = planner, codec
+        self.layout = robots.G1StateLayout.from_plant(plant, instance)
+        self.tick_s = period_s / g1.DECODER_TICKS_PER_ACTION
         self.DeclareVectorInputPort("robot_state", self.layout.nq + self.layout.nv)
-        self.DeclareVectorInputPort("current_command_rad", NUM_BODY)
-        self._x = self.DeclareDiscreteState(np.zeros(1 + ACTION_SIZE))
+        self.DeclareVectorInputPort("current_command_rad", g1.NUM_BODY)
+        self._x = self.DeclareDiscreteState(np.zeros(1 + g1.ACTION_SIZE))
+        self._knots = PlanKnots(self, planner)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareVectorOutputPort("action", ACTION_SIZE,
+        self.DeclareVectorOutputPort("action", g1.ACTION_SIZE,
                                      lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[1:]),
                                      {self.xd_ticket()})
         self.DeclareVectorOutputPort("action_stamp", 1,
                                      lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[:1]),
                                      {self.xd_ticket()})
-        self._seed = expert.q_home.copy()
 
     def _update(self, context, discrete_state):
-        x = context.get_discrete_state(self._x).value()
+        stamp = context.get_discrete_state(self._x).value()[0]
         xyz, quat, _, _, _ = self.layout.split(self.get_input_port(0).Eval(context))
+        knots = self._knots.get(context, discrete_state, xyz, quat)
         t = context.get_time()
-        future, q = [], self._seed
-        for k in range(C.STEPS):  # the targets due at the decoder's next five ticks
-            q = self.expert.targets_at(t + k * self.tick_s, xyz, quat, q)
-            future.append(q.copy())
-            if k == 0:
-                self._seed = q.copy()
-        future = np.array(future)
+        # the targets due at the decoder's next five ticks
+        future = np.array([self.planner.targets_at(t + k * self.tick_s, xyz, quat, knots)
+                           for k in range(g1.DECODER_TICKS_PER_ACTION)])
         current = self.get_input_port(1).Eval(context)
-        latent = self.codec.encode(future[:, :NUM_BODY], current)
-        discrete_state.get_mutable_vector(self._x).set_value(np.r_[x[0] + 1.0, latent, future[0, NUM_BODY:]])
+        latent = self.codec.encode(future[:, g1.BODY], current)
+        discrete_state.get_mutable_vector(self._x).set_value(np.r_[stamp + 1.0, latent, future[0, g1.HANDS]])

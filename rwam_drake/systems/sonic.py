@@ -16,41 +16,36 @@ encodes those 5 targets); if no new action arrives after 5 ticks (a latency-awar
 command), the decoder holds its last target. Before the first action (stamp 0) it outputs the initial
 command (the standing pose by default).
 
-The torch decoder is an attribute, not state; the system sets no torch threads itself (the caller does:
-the policy, the command line or a test).
+The torch decoder is an attribute, not state; the system sets no torch threads (the command line or
+the test does).
 """
 from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from rwam_drake import robots
-from rwam_drake.robots import NUM_BODY, NUM_HAND
+from rwam_drake import g1, robots
+from rwam_drake.g1 import ACTION_SIZE, NUM_BODY, NUM_HAND
 
-import torch  # noqa: E402  (after pydrake)
-
-from rwam_drake import codec as C  # noqa: E402
-
-ACTION_SIZE = C.LATENT_SIZE + NUM_HAND  # 78
+from rwam_drake import codec as C  # noqa: E402  (torch, after pydrake)
 
 
 class SonicDecoder(LeafSystem):
-    def __init__(self, plant, instance, codec: C.MotionCodec | None = None, period_s: float = C.DT,
+    def __init__(self, plant, instance, codec: C.MotionCodec, period_s: float = g1.DECODER_PERIOD_S,
                  initial_joints: np.ndarray | None = None):
         super().__init__()
-        self.codec = codec if codec is not None else C.load_codec()[0]
-        self.codec.eval()
+        self.codec = codec.eval()
         self.layout = robots.G1StateLayout.from_plant(plant, instance)
         lim = robots.urdf_limits()
-        self.hand_lower = np.array([lim[n]["lower"] for n in robots.HAND_JOINTS])
-        self.hand_upper = np.array([lim[n]["upper"] for n in robots.HAND_JOINTS])
-        q0 = robots.default_joint_positions() if initial_joints is None else np.asarray(initial_joints, float)
+        self.hand_lower = np.array([lim[n]["lower"] for n in g1.HAND_JOINTS])
+        self.hand_upper = np.array([lim[n]["upper"] for n in g1.HAND_JOINTS])
+        q0 = g1.default_joint_positions() if initial_joints is None else np.asarray(initial_joints, float)
         self.q0 = q0.copy()
         self.period_s = float(period_s)
         self.DeclareVectorInputPort("action", ACTION_SIZE)
         self.DeclareVectorInputPort("action_stamp", 1)
         self.DeclareVectorInputPort("robot_state", self.layout.nq + self.layout.nv)
-        x0 = np.r_[0.0, C.STEPS, self.codec.normalize(q0[:NUM_BODY]), q0[:NUM_BODY], q0[NUM_BODY:]]
+        x0 = np.r_[0.0, g1.DECODER_TICKS_PER_ACTION, self.codec.normalize(q0[:NUM_BODY]), q0[:NUM_BODY], q0[NUM_BODY:]]
         self._x = self.DeclareDiscreteState(x0)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         o = 2 + NUM_BODY
@@ -60,12 +55,11 @@ class SonicDecoder(LeafSystem):
         self.DeclareVectorOutputPort("hand_targets_rad", NUM_HAND,
                                      lambda c, out: out.SetFromVector(c.get_discrete_state(self._x).value()[o + NUM_BODY:]),
                                      {self.xd_ticket()})
-        self.ticks = 0  # decoder evaluations (diagnostics)
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state(self._x).value()
         stamp = float(self.get_input_port(1).Eval(context)[0])
-        if stamp == x[0] and x[1] >= C.STEPS - 1 or stamp == 0:
+        if stamp == x[0] and x[1] >= g1.DECODER_TICKS_PER_ACTION - 1 or stamp == 0:
             if stamp != x[0]:
                 discrete_state.get_mutable_vector(self._x).SetAtIndex(0, stamp)
             return  # no new action, 5 targets used: hold
@@ -82,11 +76,10 @@ class SonicDecoder(LeafSystem):
                       [2 * (xq * zq - yq * wq), 2 * (yq * zq + xq * wq), 1 - 2 * (xq * xq + yq * yq)]])
         last = x[2:2 + NUM_BODY]
         pro = C.proprioception(R.T @ w_world, q[:NUM_BODY], v[:NUM_BODY], last, self.codec.config)
-        a = self.codec.decode_step(action[:C.LATENT_SIZE], phase, pro)
-        self.ticks += 1
+        a = self.codec.decode_step(action[g1.ACTION_LATENT], phase, pro)
         body = self.codec.denormalize(a)
-        hand = np.clip(action[C.LATENT_SIZE:], self.hand_lower, self.hand_upper)
+        hand = np.clip(action[g1.ACTION_HANDS], self.hand_lower, self.hand_upper)
         discrete_state.get_mutable_vector(self._x).set_value(np.r_[stamp, phase, a, body, hand])
 
 
-__all__ = ["SonicDecoder", "ACTION_SIZE", "torch"]
+__all__ = ["SonicDecoder"]

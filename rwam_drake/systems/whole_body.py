@@ -10,33 +10,27 @@ learned policy + decoder) and the G1 MultibodyPlant's built-in PD controllers. A
 and its outputs give the desired state [q; v] for the 43 actuators and gravity feed-forward torques
 at the measured configuration: Pinocchio RNEA for the waist, arm and hand joints, and for the two
 ankle pitch joints half each of the body's gravity moment about them (``ankle_gravity_torques``).
-
-``WholeBodyIK`` is the task-space inverse kinematics the experts plan with: damped least squares on
-Pinocchio over the waist and both arms, for palm targets, with the legs (feet) held and a posture
-term in the null space.
 """
 from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from rwam_drake import robots
-from rwam_drake.robots import NUM_BODY, NUM_HAND, NUM_JOINTS
+from rwam_drake import g1, robots
+from rwam_drake.g1 import FEET, NUM_BODY, NUM_HAND, NUM_JOINTS
 
 # Foot contact points in the ankle-roll frame (the URDF's four collision spheres per foot).
 FOOT_POINTS = np.array([[-0.05, 0.025, -0.03], [-0.05, -0.025, -0.03], [0.12, 0.03, -0.03], [0.12, -0.03, -0.03]])
-FEET = ("left_ankle_roll_link", "right_ankle_roll_link")
-PALMS = ("left_hand_palm_link", "right_hand_palm_link")
-GRAVITY_FF_JOINTS = np.arange(12, NUM_JOINTS)  # waist, arms, hands: the legs are carried by the feet
+GRAVITY_FF_JOINTS = np.arange(g1.WAIST.start, NUM_JOINTS)  # waist, arms, hands: the legs are carried by the feet
 ANKLE_PITCH_NAMES = ("left_ankle_pitch_joint", "right_ankle_pitch_joint")
-ANKLE_PITCH_JOINTS = [robots.ROBOT_JOINTS.index(n) for n in ANKLE_PITCH_NAMES]
+ANKLE_PITCH_JOINTS = [g1.joint_index(n) for n in ANKLE_PITCH_NAMES]
 
 
 def ankle_gravity_torques(pin: robots.G1Pinocchio, q: np.ndarray) -> np.ndarray:
     """Ankle pitch torques (left, right) that hold the whole body's gravity moment about the ankle
     pitch axes, shared equally. Without them the ankle PD sags by m g c / (2 kp - m g h): with the CoM
     6 cm ahead of the ankles (reaching forward) that is ~0.05 rad, which moves the CoM another 4 cm
-    forward and, in a long forward reach, over the toes (doll_place seed 6 fell this way)."""
+    forward and, in a long forward reach, over the toes."""
     data = pin.data
     com = pin.com(q)  # also runs the forward kinematics for oMi
     weight = np.array([0.0, 0.0, -float(data.mass[0]) * 9.81])
@@ -109,12 +103,11 @@ class BalanceCorrector:
 
     def __init__(self, pin: robots.G1Pinocchio, margin_m: float = 0.02):
         self.pin, self.margin = pin, margin_m
-        idx = {n: i for i, n in enumerate(robots.ROBOT_JOINTS)}
         self.synergies = np.zeros((2, NUM_JOINTS))
         for s in ("left", "right"):
-            self.synergies[0, idx[f"{s}_ankle_pitch_joint"]] = 1.0
-            self.synergies[1, idx[f"{s}_hip_roll_joint"]] = 1.0
-            self.synergies[1, idx[f"{s}_ankle_roll_joint"]] = -1.0
+            self.synergies[0, g1.joint_index(f"{s}_ankle_pitch_joint")] = 1.0
+            self.synergies[1, g1.joint_index(f"{s}_hip_roll_joint")] = 1.0
+            self.synergies[1, g1.joint_index(f"{s}_ankle_roll_joint")] = -1.0
 
     def _com_and_polygon_in_foot_frame(self, joints: np.ndarray):
         q = self.pin.configuration([0, 0, 0], [1, 0, 0, 0], joints)
@@ -144,59 +137,6 @@ class BalanceCorrector:
         return out, signed_distance_inside(poly2, com2)
 
 
-class WholeBodyIK:
-    """Damped-least-squares IK on Pinocchio for palm poses; pelvis and legs held (feet fixed),
-    waist + arms free, posture held in the null space; joint limits respected."""
-
-    # Waist yaw and both arms move; waist roll and pitch stay put (leaning the torso shifts the CoM).
-    FREE_JOINTS = np.r_[12, np.arange(15, 29)]
-
-    def __init__(self, pin: robots.G1Pinocchio, damping: float = 0.03, posture_gain: float = 0.05,
-                 free: np.ndarray | None = None):
-        self.pin, self.damping, self.posture_gain = pin, damping, posture_gain
-        self.free = self.FREE_JOINTS if free is None else np.asarray(free)
-        lim = robots.urdf_limits()
-        self.lower = np.array([lim[n]["lower"] for n in robots.ROBOT_JOINTS])
-        self.upper = np.array([lim[n]["upper"] for n in robots.ROBOT_JOINTS])
-        self.frame_ids = {f: pin.model.getFrameId(f) for f in PALMS}
-        self.posture = robots.default_joint_positions()
-
-    def solve(self, pelvis_xyz, pelvis_quat_wxyz, joints: np.ndarray, targets: dict[str, np.ndarray],
-              iters: int = 30, tol: float = 1e-4, rot_weight: float = 0.5, free_axis: np.ndarray | None = None,
-              free_axis_weight: float = 0.15):
-        """joints: 43 seed positions. targets: {palm frame: 4x4 world pose}. ``free_axis`` (world, unit):
-        rotation about it is held only softly (``free_axis_weight``; a squeeze fixes the palm normal). Returns
-        (joints, max error over position [m] and constrained rotation [rad])."""
-        P = np.eye(3) if free_axis is None else np.eye(3) - (1.0 - free_axis_weight) * np.outer(free_axis, free_axis)
-        pin, model, data = self.pin.pin, self.pin.model, self.pin.data
-        qj = np.array(joints, dtype=float)
-        cols = self.pin.v_index[self.free]
-        err_norm = np.inf
-        for _ in range(iters):
-            q = self.pin.configuration(pelvis_xyz, pelvis_quat_wxyz, qj)
-            pin.computeJointJacobians(model, data, q)
-            pin.updateFramePlacements(model, data)
-            errs, jacs = [], []
-            for frame, T in targets.items():
-                fid = self.frame_ids[frame]
-                M = data.oMf[fid]
-                e_pos = T[:3, 3] - M.translation
-                e_rot = pin.log3(T[:3, :3] @ M.rotation.T)
-                J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:, cols]
-                errs.append(np.r_[e_pos, rot_weight * (P @ e_rot)])
-                jacs.append(np.r_[J[:3], rot_weight * (P @ J[3:])])
-            e, J = np.concatenate(errs), np.vstack(jacs)
-            err_norm = float(np.max(np.abs(e)))
-            if err_norm < tol:
-                break
-            JJt = J @ J.T + self.damping**2 * np.eye(len(e))
-            dq = J.T @ np.linalg.solve(JJt, e)
-            null = np.eye(len(cols)) - J.T @ np.linalg.solve(JJt, J)
-            dq += null @ (self.posture_gain * (self.posture[self.free] - qj[self.free]))
-            qj[self.free] = np.clip(qj[self.free] + dq, self.lower[self.free], self.upper[self.free])
-        return qj, err_norm
-
-
 class WholeBodyLayer(LeafSystem):
     """Joint targets -> PD set-points + gravity feed-forward for the G1's 43 actuators.
 
@@ -205,7 +145,7 @@ class WholeBodyLayer(LeafSystem):
     for the plant's desired-state input, ``feedforward_torque_Nm`` (43) for its actuation input,
     ``com_margin_m`` (1: how far inside the support polygon the commanded CoM lies)."""
 
-    def __init__(self, plant, instance, period_s: float = 0.01, velocity_scale: float = 0.5,
+    def __init__(self, plant, instance, period_s: float = g1.LAYER_PERIOD_S, velocity_scale: float = 0.5,
                  com_margin_m: float = 0.02, tracking_time_s: float = 0.1):
         super().__init__()
         self.layout = robots.G1StateLayout.from_plant(plant, instance)
@@ -219,7 +159,7 @@ class WholeBodyLayer(LeafSystem):
         self.DeclareVectorInputPort("body_targets_rad", NUM_BODY)
         self.DeclareVectorInputPort("hand_targets_rad", NUM_HAND)
         self.DeclareVectorInputPort("robot_state", self.layout.nq + self.layout.nv)
-        q0 = robots.default_joint_positions()
+        q0 = g1.default_joint_positions()
         # State: commanded q (43), commanded v (43), CoM margin (1).
         self._state = self.DeclareDiscreteState(np.r_[q0, np.zeros(NUM_JOINTS), 0.1])
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
@@ -235,10 +175,6 @@ class WholeBodyLayer(LeafSystem):
         if not np.all(np.isfinite(t)):
             raise ValueError(f"WholeBodyLayer: non-finite joint targets on input ports body_targets_rad/hand_targets_rad: {t}")
         return np.clip(t, self.lower, self.upper)
-
-    def set_initial_command(self, context, joints43: np.ndarray) -> None:
-        x = context.get_mutable_discrete_state(self._state)
-        x.set_value(np.r_[joints43, np.zeros(NUM_JOINTS), 0.1])
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).value()

@@ -59,17 +59,12 @@ GRIP_X = 0.0435                   # the grip point lies this far along the palm 
 GRIP_Z = -0.030                   # this far along its z axis: the middle of the palm's thumb-free lower strip
 POUR_BACK = 0.06                  # the grip point this far behind the glass's centre while pouring
 POUR_X_MIN = 0.305                # but no nearer the body than this: nearer, the arms reach only 73-75 deg
-                                  # of the 80 commanded (too little: seed 18 poured 14 beads), here 78-79
+                                  # of the 80 commanded (too little to empty the cup), here 78-79
 POUR_Z = 0.18                     # and this high above the table (the fingers, pointing down, dip into the
                                   # glass between its walls, above its floor)
 INSTRUCTIONS = ("pour the beads into the glass", "pour the beads from the bottle into the glass",
                 "empty the bottle of beads into the glass")
 BEADS = tuple(f"bead_{k:02d}" for k in range(N_BEADS))
-
-
-def _Ry(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def bottle_parts() -> dict[str, tuple[tuple[float, float, float], tuple[float, float, float], float]]:
@@ -104,34 +99,6 @@ def beads_in_glass(poses: dict[str, np.ndarray]) -> int:
         p = G[:3, :3].T @ (poses[name][:3, 3] - G[:3, 3])
         n += bool(abs(p[0]) <= half and abs(p[1]) <= half and GLASS_FLOOR_T <= p[2] <= GLASS_H)
     return n
-
-
-def grip_hands() -> np.ndarray:
-    """14 hand targets: index and middle fingers straight, thumb swung to the upper half of the palm and
-    curled back, so the palm's lower half (palm-frame z < -1.5 cm, the whole palm length) is a flat,
-    thumb-free gripping strip; the thumb stands out of the palm face above it."""
-    left = np.array([-1.047, 1.047, 1.745, 0.0, 0.0, 0.0, 0.0])
-    right = np.array([-1.047, -1.047, -1.745, 0.0, 0.0, 0.0, 0.0])
-    return np.r_[left, right]
-
-
-def pitched_squeeze_palms(center, half_width: float, pitch: float, grip_x: float = GRIP_X,
-                          grip_z: float = GRIP_Z) -> dict[str, np.ndarray]:
-    """Palm-link poses for a two-hand squeeze across world y (palms facing each other, the G1's natural
-    wrist orientation as in ``expert.squeeze_palms``) with the grip point ``center`` at (grip_x, *,
-    grip_z) in each palm frame, the whole grip rotated by ``pitch`` about the squeeze axis through
-    ``center``: positive pitch tips the fingers down (and what is held tilts forward)."""
-    from rwam_drake.systems.expert import PALM_HALF_THICKNESS, R_SQUEEZE
-    from rwam_drake.systems.whole_body import PALMS
-    c, R = np.asarray(center, float), _Ry(pitch)
-    out = {}
-    for frame, side in zip(PALMS, (+1.0, -1.0)):
-        T = np.eye(4)
-        T[:3, :3] = R @ R_SQUEEZE
-        T[:3, 3] = c + R @ (R_SQUEEZE @ [-grip_x, 0.0, -grip_z]) \
-            + [0.0, side * (half_width + PALM_HALF_THICKNESS), 0.0]
-        out[frame] = T
-    return out
 
 
 class BeadPour(Task):
@@ -242,14 +209,14 @@ class BeadPour(Task):
 
     # ------------------------------------------------------------------ expert
     def make_expert_plan(self, poses):
-        from rwam_drake.systems.expert import Waypoint, squeeze_palms
+        from rwam_drake.planner import Waypoint, grip_hands, pitched_squeeze_palms, squeeze_palms
 
         hw = BOTTLE_OUTER / 2
         b, g = poses["bottle"][:3, 3], poses["glass"][:3, 3]
         grasp = b + [GRASP_DX, 0.0, GRASP_H]
         hands = grip_hands()
         W = lambda duration, palms, **kw: Waypoint(duration, palms, hands=hands, **kw)  # noqa: E731
-        P = lambda c, w, a=0.0: pitched_squeeze_palms(c, w, GRASP_PITCH + a)  # noqa: E731
+        P = lambda c, w, a=0.0: pitched_squeeze_palms(c, w, GRASP_PITCH + a, GRIP_X, GRIP_Z)  # noqa: E731
         lifted = squeeze_palms([0.02, 0.0, TABLE_TOP_Z + 0.12], hw + 0.10)
         open_w, grip_w = hw + 0.025, hw - 0.018
         # the hands come over the bottle from above and behind it, wide open

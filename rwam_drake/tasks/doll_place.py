@@ -31,7 +31,7 @@ BOX_WALL_H = 0.06                        # wall height above the table [m]
 BOX_WALL_T = 0.012
 CUSHION_H, CUSHION_R = 0.05, 0.03      # the doll sits on a welded cushion stand (palms reach its sides)
 BOX_FLOOR_T = 0.01
-BOX_MASS = 2.5                           # a sturdy wooden box: a light one was lifted and flipped by the hands (seed 1)
+BOX_MASS = 2.5                           # a sturdy wooden box: heavy enough that the hands cannot lift or flip it
 # Palm centres level with the doll's centre: higher (as for a plate) the folded thumbs pressed on its
 # back and the palms missed its flanks, and it slipped out during the carry.
 GRASP_ABOVE_M = 0.0
@@ -122,8 +122,8 @@ class DollPlace(Task):
 
     # ------------------------------------------------------------------ expert
     def make_expert_plan(self, poses):
-        from rwam_drake.systems.expert import Waypoint, grip_hands
-        from rwam_drake.systems.expert import squeeze_palms as _sq
+        from rwam_drake.planner import Waypoint, grip_hands
+        from rwam_drake.planner import squeeze_palms as _sq
 
         hw = DOLL_BODY_AXES[1]
         d = poses["doll"][:3, 3]

@@ -27,10 +27,9 @@ STAND_RADIUS = {"plate_left": 0.025, "plate_middle": 0.045, "plate_right": 0.025
 STAND_HEIGHT = {"plate_left": 0.08, "plate_middle": 0.03, "plate_right": 0.08}
 PLATES = ("plate_left", "plate_middle", "plate_right")
 # Palm centres this high above the plate's centre. The palm link is 88 mm tall, near-flat over its middle
-# and bevelled toward its lower edge. Here the rim's upper half meets the near-flat face. At 42 mm only the
-# bevel met it: the squeeze pushed the plate down, and with a few mm of palm error (codec replay) the palms
-# rode up off the rim at the lift. Lower, the palms' bottom edges would meet the plate below when setting
-# down (here they stay ~1 cm above it).
+# and bevelled toward its lower edge. Here the rim's upper half meets the near-flat face; on the bevel a
+# squeeze pushes the plate down and a few mm of palm error let the palms ride up off the rim at the lift.
+# Lower, the palms' bottom edges would meet the plate below when setting down (here they stay ~1 cm above it).
 GRASP_ABOVE_M = 0.036
 
 
@@ -107,8 +106,8 @@ class PlateStack(Task):
 
     # ------------------------------------------------------------------ expert
     def make_expert_plan(self, poses):
-        from rwam_drake.systems.expert import Waypoint, paddle_hands
-        from rwam_drake.systems.expert import squeeze_palms as _squeeze
+        from rwam_drake.planner import Waypoint, paddle_hands
+        from rwam_drake.planner import squeeze_palms as _squeeze
 
         squeeze_palms = lambda c, w: _squeeze(c, w, above_m=GRASP_ABOVE_M)  # noqa: E731
 

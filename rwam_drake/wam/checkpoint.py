@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 from safetensors.torch import load_file, save_file
+
+from rwam_drake.io import atomic_write, atomic_write_text
 
 from .config import WamConfig
 from .model import MoTDenoiser
@@ -20,19 +20,6 @@ CONFIG_NAME = "config.json"
 FORMAT_VERSION = 1
 
 
-def _atomic_write(path: Path, write) -> None:
-    """Write via ``write(tmp_path)`` to a temporary file in the same directory, then os.replace."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def save_weights_dir(path_dir, weights_name: str, state_dict: dict, meta: dict,
                      tensor_metadata: dict | None = None) -> Path:
     """Write ``path_dir/weights_name`` (safetensors) and ``path_dir/config.json`` (``meta``), each atomically.
@@ -40,16 +27,8 @@ def save_weights_dir(path_dir, weights_name: str, state_dict: dict, meta: dict,
     d = Path(path_dir)
     d.mkdir(parents=True, exist_ok=True)
     tensors = {k: v.detach().cpu().contiguous() for k, v in state_dict.items()}
-    _atomic_write(d / weights_name, lambda p: save_file(tensors, p, metadata=tensor_metadata))
-    text = json.dumps(meta, indent=2, sort_keys=True)
-
-    def write_json(p):
-        with open(p, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-
-    _atomic_write(d / CONFIG_NAME, write_json)
+    atomic_write(d / weights_name, lambda p: save_file(tensors, p, metadata=tensor_metadata))
+    atomic_write_text(d / CONFIG_NAME, json.dumps(meta, indent=2, sort_keys=True))
     return d
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -101,10 +100,6 @@ class WamConfig:
         base.update(changes)
         return cls(**base)
 
-    @property
-    def steps_per_rolling_cycle(self) -> int:
-        return self.num_steps // self.window
-
     def replace(self, **changes: Any) -> "WamConfig":
         return dataclasses.replace(self, **changes)
 
@@ -118,9 +113,6 @@ class WamConfig:
         if unknown:
             raise ValueError(f"{source}: unknown WamConfig field(s) {unknown}")
         return cls(**d)
-
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=2, sort_keys=True)
 
     # Fields that change the network's parameters (a checkpoint must match these exactly).
     ARCH_FIELDS = ("action_dim", "state_dim", "video_tokens", "video_dim", "depth", "heads",

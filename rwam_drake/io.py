@@ -1,0 +1,73 @@
+"""File writing and the shipped-weights directory: one home for both.
+
+Every file the package writes (results, checkpoints, caches, videos, meshes) goes through
+``atomic_write``: the content lands in a temporary file beside the target and replaces it in one
+``os.replace``, so a reader never sees a partial file and an interrupted write leaves the old one.
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Callable
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+WEIGHTS_ROOT = REPO_ROOT / "weights"
+
+
+def weights_dir(name: str) -> Path:
+    """A shipped weights directory, e.g. ``weights_dir("codec")`` -> ``<repo>/weights/codec``."""
+    return WEIGHTS_ROOT / name
+
+
+def cache_root() -> Path:
+    """Where rebuildable caches live (``$RWAM_CACHE`` or ``<repo>/.cache``)."""
+    return Path(os.environ.get("RWAM_CACHE", REPO_ROOT / ".cache"))
+
+
+def atomic_write(path, write: Callable[[str], None], suffix: str = ".tmp") -> Path:
+    """Create ``path`` atomically: ``write(tmp_path)`` fills a temporary file in the same folder, which
+    then replaces ``path``. ``suffix`` is the temporary file's extension (writers that choose their
+    format from it, like OpenCV's, need the real one). The folder is created if missing."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def atomic_write_text(path, text: str) -> Path:
+    def write(tmp):
+        with open(tmp, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+    return atomic_write(path, write)
+
+
+def atomic_write_json(path, data, **dump_kwargs) -> Path:
+    dump_kwargs.setdefault("indent", 2)
+    return atomic_write_text(path, json.dumps(data, **dump_kwargs) + "\n")
+
+
+def atomic_save_npy(path, array) -> Path:
+    import numpy as np
+    def write(tmp):
+        with open(tmp, "wb") as f:
+            np.save(f, array)
+    return atomic_write(path, write, suffix=".npy")
+
+
+def progress_bar(enabled: bool = True, **tqdm_kwargs):
+    """A tqdm bar on stderr that shows itself only when stderr is a terminal (a log file gets no
+    carriage-return updates); ``enabled=False`` turns it off everywhere."""
+    from tqdm import tqdm
+    return tqdm(disable=None if enabled else True, **tqdm_kwargs)

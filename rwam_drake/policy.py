@@ -1,0 +1,323 @@
+"""The Rolling-WAM policy runtime, Drake-free: frame encoding, sampling, the chunk queue, latency.
+
+``WamPolicy`` has the interface robot-learning code knows from LeRobot policies::
+
+    policy = WamPolicy(model, vision, "stack the three plates on the middle plate", method="rolling", seed=0)
+    policy.reset()
+    action = policy.select_action({"observation.images.head": rgb, "observation.state": q})   # (78,)
+    chunk = policy.predict_action_chunk(observation)                                          # (16, 78)
+
+so the same policy runs in a plain loop, in a notebook, in another simulator or on a robot.
+``rwam_drake.systems.policy.RollingWamPolicy`` is the thin Drake adapter: it keeps the runtime's
+``PolicyState`` packed in its Context and calls the pure ``step``.
+
+Observations: ``observation.images.head`` is the head camera's RGB (224, 320, 3) uint8,
+``observation.state`` the 43 joint positions (``rwam_drake.g1``); an optional ``task`` replaces the
+instruction. ``select_action`` also takes a zero-argument callable that returns the observation: it is
+called only when the policy replans, so a simulator renders the camera only then.
+
+Execution. Every control period (0.1 s) ``select_action`` emits the chunk's next action; when the chunk
+is used up it encodes the observation and runs ONE sampler cycle (the initialization mode at the first
+cycle of a rolling episode). Latency (``latency_ms``: None, ``"measured"`` or milliseconds): a newly
+computed chunk takes effect only after its compute time has passed in (simulated) time, resolved to
+the 20 ms tick at which the policy is then called; the last command is held meanwhile and the new
+chunk starts from its first action (the robot pauses, as behind a slow planner).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+import torch
+
+from rwam_drake import g1
+from rwam_drake.vision import FrameAutoencoder
+from rwam_drake.wam import MoTDenoiser, Observation, WamConfig, WindowSampler, WindowState, load_checkpoint
+from rwam_drake.wam.text import tokenize
+
+IMAGE_KEY = "observation.images.head"
+STATE_KEY = "observation.state"
+# The fields a policy checkpoint must agree on with the G1 interface (the error names the field).
+INTERFACE = {"action_dim": g1.ACTION_SIZE, "state_dim": g1.STATE_DIM, "video_tokens": 16, "video_dim": 16}
+
+
+def check_interface(config: WamConfig, source: str = "checkpoint") -> None:
+    for name, want in INTERFACE.items():
+        got = getattr(config, name)
+        if got != want:
+            raise ValueError(f"{source}: config field '{name}' is {got!r}, the G1 diagram needs {want!r}")
+
+
+def load_policy_model(checkpoint=None, untrained: bool = False, seed: int = 0,
+                      config: WamConfig | None = None) -> tuple[MoTDenoiser, dict]:
+    """The denoiser for a policy: from ``checkpoint`` (a ``save_checkpoint`` directory) or, only when
+    ``untrained`` is set, a randomly initialised one seeded by ``seed`` (the global torch RNG is restored).
+    Returns (model, info) where info says which."""
+    if checkpoint is None:
+        if not untrained:
+            raise ValueError("no policy checkpoint: pass --checkpoint PATH (a directory with model.safetensors "
+                             "and config.json), or --untrained to run a randomly initialised policy")
+        cfg = config or WamConfig()
+        check_interface(cfg, "config")
+        with torch.random.fork_rng():
+            torch.manual_seed(int(seed))
+            model = MoTDenoiser(cfg).eval()
+        return model, {"untrained": True, "init_seed": int(seed), "checkpoint": None}
+    model, cfg, extra = load_checkpoint(checkpoint)
+    check_interface(cfg, str(checkpoint))
+    return model, {"untrained": False, "checkpoint": str(checkpoint), "extra": extra}
+
+
+def parse_latency_ms(value):
+    """The one latency convention: None / "none" / 0 (chunks take effect at once), "measured" (their
+    wall-clock compute time) or a number of milliseconds >= 0. Returns None, "measured" or ms (float)."""
+    if value is None or (isinstance(value, str) and value.strip().lower() == "none"):
+        return None
+    if isinstance(value, str) and value.strip().lower() == "measured":
+        return "measured"
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"latency must be none, measured or a number of milliseconds, got {value!r}") from None
+    if not (np.isfinite(v) and v >= 0):
+        raise ValueError(f"latency must be >= 0 ms, got {value!r}")
+    return v if v > 0 else None
+
+
+@dataclass
+class PolicyState:
+    """Everything a ``WamPolicy`` carries from one call to the next (numpy only)."""
+
+    window: WindowState          # the noisy rolling window (video + action chunks)
+    cycle: int                   # sampler cycles run so far (the next cycle's index)
+    seed: int                    # noise seed: with the cycle index it fixes every cycle's noise
+    chunk: np.ndarray            # (K, A) the executable chunk
+    cursor: int                  # index of the next action of ``chunk`` (K: used up, replan next)
+    next_emit_s: float           # earliest time of the next emission
+    stamp: int                   # actions emitted so far (a decoder restarts its phase when it changes)
+    has_pending: bool            # a computed chunk is waiting out its latency
+    pending: np.ndarray          # (K, A) that chunk
+    pending_ready_s: float       # when it takes effect
+    action: np.ndarray           # (A,) the current command
+    replan_t_s: float            # the last cycle: when it ran,
+    replan_compute_ms: float     #   its wall-clock compute time,
+    replan_latency_ms: float     #   the latency applied to its chunk
+    sigma_window: np.ndarray     # (W,) noise level of every held chunk now
+    sigma_before: np.ndarray     # (W,) levels at the start of the last cycle
+    sigma_after: np.ndarray      # (W,) levels at its end
+    predicted_video: np.ndarray  # (C, Tv, Dv) its predicted clean future video latents
+    observation_latent: np.ndarray  # (Tv, Dv) the frame latent it was conditioned on
+
+    def copy(self) -> "PolicyState":
+        return replace(self, **{f.name: getattr(self, f.name).copy() for f in fields(self)
+                                if isinstance(getattr(self, f.name), (np.ndarray, WindowState))})
+
+
+@dataclass(frozen=True)
+class ReplanRecord:
+    t: float
+    cycle: int
+    mode: str
+    compute_ms: float
+    latency_ms: float
+
+
+class WamPolicy:
+    """Rolling-WAM (``method="rolling"``) or the Joint-WAM / Fast-WAM baselines on the G1 interface."""
+
+    def __init__(self, model: MoTDenoiser, vision: FrameAutoencoder, instruction: str, method: str = "rolling",
+                 seed: int = 0, latency_ms=None, period_s: float = g1.CONTROL_PERIOD_S,
+                 latency_tick_s: float = g1.DECODER_PERIOD_S):
+        cfg = model.config
+        check_interface(cfg, "model")
+        self.model = model.eval()
+        self.vision = vision.eval()
+        self.sampler = WindowSampler(self.model, method=method, seed=int(seed))
+        self.method, self.seed = method, int(seed)
+        self.set_instruction(instruction)
+        lat = parse_latency_ms(latency_ms)
+        self.latency_ms = lat
+        self.period_s = float(period_s)
+        self.tick_s = self.period_s if lat is None else float(latency_tick_s)  # how often to call select_action
+        self.K, self.A, self.W = cfg.chunk_len, cfg.action_dim, self.sampler.W
+        self.video_shape = self.sampler.video_shape
+        self.latent_shape = (cfg.video_tokens, cfg.video_dim)
+        self._sizes = {"chunk": self.K * self.A, "pending": self.K * self.A, "action": self.A,
+                       "sigma_window": self.W, "sigma_before": self.W, "sigma_after": self.W,
+                       "predicted_video": int(np.prod(self.video_shape)),
+                       "observation_latent": int(np.prod(self.latent_shape))}
+        self.reset()
+
+    # ------------------------------------------------------------------ parameters
+    def set_instruction(self, instruction: str) -> None:
+        """The task instruction for this episode (a non-empty string)."""
+        if not isinstance(instruction, str) or not instruction.strip():
+            raise ValueError(f"WamPolicy: parameter 'instruction' must be a non-empty string, got {instruction!r}")
+        cfg = self.model.config
+        self.instruction = instruction
+        self.text_ids = tokenize(instruction, cfg.text_vocab, cfg.text_len)
+
+    # ------------------------------------------------------------------ state
+    def initial_state(self, seed: int | None = None) -> PolicyState:
+        """Nothing denoised, the (empty) chunk used up so the first call replans."""
+        K, A, W = self.K, self.A, self.W
+        return PolicyState(window=self.sampler.blank_window(), cycle=0, seed=self.seed if seed is None else int(seed),
+                           chunk=np.zeros((K, A)), cursor=K, next_emit_s=0.0, stamp=0, has_pending=False,
+                           pending=np.zeros((K, A)), pending_ready_s=0.0, action=np.zeros(A),
+                           replan_t_s=np.nan, replan_compute_ms=0.0, replan_latency_ms=0.0,
+                           sigma_window=np.ones(W), sigma_before=np.ones(W), sigma_after=np.ones(W),
+                           predicted_video=np.zeros(self.video_shape), observation_latent=np.zeros(self.latent_shape))
+
+    _SCALARS = ("cursor", "next_emit_s", "stamp", "has_pending", "pending_ready_s",
+                "replan_t_s", "replan_compute_ms", "replan_latency_ms")
+
+    @property
+    def state_size(self) -> int:
+        return self.sampler.state_vector_size + len(self._SCALARS) + sum(self._sizes.values())
+
+    def state_slices(self) -> dict[str, slice]:
+        """Where each field lies in ``pack_state``'s vector (the sampler's [cycle, seed, window] first)."""
+        out, k = {"sampler": slice(0, self.sampler.state_vector_size)}, self.sampler.state_vector_size
+        for name in self._SCALARS:
+            out[name], k = slice(k, k + 1), k + 1
+        for name, n in self._sizes.items():
+            out[name], k = slice(k, k + n), k + n
+        return out
+
+    def pack_state(self, s: PolicyState) -> np.ndarray:
+        """One float64 vector (e.g. a LeafSystem's discrete state); integers < 2**53 are exact."""
+        parts = [self.sampler.pack_state(s.window, s.cycle, s.seed)]
+        parts += [np.array([float(getattr(s, n)) for n in self._SCALARS])]
+        parts += [np.asarray(getattr(s, n), np.float64).ravel() for n in self._sizes]
+        return np.concatenate(parts)
+
+    def unpack_state(self, vec: np.ndarray) -> PolicyState:
+        vec = np.asarray(vec, np.float64)
+        if vec.shape != (self.state_size,):
+            raise ValueError(f"WamPolicy: state vector must have {self.state_size} entries, got shape {vec.shape}")
+        sl = self.state_slices()
+        window, cycle, seed = self.sampler.unpack_state(vec[sl["sampler"]])
+        sc = {n: float(vec[sl[n]][0]) for n in self._SCALARS}
+        shapes = {"chunk": (self.K, self.A), "pending": (self.K, self.A), "predicted_video": self.video_shape,
+                  "observation_latent": self.latent_shape}
+        arrays = {n: vec[sl[n]].reshape(shapes.get(n, (-1,))).copy() for n in self._sizes}
+        return PolicyState(window=window, cycle=cycle, seed=seed, cursor=int(sc["cursor"]),
+                           next_emit_s=sc["next_emit_s"], stamp=int(sc["stamp"]), has_pending=sc["has_pending"] == 1.0,
+                           pending_ready_s=sc["pending_ready_s"], replan_t_s=sc["replan_t_s"],
+                           replan_compute_ms=sc["replan_compute_ms"], replan_latency_ms=sc["replan_latency_ms"], **arrays)
+
+    def cycle_mode(self, cycle: int) -> str:
+        """What cycle ``cycle`` ran: "init" / "rolling" (Rolling-WAM), or the baseline's name."""
+        return ("init" if cycle == 0 else "rolling") if self.method == "rolling" else self.method
+
+    def replan_record(self, s: PolicyState) -> ReplanRecord | None:
+        """The last cycle of state ``s`` (None before the first)."""
+        if s.cycle == 0:
+            return None
+        c = s.cycle - 1
+        return ReplanRecord(float(s.replan_t_s), c, self.cycle_mode(c), float(s.replan_compute_ms),
+                            float(s.replan_latency_ms))
+
+    # ------------------------------------------------------------------ observations
+    def encode(self, observation) -> Observation:
+        """The sampler's ``Observation`` from a mapping with the head image and the 43 joint positions."""
+        try:
+            rgb, state = observation[IMAGE_KEY], observation[STATE_KEY]
+        except (KeyError, TypeError):
+            raise ValueError(f"WamPolicy: an observation must map {IMAGE_KEY!r} and {STATE_KEY!r}, got "
+                             f"{sorted(observation) if hasattr(observation, 'keys') else type(observation).__name__}") from None
+        rgb = np.asarray(rgb)
+        if rgb.shape != (g1.IMAGE_HEIGHT, g1.IMAGE_WIDTH, 3) or rgb.dtype != np.uint8:
+            raise ValueError(f"WamPolicy: {IMAGE_KEY!r} must be uint8 RGB of shape ({g1.IMAGE_HEIGHT}, {g1.IMAGE_WIDTH}, 3), "
+                             f"got {rgb.dtype} {rgb.shape}")
+        q = np.asarray(state, float)
+        if q.shape != (g1.STATE_DIM,):
+            raise ValueError(f"WamPolicy: {STATE_KEY!r} must hold the {g1.STATE_DIM} joint positions, got shape {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise ValueError(f"WamPolicy: {STATE_KEY!r} holds NaN/inf (entries {np.flatnonzero(~np.isfinite(q))[:5].tolist()})")
+        if "task" in observation and observation["task"] != self.instruction:
+            self.set_instruction(observation["task"])
+        latent = self.vision.encode(np.ascontiguousarray(rgb, dtype=np.uint8))
+        return Observation(latent=latent, state=q.astype(np.float32), instruction=self.instruction, text_ids=self.text_ids)
+
+    # ------------------------------------------------------------------ the pure core
+    def _cycle(self, s: PolicyState, t: float, observe) -> tuple[PolicyState, np.ndarray]:
+        """One sampler cycle on the observation ``observe()`` returns -> (state after it, its (K, A) chunk)."""
+        t0 = time.perf_counter()
+        obs = observe()
+        obs = obs if isinstance(obs, Observation) else self.encode(obs)
+        out = self.sampler.cycle(s.window, obs, s.cycle, s.seed)
+        compute_ms = (time.perf_counter() - t0) * 1000.0
+        W = self.W
+        before = np.ones(W); before[:len(out.info["sigma_before"])] = out.info["sigma_before"]
+        after = np.ones(W); after[:len(out.info["sigma_after"])] = out.info["sigma_after"]
+        s = replace(s, window=out.window, cycle=s.cycle + 1, replan_t_s=float(t), replan_compute_ms=compute_ms,
+                    replan_latency_ms=0.0, sigma_window=np.asarray(out.info["sigma_next"], np.float64),
+                    sigma_before=before, sigma_after=after,
+                    predicted_video=out.predicted_video.astype(np.float64),
+                    observation_latent=np.asarray(obs.latent, np.float64))
+        return s, out.action_chunk.astype(np.float64)
+
+    def step(self, s: PolicyState, t: float, observe) -> PolicyState:
+        """One tick at time ``t`` (every ``tick_s``): the state afterwards; its ``action`` is the command.
+        ``observe()`` returns the observation (a mapping or an encoded ``Observation``); it is called
+        only when the policy replans. Pure: ``s`` is not modified."""
+        eps = 1e-9
+        s = s.copy()
+        if s.has_pending and t + eps >= s.pending_ready_s:
+            s.chunk, s.cursor, s.next_emit_s, s.has_pending = s.pending.copy(), 0, t, False
+        if s.has_pending or t + eps < s.next_emit_s:
+            return s  # holding the last command
+        if s.cursor >= self.K:  # chunk used up: one sampler cycle on the current observation
+            s, new_chunk = self._cycle(s, t, observe)
+            lat = self.latency_ms if self.latency_ms != "measured" else s.replan_compute_ms
+            if lat is None:
+                s.chunk, s.cursor = new_chunk, 0
+            else:
+                # takes effect at the first tick at or after t + latency
+                lat_s = lat / 1000.0
+                s.pending_ready_s = t + max(1, int(np.ceil(lat_s / self.tick_s - 1e-9))) * self.tick_s
+                s.replan_latency_ms = (s.pending_ready_s - t) * 1000.0
+                s.pending, s.has_pending = new_chunk, True
+                return s
+        s.action = s.chunk[s.cursor].copy()
+        s.cursor, s.next_emit_s, s.stamp = s.cursor + 1, t + self.period_s, s.stamp + 1
+        return s
+
+    # ------------------------------------------------------------------ the LeRobot-style API
+    def reset(self, seed: int | None = None) -> None:
+        """Start an episode: blank window, empty queue, clock at 0 (and a new noise seed if given)."""
+        if seed is not None:
+            self.seed = int(seed)
+        self.state = self.initial_state()
+        self._ticks = 0
+        self.replans: list[ReplanRecord] = []
+
+    @property
+    def clock_s(self) -> float:
+        """The runtime's own clock: the time of the next ``select_action`` tick (0, tick_s, 2 tick_s, ...)."""
+        return self._ticks * self.tick_s
+
+    def select_action(self, observation, t_s: float | None = None) -> np.ndarray:
+        """The command (A,) for this tick. Call it every ``tick_s`` (the control period, or the 20 ms
+        latency tick); ``t_s`` defaults to the runtime's own clock (0, tick_s, 2 tick_s, ...)."""
+        t = self.clock_s if t_s is None else float(t_s)
+        observe = observation if callable(observation) else (lambda: observation)
+        cycle = self.state.cycle
+        self.state = self.step(self.state, t, observe)
+        if self.state.cycle != cycle:
+            self.replans.append(self.replan_record(self.state))
+        self._ticks = int(round(t / self.tick_s)) + 1
+        return self.state.action.copy()
+
+    def predict_action_chunk(self, observation) -> np.ndarray:
+        """Run one sampler cycle on ``observation`` and return its clean (K, A) chunk. The rolling window
+        advances; the action queue ``select_action`` plays from is left alone."""
+        self.state, chunk = self._cycle(self.state, self.clock_s, lambda: observation)
+        self.replans.append(self.replan_record(self.state))
+        return chunk
+
+
+__all__ = ["WamPolicy", "PolicyState", "ReplanRecord", "load_policy_model", "check_interface", "parse_latency_ms",
+           "INTERFACE", "IMAGE_KEY", "STATE_KEY"]

@@ -1,0 +1,100 @@
+"""A run described by one typed, YAML-serializable ``Scenario``: task, seed, commander and its config,
+world config. ``rwam_drake.world.build_world(scenario)`` builds its diagram.
+
+    scenario = Scenario(task="plate_stack", seed=3, commander="rolling",
+                        policy=PolicyConfig(checkpoint="runs/ck", latency_ms=30.0))
+    scenario.save("run.yaml")                 # reproduce the run from this file
+    Scenario.load("run.yaml") == scenario
+
+YAML goes through Drake's ``yaml_dump_typed`` / ``yaml_load_typed`` (as Drake's ``hardware_sim``
+scenarios do): unknown fields are refused by name.
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rwam_drake import g1
+from rwam_drake.wam.config import METHODS
+
+POLICIES = ("expert", "expert_latent") + METHODS  # who drives the robot
+LEARNED_POLICIES = METHODS                       # the learned ones: Rolling-WAM and its baselines
+
+
+@dataclass
+class WorldConfig:
+    # 5 ms: the plant's cost is per step and the grasps hold at this step. It divides the 100 Hz layer's,
+    # the 50 Hz decoder's and the 10 Hz camera/policy periods, so every update falls on a plant step.
+    time_step_s: float = 0.005
+    camera: bool = True
+    camera_period_s: float = g1.CONTROL_PERIOD_S
+    keep_frames: bool = True   # keep the 10 Hz head-camera frames (e.g. for --video)
+    weld_pelvis: bool = False  # debugging only: never the default
+    meshcat: bool = False      # serve a Meshcat view on 127.0.0.1
+
+
+@dataclass
+class PolicyConfig:
+    """How a learned commander is made (and where the codec comes from, for any commander that uses it).
+
+    ``checkpoint``: a ``rwam_drake.wam.save_checkpoint`` directory; without one ``untrained`` must be set
+    (a seeded random initialisation runs). ``latency_ms``: None (chunks take effect at once),
+    ``"measured"`` (their wall-clock compute time) or milliseconds. ``instruction`` defaults to the task's,
+    ``noise_seed`` to the episode seed; ``codec_dir`` / ``vision_dir`` to the shipped ``weights/``."""
+    checkpoint: str | None = None
+    untrained: bool = False
+    latency_ms: float | str | None = None
+    instruction: str | None = None
+    noise_seed: int | None = None
+    codec_dir: str | None = None
+    vision_dir: str | None = None
+
+
+@dataclass
+class Scenario:
+    task: str = "plate_stack"
+    seed: int = 0
+    commander: str = "expert"  # one of POLICIES
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
+
+    def validate(self) -> "Scenario":
+        """Raise a ValueError naming the field that cannot work."""
+        from rwam_drake.policy import parse_latency_ms
+        from rwam_drake.tasks import TASKS
+        if self.task not in TASKS:
+            raise ValueError(f"scenario field 'task': unknown task {self.task!r}; valid tasks: {', '.join(sorted(TASKS))}")
+        if self.commander not in POLICIES:
+            raise ValueError(f"scenario field 'commander': unknown policy {self.commander!r}; "
+                             f"valid policies: {', '.join(POLICIES)}")
+        if self.commander in LEARNED_POLICIES and not self.world.camera:
+            raise ValueError(f"policy {self.commander!r} needs the head camera: scenario field 'world.camera' must be true")
+        parse_latency_ms(self.policy.latency_ms)
+        return self
+
+    @property
+    def learned(self) -> bool:
+        return self.commander in LEARNED_POLICIES
+
+    # ------------------------------------------------------------------ YAML
+    def to_yaml(self) -> str:
+        from pydrake.common.yaml import yaml_dump_typed
+        return yaml_dump_typed(self)
+
+    @classmethod
+    def from_yaml(cls, text: str, source: str = "scenario") -> "Scenario":
+        from pydrake.common.yaml import yaml_load_typed
+        try:
+            return yaml_load_typed(schema=cls, data=text)
+        except RuntimeError as e:
+            raise ValueError(f"{source}: {e}") from None
+
+    def save(self, path) -> Path:
+        from rwam_drake.io import atomic_write_text
+        return atomic_write_text(path, self.to_yaml())
+
+    @classmethod
+    def load(cls, path) -> "Scenario":
+        p = Path(path)
+        if not p.is_file():
+            raise FileNotFoundError(f"scenario file missing: {p}")
+        return cls.from_yaml(p.read_text(), str(p))

@@ -1,0 +1,68 @@
+"""One diagram, many Contexts: every commander keeps all of its state in the Context.
+
+For each commander one diagram is simulated from fresh Contexts one after another: two runs from the
+same initial state give identical action logs, logs and final states, and a run from another initial
+state (pelvis 1 cm forward) between them matches that run in a diagram of its own."""
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.primitives import VectorLogSink
+
+from rwam_drake import g1
+from rwam_drake.world import build_world, initialize
+from worlds import scenario
+
+# Long enough for the experts' knots and path IK, and for a learned policy's second (rolling) cycle.
+SECONDS = {"expert": 1.2, "expert_latent": 1.2, "rolling": 1.7, "joint": 1.7, "fast": 1.7}
+
+
+def run(world, seconds, shift_m=0.0):
+    ctx = world.diagram.CreateDefaultContext()
+    initialize(world, ctx)
+    if shift_m:
+        pelvis = world.plant.GetBodyByName("pelvis", world.instance)
+        world.plant.SetFreeBodyPose(world.plant.GetMyMutableContextFromRoot(ctx), pelvis,
+                                    RigidTransform(g1.NOMINAL_PELVIS_XYZ + [shift_m, 0.0, 0.0]))
+    Simulator(world.diagram, ctx).AdvanceTo(seconds)
+    logs = {s.get_name(): s.FindLog(ctx).data().copy() for s in world.diagram.GetSystems() if isinstance(s, VectorLogSink)}
+    if "replan_logger" in logs:
+        logs["replan_logger"][2] = 0.0  # the cycles' wall-clock compute times differ from run to run
+    discrete = {}
+    for system in world.diagram.GetSystems():
+        sub = system.GetMyContextFromRoot(ctx).get_discrete_state()
+        discrete[system.get_name()] = [sub.get_vector(i).value().copy() for i in range(sub.num_groups())]
+    if world.policy is not None:
+        s = world.policy.get_policy_state(world.policy.GetMyContextFromRoot(ctx))
+        s.replan_compute_ms = 0.0
+        discrete[world.policy.get_name()] = [world.policy.runtime.pack_state(s)]
+    plant_state = world.plant.GetPositionsAndVelocities(world.plant.GetMyContextFromRoot(ctx)).copy()
+    return logs, discrete, plant_state
+
+
+def assert_same(a, b):
+    logs_a, disc_a, x_a = a
+    logs_b, disc_b, x_b = b
+    assert logs_a.keys() == logs_b.keys()
+    for name in logs_a:
+        np.testing.assert_array_equal(logs_a[name], logs_b[name], err_msg=name)
+    assert disc_a.keys() == disc_b.keys()
+    for name in disc_a:
+        for i, (u, v) in enumerate(zip(disc_a[name], disc_b[name])):
+            np.testing.assert_array_equal(u, v, err_msg=f"{name}: discrete state group {i}")
+    np.testing.assert_array_equal(x_a, x_b)
+
+
+@pytest.mark.parametrize("commander", list(SECONDS))
+def test_one_diagram_simulated_from_fresh_contexts_gives_identical_runs(commander):
+    seconds = SECONDS[commander]
+    world = build_world(scenario(commander=commander))
+    first = run(world, seconds)
+    shifted = run(world, seconds, shift_m=0.01)
+    again = run(world, seconds)
+    assert_same(first, again)
+    if world.action_logger is not None:
+        assert len(first[0]["action_logger"].T) >= 10
+    # the middle run depended on its own Context only: a diagram of its own gives the same run
+    assert_same(shifted, run(build_world(scenario(commander=commander)), seconds, shift_m=0.01))
+    assert not np.array_equal(first[2], shifted[2])

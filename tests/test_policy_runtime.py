@@ -1,0 +1,117 @@
+"""The policy runtime without Drake: LeRobot-style ``reset`` / ``select_action`` / ``predict_action_chunk``
+in a plain loop, the same actions as the Drake adapter, the state packed losslessly, clear errors."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rwam_drake import g1
+from rwam_drake.policy import IMAGE_KEY, STATE_KEY, WamPolicy, load_policy_model, parse_latency_ms
+from rwam_drake.vision import load_vision
+from rwam_drake.wam import WindowSampler
+
+
+@pytest.fixture(scope="module")
+def parts():
+    return load_policy_model(untrained=True, seed=3)[0], load_vision()[0]
+
+
+def observation(seed=0):
+    rng = np.random.default_rng(seed)
+    return {IMAGE_KEY: rng.integers(0, 256, (g1.IMAGE_HEIGHT, g1.IMAGE_WIDTH, 3), dtype=np.uint8),
+            STATE_KEY: g1.default_joint_positions()}
+
+
+def test_runtime_in_a_plain_loop_plays_each_chunk_and_replans_when_it_is_used_up(parts):
+    model, vision = parts
+    policy = WamPolicy(model, vision, "stack the plates", seed=5)
+    calls = []
+
+    def observe():  # called only when the policy replans
+        calls.append(policy.clock_s)
+        return observation()
+
+    actions = np.array([policy.select_action(observe) for _ in range(33)])
+    assert actions.shape == (33, g1.ACTION_SIZE) and np.all(np.isfinite(actions))
+    assert [round(t, 6) for t in calls] == [0.0, 1.6, 3.2]
+    assert [r.mode for r in policy.replans] == ["init", "rolling", "rolling"]
+    assert policy.state.stamp == 33 and policy.state.cycle == 3
+    # the first 16 actions are the first cycle's chunk, as the sampler computes it
+    sampler = WindowSampler(model, method="rolling", seed=5)
+    out = sampler.cycle(sampler.blank_window(), policy.encode(observation()), 0, 5)
+    np.testing.assert_array_equal(actions[:16], out.action_chunk.astype(np.float64))
+    # reset: the same seed gives the same actions again
+    policy.reset()
+    again = np.array([policy.select_action(observation()) for _ in range(20)])
+    np.testing.assert_array_equal(again, actions[:20])
+
+
+def test_predict_action_chunk_advances_the_window_and_leaves_the_queue(parts):
+    model, vision = parts
+    policy = WamPolicy(model, vision, "stack the plates")
+    first = policy.predict_action_chunk(observation())
+    second = policy.predict_action_chunk(observation())
+    assert first.shape == second.shape == (16, g1.ACTION_SIZE)
+    assert not np.array_equal(first, second)
+    assert [r.mode for r in policy.replans] == ["init", "rolling"]
+    assert policy.state.cycle == 2 and policy.state.stamp == 0 and policy.state.cursor == 16
+
+
+def test_runtime_and_drake_adapter_emit_the_same_actions(parts):
+    from test_policy_system import Standalone
+    from rwam_drake.world import build_world
+    from worlds import scenario
+    model, vision = parts
+    world = build_world(scenario())
+    state = world.plant.GetPositionsAndVelocities(world.plant.CreateDefaultContext(), world.instance)
+    p = Standalone(world, model, vision, latency_ms=50)
+    policy = WamPolicy(model, vision, "stack the plates", latency_ms=50)
+    obs = {IMAGE_KEY: np.zeros((g1.IMAGE_HEIGHT, g1.IMAGE_WIDTH, 3), np.uint8), STATE_KEY: p.pol.layout.split(state)[2]}
+    for k in range(100):  # 2 s at the 20 ms latency tick
+        a = policy.select_action(obs)
+        p.sim.AdvanceTo(k * policy.tick_s + 1e-6)
+        np.testing.assert_array_equal(p.output("action"), a, err_msg=f"tick {k}")
+    assert [r.latency_ms for r in policy.replans] == pytest.approx([r.latency_ms for r in p.replans()])
+    assert [r.latency_ms for r in policy.replans] == pytest.approx([60.0, 60.0])
+
+
+def test_state_packs_into_one_vector_and_back_losslessly(parts):
+    model, vision = parts
+    policy = WamPolicy(model, vision, "stack the plates")
+    for _ in range(18):
+        policy.select_action(observation())
+    vec = policy.pack_state(policy.state)
+    assert vec.shape == (policy.state_size,) and vec.dtype == np.float64
+    back = policy.unpack_state(vec)
+    np.testing.assert_array_equal(policy.pack_state(back), vec)
+    assert (back.cycle, back.cursor, back.stamp) == (policy.state.cycle, policy.state.cursor, policy.state.stamp)
+    with pytest.raises(ValueError, match="state vector"):
+        policy.unpack_state(vec[:-1])
+
+
+def test_bad_observations_name_what_is_wrong(parts):
+    model, vision = parts
+    policy = WamPolicy(model, vision, "stack the plates")
+    with pytest.raises(ValueError, match=STATE_KEY):
+        policy.select_action({IMAGE_KEY: observation()[IMAGE_KEY]})
+    with pytest.raises(ValueError, match="uint8 RGB"):
+        policy.select_action({**observation(), IMAGE_KEY: np.zeros((112, 160, 3), np.uint8)})
+    with pytest.raises(ValueError, match="43 joint positions"):
+        policy.select_action({**observation(), STATE_KEY: np.zeros(29)})
+    with pytest.raises(ValueError, match="NaN"):
+        policy.select_action({**observation(), STATE_KEY: np.full(43, np.nan)})
+
+
+def test_latency_is_one_convention_in_milliseconds():
+    assert parse_latency_ms("30") == 30.0 and parse_latency_ms(30) == 30.0
+    assert parse_latency_ms("none") is None and parse_latency_ms(0) is None and parse_latency_ms(None) is None
+    assert parse_latency_ms("measured") == "measured"
+    for bad in ("-1", "fast", "nan"):
+        with pytest.raises(ValueError, match="latency"):
+            parse_latency_ms(bad)
+
+
+def test_the_runtime_and_the_planner_import_no_pydrake():
+    code = "import sys, rwam_drake.policy, rwam_drake.planner, rwam_drake.g1, rwam_drake.io; assert 'pydrake' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

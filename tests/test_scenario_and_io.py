@@ -1,0 +1,82 @@
+"""The typed scenario (YAML in and out), the one latency convention of the command lines, atomic writes,
+and progress bars that stay out of log files."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from rwam_drake import loop_bench, simulate
+from rwam_drake.io import atomic_write, atomic_write_json, progress_bar
+from rwam_drake.scenario import PolicyConfig, Scenario, WorldConfig
+
+
+def test_a_scenario_round_trips_through_yaml_and_a_file(tmp_path):
+    s = Scenario(task="bead_pour", seed=7, commander="joint",
+                 policy=PolicyConfig(untrained=True, latency_ms="measured", instruction="pour it"),
+                 world=WorldConfig(time_step_s=0.002, keep_frames=False))
+    assert Scenario.from_yaml(s.to_yaml()) == s
+    s.save(tmp_path / "run.yaml")
+    assert Scenario.load(tmp_path / "run.yaml") == s
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("tsk: plate_stack", "tsk"),                          # a misspelt field is named
+    ("task: plate_stacking", "plate_stack"),              # an unknown task lists the valid ones
+    ("commander: random", "expert"),                      # an unknown commander too
+    ("commander: rolling\nworld: {camera: false}", "world.camera"),
+    ("policy: {latency_ms: -5}", "latency"),
+])
+def test_a_bad_scenario_names_the_field(text, needle):
+    with pytest.raises(ValueError, match=needle):
+        Scenario.from_yaml(text).validate()
+
+
+def test_simulate_runs_a_saved_scenario_and_records_it(tmp_path, capsys):
+    path, js = tmp_path / "run.yaml", tmp_path / "out.json"
+    assert simulate.main(["--task", "plate_stack", "--seed", "4", "--duration", "0.3", "--save-scenario", str(path),
+                          "--no-progress"]) == 0
+    first = capsys.readouterr().out.strip().splitlines()[-1]
+    assert Scenario.load(path).seed == 4
+    assert simulate.main(["--scenario", str(path), "--duration", "0.3", "--json", str(js), "--no-progress"]) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1].split(" wall_s")[0] == first.split(" wall_s")[0]
+    assert Scenario.from_yaml(json.loads(js.read_text())["scenario"]) == Scenario.load(path)
+    with pytest.raises(SystemExit):
+        simulate.main(["--scenario", str(path), "--seed", "5"])  # the file fixes the run
+    assert "--seed" in capsys.readouterr().err
+
+
+def test_latency_30_means_30_ms_in_every_command():
+    sim = simulate.make_parser().parse_args(["--task", "plate_stack", "--policy", "rolling", "--latency", "30"])
+    assert sim.latency == 30.0
+    from rwam_drake.cli import latency_ms
+    assert latency_ms("30") == 30.0 and latency_ms("measured") == "measured" and latency_ms("none") is None
+    # loop_bench parses with the same function: 30 is milliseconds there too
+    import argparse
+    p = argparse.ArgumentParser()
+    loop_bench.add_latency_arg(p)
+    assert p.parse_args(["--latency", "30"]).latency == 30.0
+
+
+def test_an_interrupted_write_leaves_the_old_file_and_no_temporary(tmp_path):
+    target = tmp_path / "results.json"
+    atomic_write_json(target, {"ok": 1})
+
+    def crash(tmp):
+        with open(tmp, "w") as f:
+            f.write("{half")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        atomic_write(target, crash)
+    assert json.loads(target.read_text()) == {"ok": 1}
+    assert [p.name for p in tmp_path.iterdir()] == ["results.json"]
+
+
+def test_progress_bars_stay_silent_when_stderr_is_not_a_terminal():
+    code = ("from rwam_drake.io import progress_bar\n"
+            "bar = progress_bar(True, total=50)\n"
+            "[bar.update(1) for _ in range(50)]\nbar.close()")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stderr == ""
+    assert progress_bar(False, total=3).disable
