@@ -18,7 +18,7 @@ def _palm_vertices_world(frame, T):
 
 def test_plate_grip_presses_the_palms_flat_face_on_the_rim_and_sets_down_clear_of_the_plate_below():
     """The palm face bevels near its lower edge. Gripped on the bevel, the squeeze pushes the plate down
-    and a few millimetres of palm error let it ride up off the rim (codec replay, seed 2). The grip height
+    and a few millimetres of palm error let it ride up off the rim. The grip height
     puts the near-flat face on the rim's upper half; at the set-down (5 mm above rest) the palms' lowest
     points stay above the plate below."""
     import numpy as np

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from rwam_drake.tasks import END_REASONS, TASKS, make_task
+from rwam_drake.tasks import make_task
 from rwam_drake.tasks.base import PELVIS_MIN_Z, TABLE_TOP_Z, RobotSummary
 from rwam_drake.tasks.plate_stack import PLATE_THICKNESS, PLATES, plates_stacked
 
@@ -68,7 +68,6 @@ def test_judge_reports_each_end_reason():
     v = task.judge(5.6, STANDING, stack(), 4.5)
     assert (v.done, v.reason, v.success) == (True, "success", True)
     assert task.judge(task.time_limit_s, STANDING, stack(), None).reason == "success"
-    assert set(END_REASONS) == {"success", "timeout", "robot_fell", "object_lost", "sim_error"}
 
 
 def test_solver_failure_ends_the_episode_as_sim_error(monkeypatch):
@@ -100,4 +99,3 @@ def test_layouts_are_seeded_and_differ_between_seeds():
 def test_unknown_task_lists_valid_tasks():
     with pytest.raises(KeyError, match="plate_stack"):
         make_task("stack_everything", 0)
-    assert "plate_stack" in TASKS

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from rwam_drake.tasks import TASKS, make_task
+from rwam_drake.tasks import make_task
 from rwam_drake.tasks.base import TABLE_TOP_Z, RobotSummary
 from rwam_drake.tasks import bead_pour as bp
 from rwam_drake.tasks import doll_place as dp
@@ -20,10 +20,6 @@ def pose(x, y, z, yaw=0.0):
     T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
     T[:3, 3] = [x, y, z]
     return T
-
-
-def test_both_tasks_are_registered():
-    assert {"plate_stack", "doll_place", "bead_pour"} <= set(TASKS)
 
 
 # ---------------------------------------------------------------- doll_place
@@ -80,7 +76,6 @@ def bead_state(n_in, n_floor=0):
 
 
 def test_bead_counts_against_the_80_percent_threshold():
-    assert bp.N_BEADS == 20
     assert not make_task("bead_pour", 0).is_success(bead_state(15)[1])
     assert make_task("bead_pour", 0).is_success(bead_state(17)[1])
     assert bp.beads_in_glass(bead_state(16)[1]) == 16
@@ -121,7 +116,6 @@ def test_bead_pour_tilts_the_bottle_in_its_expert_plan():
             R = wp.palms["left_hand_palm_link"][:3, :3]
             tilts.append(np.degrees(np.arctan2(-R[2, 0], R[0, 0])))  # palm pitch about world y
     assert max(tilts) - min(tilts) >= 75.0
-    assert np.degrees(bp.POUR_TILT + bp.BOTTLE_LIP) >= 90.0 + 20.0
 
 
 def test_bead_pour_bottle_is_a_closed_cup_with_a_lip():

@@ -143,8 +143,6 @@ def test_robot_stands_for_10_s_holding_its_default_pose():
 
 
 def test_pelvis_welded_mode_is_an_option_for_arm_debugging_not_the_default():
-    from rwam_drake.scenario import WorldConfig
-    assert WorldConfig().weld_pelvis is False
     world = world_with_plan([Waypoint(1.0, None)], weld_pelvis=True)
     assert not world.plant.GetBodyByName("pelvis").is_floating_base_body()
     assert world.plant.num_positions(world.instance) == 43

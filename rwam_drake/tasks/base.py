@@ -46,8 +46,7 @@ def off_table(xyz: np.ndarray, margin: float = 0.02) -> bool:
 
 # Welded supports (stands, cushions) are meshed coarsely: in hydroelastic contact each face of the rigid
 # mesh under an object becomes contact-surface faces, one SAP constraint each, and a flat top needs few.
-# With 0.1 m a small cylinder is a triangular prism inscribed in it. (plate_stack standing still: 551 ->
-# 352 faces, 1.2x faster.)
+# With 0.1 m a small cylinder is a triangular prism inscribed in it.
 SUPPORT_RESOLUTION_M = 0.1
 
 

@@ -137,8 +137,8 @@ class DollPlace(Task):
         carry_z = TABLE_TOP_Z + BOX_WALL_H + DOLL_BODY_AXES[2] + 0.04
         target = b[:3, 3] + b[:3, :3] @ [0.02, 0.0, 0.0]  # a little forward: the wrists clear the back wall
         # Released with the palms (and the straight fingers, which reach past the front wall) just above
-        # the walls: the doll drops ~5 cm onto the floor instead of the hands pressing on the walls
-        # (lower, the fingers and wrists met the front and back walls in plan_check).
+        # the walls: the doll drops ~5 cm onto the floor, and the fingers and wrists stay clear of the
+        # front and back walls.
         place_z = b[2, 3] + BOX_WALL_H + 0.03
         tx, ty = target[0], target[1]
         return [
