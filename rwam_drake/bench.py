@@ -14,13 +14,12 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import sys
 import time
 
 import numpy as np
 import torch
-from tqdm import tqdm
 
+from .io import progress_bar
 from .wam.config import METHODS, WamConfig
 from .wam.model import MoTDenoiser, context_flops, denoiser_flops, set_torch_threads
 from .wam.sampler import Observation, WindowSampler
@@ -78,7 +77,7 @@ def _time_methods(model, cfg, window, num_steps, cycles, warmup, seed, desc, qui
             s.next_chunk(obs[i])
     times = {m: [] for m in METHODS}
     evals = {m: set() for m in METHODS}
-    for i in tqdm(range(cycles), desc=desc, disable=quiet, leave=False, file=sys.stderr):
+    for i in progress_bar(not quiet, range(cycles), desc=desc, leave=False):
         k = i % len(METHODS)
         for m in METHODS[k:] + METHODS[:k]:  # rotate the order every cycle
             t0 = time.perf_counter()
@@ -136,7 +135,7 @@ def run_benchmark(cfg: WamConfig, cycles: int = 20, warmup: int = 3, threads: in
         "fast_over_rolling_flops": main_res["fast"]["flops_per_cycle"] / main_res["rolling"]["flops_per_cycle"],
     }
     sweep = []
-    for W in tqdm(list(sweep_windows), desc="window sweep", disable=quiet, file=sys.stderr):
+    for W in progress_bar(not quiet, list(sweep_windows), desc="window sweep"):
         N = W * (16 // W)
         res = _time_methods(model, cfg, W, N, sweep_cycles or cycles, warmup, seed, f"W={W}", quiet)
         sweep.append({"W": W, "N": N, "methods": res, "ratios": _ratios(res)})

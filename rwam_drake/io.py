@@ -66,8 +66,8 @@ def atomic_save_npy(path, array) -> Path:
     return atomic_write(path, write, suffix=".npy")
 
 
-def progress_bar(enabled: bool = True, **tqdm_kwargs):
+def progress_bar(enabled: bool = True, iterable=None, **tqdm_kwargs):
     """A tqdm bar on stderr that shows itself only when stderr is a terminal (a log file gets no
     carriage-return updates); ``enabled=False`` turns it off everywhere."""
     from tqdm import tqdm
-    return tqdm(disable=None if enabled else True, **tqdm_kwargs)
+    return tqdm(iterable, disable=None if enabled else True, **tqdm_kwargs)

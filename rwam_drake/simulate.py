@@ -107,7 +107,7 @@ def main(argv=None) -> int:
     if world.meshcat is not None:
         print(f"meshcat: {world.meshcat.web_url()}", file=sys.stderr)
     if args.video:
-        write_mp4(args.video, world.recorder.frames)
+        write_mp4(args.video, world.recorder.frames(ep.context))
     if args.json:
         payload = result.to_json()
         payload["time_step_ms"] = 1000 * scenario.world.time_step_s

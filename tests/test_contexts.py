@@ -66,3 +66,14 @@ def test_one_diagram_simulated_from_fresh_contexts_gives_identical_runs(commande
     # the middle run depended on its own Context only: a diagram of its own gives the same run
     assert_same(shifted, run(build_world(scenario(commander=commander)), seconds, shift_m=0.01))
     assert not np.array_equal(first[2], shifted[2])
+
+
+def test_each_context_keeps_its_own_camera_frames():
+    from rwam_drake.scenario import Scenario, WorldConfig
+    world = build_world(Scenario(world=WorldConfig(keep_frames=True)))
+    a, b = world.diagram.CreateDefaultContext(), world.diagram.CreateDefaultContext()
+    for ctx, seconds in ((a, 0.3), (b, 0.5)):
+        initialize(world, ctx)
+        Simulator(world.diagram, ctx).AdvanceTo(seconds)
+    assert [round(t, 6) for t in world.recorder.times(a)] == [0.0, 0.1, 0.2]
+    assert len(world.recorder.frames(b)) == 5 and world.recorder.frames(a)[0].shape == (224, 320, 3)

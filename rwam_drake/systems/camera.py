@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.value import Value
 from pydrake.geometry import ClippingRange, ColorRenderCamera, DepthRange, DepthRenderCamera, \
     MakeRenderEngineVtk, RenderCameraCore, RenderEngineVtkParams
 from pydrake.math import RigidTransform, RotationMatrix
@@ -35,28 +36,49 @@ def add_head_camera(builder, plant, scene_graph, instance) -> RgbdSensor:
     return sensor
 
 
+class FrameLog:
+    """Frames (RGB uint8, HxWx3) and the times they were seen. Copying a log (Drake clones abstract state
+    at every update) copies the lists, not the frames."""
+
+    def __init__(self, frames=(), times=()):
+        self.frames, self.times = list(frames), list(times)
+
+    def __deepcopy__(self, memo):
+        return FrameLog(self.frames, self.times)
+
+
 class FrameRecorder(LeafSystem):
-    """Keeps the head-camera frames it samples every ``period_s`` (RGB uint8, HxWx3): rendering only
-    happens when this system asks, so the camera costs nothing between samples."""
+    """Samples the head camera every ``period_s`` (at 0, period, 2 period, ...: the frame each 10 Hz decision
+    sees) and, with ``keep``, keeps the frames in its Context (``frames(context)``). Rendering happens only
+    when this system asks, so the camera costs nothing between samples."""
 
     def __init__(self, period_s: float = 0.1, keep: bool = True):
         super().__init__()
         self.DeclareAbstractInputPort("rgba_image", _rgba_model())
-        self.frames: list[np.ndarray] = []
-        self.times: list[float] = []
         self.keep = keep
-        self.DeclarePeriodicPublishEvent(period_s, 0.0, self._sample)
+        self._log = self.DeclareAbstractState(Value(FrameLog()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._sample)
 
-    def _sample(self, context):
+    def _sample(self, context, state):
         img = self.get_input_port(0).Eval(context)
         rgb = np.array(img.data[:, :, :3], copy=True)
         if self.keep:
-            self.frames.append(rgb)
-            self.times.append(context.get_time())
+            log = context.get_abstract_state(self._log).get_value()
+            state.get_mutable_abstract_state(self._log).set_value(
+                FrameLog(log.frames + [rgb], log.times + [context.get_time()]))
+
+    def frames(self, root_context) -> list[np.ndarray]:
+        """The frames kept in ``root_context`` (the diagram's, or this system's own)."""
+        return self._log_in(root_context).frames
+
+    def times(self, root_context) -> list[float]:
+        return self._log_in(root_context).times
+
+    def _log_in(self, root_context) -> FrameLog:
+        return self.GetMyContextFromRoot(root_context).get_abstract_state(self._log).get_value()
 
 
 def _rgba_model():
-    from pydrake.common.value import Value
     return Value(ImageRgba8U(WIDTH, HEIGHT))
 
 
