@@ -111,3 +111,32 @@ def run_episode(scenario: Scenario, duration_s: float | None = None, progress: b
     result = EpisodeResult(world.task.name, int(scenario.seed), scenario.commander, bool(success), reason, sim_s,
                            wall, sim_s / max(wall, 1e-9), world.object_poses(context), sim_error)
     return Episode(result, world, context, digests(world, context))
+
+
+@dataclass
+class Demonstration:
+    """What an episode looked like at each 10 Hz decision k (time k * 0.1 s): the head-camera frame the
+    commander saw, the robot's 43 joint positions then, and the 78-d action it emitted."""
+    frames: np.ndarray   # (N, 224, 320, 3) uint8 RGB
+    states: np.ndarray   # (N, 43) float32
+    actions: np.ndarray  # (N, 78) float32
+    times_s: np.ndarray  # (N,)
+
+
+def demonstration(ep: Episode) -> Demonstration:
+    """The per-decision record of an episode run with kept frames and a commander that emits actions."""
+    world, ctx = ep.world, ep.context
+    if world.recorder is None or not world.recorder.keep:
+        raise ValueError("demonstration: the episode kept no camera frames (WorldConfig.keep_frames must be true)")
+    if world.action_logger is None:
+        raise ValueError(f"demonstration: commander {world.scenario.commander!r} emits no 78-d actions "
+                         "(use expert_latent or a learned policy)")
+    frames = np.stack(world.recorder.frames(ctx))
+    n = len(frames)
+    states = world.state_logger.FindLog(ctx).data().T  # row k: the state at time k * 0.1 s
+    actions = action_log(world, ctx)                    # row k + 1: the action emitted at time k * 0.1 s
+    if len(states) < n or len(actions) < n + 1:
+        raise ValueError(f"demonstration: {n} frames but {len(states)} states and {len(actions)} action rows")
+    _, _, q, _, _ = world.layer.layout.split(states[:n].T)
+    times = np.asarray(world.recorder.times(ctx))
+    return Demonstration(frames, np.ascontiguousarray(q.T, np.float32), actions[1:n + 1].astype(np.float32), times)

@@ -13,6 +13,8 @@ from pathlib import Path
 from typing import Callable
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+_UMASK = os.umask(0)
+os.umask(_UMASK)
 WEIGHTS_ROOT = REPO_ROOT / "weights"
 
 
@@ -36,6 +38,7 @@ def atomic_write(path, write: Callable[[str], None], suffix: str = ".tmp") -> Pa
     os.close(fd)
     try:
         write(tmp)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the permissions open() would
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -9,8 +9,8 @@ Commanders (``Scenario.commander``), each added by its own ``add_*`` function:
 * ``rolling`` / ``joint`` / ``fast``: head camera + robot state -> ``RollingWamPolicy`` (78-d action) ->
   ``SonicDecoder`` (50 Hz) -> whole-body layer.
 
-Loggers record the executed actions (every 0.1 s), the decoded body targets (50 Hz) and, for a learned
-policy, its sampler cycles.
+Loggers record the robot's state (every 0.1 s), the executed actions (every 0.1 s), the decoded body
+targets (50 Hz) and, for a learned policy, its sampler cycles.
 """
 from __future__ import annotations
 
@@ -46,6 +46,7 @@ class World:
     commander: LeafSystem                    # what drives the layer (directly or through the decoder)
     camera: RgbdSensor | None = None
     recorder: FrameRecorder | None = None
+    state_logger: VectorLogSink | None = None   # the G1 instance state (every 0.1 s: what each decision saw)
     decoder: LeafSystem | None = None        # SonicDecoder (expert_latent and learned policies)
     policy: LeafSystem | None = None         # RollingWamPolicy (learned policies)
     action_logger: VectorLogSink | None = None  # the executed 78-d actions (every 0.1 s)
@@ -183,6 +184,8 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
     builder.Connect(layer.GetOutputPort("desired_state"), plant.get_desired_state_input_port(instance))
     builder.Connect(layer.GetOutputPort("feedforward_torque_Nm"), plant.get_actuation_input_port(instance))
 
+    state_logger = LogVectorOutput(plant.get_state_output_port(instance), builder, g1.CONTROL_PERIOD_S)
+    state_logger.set_name("state_logger")
     camera = add_head_camera(builder, plant, scene_graph, instance) if config.camera else None
     station = Station(builder, scenario, task, plant, instance, camera)
     cmd = COMMANDERS[scenario.commander](station)
@@ -206,8 +209,8 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
     diagram = builder.Build()
     diagram.set_name(f"g1_{task.name}")
     return World(scenario, task, diagram, plant, scene_graph, instance, layer, cmd.system, camera, recorder,
-                 cmd.decoder, cmd.policy, cmd.action_logger, cmd.target_logger, cmd.replan_logger, meshcat,
-                 cmd.policy_info)
+                 state_logger, cmd.decoder, cmd.policy, cmd.action_logger, cmd.target_logger, cmd.replan_logger,
+                 meshcat, cmd.policy_info)
 
 
 def initialize(world: World, root_context) -> None:

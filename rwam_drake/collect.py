@@ -1,0 +1,137 @@
+"""Record scripted-expert demonstrations as a LeRobotDataset v3.0:
+``python -m rwam_drake.collect --tasks all --episodes 50 --workers 2 --out DIR [--shard I/N]``.
+
+Each episode is the task's scripted expert acting through the motion-latent codec (``expert_latent``), so
+the recorded 78-d actions are the ones the decoder executes. Every 10 Hz decision gives one frame: the
+head-camera RGB (320x224), the 43 joint positions, the action and the instruction. Each episode records
+its task, seed, success and end reason. Failed expert episodes are kept out of the training data and
+listed in ``meta/rwam_collection.json`` (``--keep-failed`` keeps them).
+
+Seeds: training episodes use seeds ``--seed-start`` (default 1000) upward, disjoint from the evaluation
+seeds 0-99 (``rwam_drake.dataset.EVAL_SEEDS``).
+
+Writes are atomic per episode and a rerun resumes: each finished episode is staged under ``DIR/staging``
+(its record written last), and the dataset's tables are rebuilt from the staged episodes in plan order
+(``rwam_drake.dataset.publish``), so a resumed run gives the same dataset as an uninterrupted one.
+``--workers N`` runs each episode in a fresh process (pydrake never frees Python systems);
+``--shard I/N`` takes every N-th episode of the plan, for a cluster job array sharing DIR."""
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+
+import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
+from rwam_drake.cli import add_threads_arg, add_time_step_arg, positive_seconds, set_threads
+
+
+def plan_episodes(tasks: list[str], episodes: int, seed_start: int) -> list[tuple[int, str, int]]:
+    """[(plan position, task, seed)]: each task's seeds in turn, task by task."""
+    return [(i * episodes + k, task, seed_start + k) for i, task in enumerate(tasks) for k in range(episodes)]
+
+
+def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: float, duration_s, threads: int) -> dict:
+    """Run one expert_latent episode with the camera recording and stage it under ``root``."""
+    from rwam_drake import dataset
+    from rwam_drake.episode import demonstration, run_episode
+    from rwam_drake.scenario import Scenario, WorldConfig
+    set_threads(threads)
+    scenario = Scenario(task=task, seed=seed, commander="expert_latent",
+                        world=WorldConfig(keep_frames=True, time_step_s=time_step_s))
+    ep = run_episode(scenario, duration_s, progress=False)
+    record = {"pos": pos, "task": task, "seed": seed, "instruction": ep.world.task.instruction,
+              "success": ep.result.success, "end_reason": ep.result.reason, "sim_s": ep.result.sim_s,
+              "wall_s": round(ep.result.wall_s, 2), "scenario": scenario.to_yaml()}
+    dataset.stage_episode(root, record, demonstration(ep))
+    return record
+
+
+def _parse_shard(text: str) -> tuple[int, int]:
+    try:
+        i, n = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--shard {text!r}: expected I/N, e.g. 0/4") from None
+    if not (n >= 1 and 0 <= i < n):
+        raise argparse.ArgumentTypeError(f"--shard {text!r}: expected 0 <= I < N")
+    return i, n
+
+
+def _positive_int(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number >= 1")
+    return int(text)
+
+
+def main(argv=None) -> int:
+    from rwam_drake import dataset
+    from rwam_drake.io import progress_bar
+    from rwam_drake.tasks import TASKS
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.collect", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--tasks", default="all", help=f"comma-separated tasks or 'all' ({', '.join(TASKS)})")
+    p.add_argument("--episodes", type=_positive_int, default=50, help="episodes per task (default 50)")
+    p.add_argument("--seed-start", type=int, default=dataset.TRAIN_SEED_START,
+                   help=f"first training seed (default {dataset.TRAIN_SEED_START}; evaluation uses 0-99)")
+    p.add_argument("--out", required=True, help="dataset directory (created; an existing one is resumed)")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help="run each episode in a fresh process, this many at a time (default: all in this process)")
+    p.add_argument("--shard", type=_parse_shard, default=(0, 1), metavar="I/N", help="take plan positions p with p %% N == I")
+    p.add_argument("--duration", type=positive_seconds, default=None, help="cap each episode (smoke runs)")
+    p.add_argument("--keep-failed", action="store_true", help="keep unsuccessful episodes in the training data")
+    p.add_argument("--no-progress", action="store_true")
+    add_threads_arg(p)
+    add_time_step_arg(p)
+    args = p.parse_args(argv)
+    tasks = list(TASKS) if args.tasks == "all" else [t.strip() for t in args.tasks.split(",") if t.strip()]
+    unknown = [t for t in tasks if t not in TASKS]
+    if unknown:
+        p.error(f"--tasks: unknown task(s) {unknown}; valid tasks: {', '.join(TASKS)}")
+    if args.seed_start < dataset.TRAIN_SEED_START:
+        p.error(f"--seed-start {args.seed_start}: training seeds must be >= {dataset.TRAIN_SEED_START} "
+                f"(seeds below are evaluation seeds)")
+    root = Path(args.out)
+    plan = plan_episodes(tasks, args.episodes, args.seed_start)
+    try:
+        dataset.init_collection(root, plan, keep_failed=args.keep_failed)
+    except ValueError as e:
+        p.error(str(e))
+    shard_i, shard_n = args.shard
+    done = dataset.staged_positions(root)
+    todo = [e for e in plan if e[0] % shard_n == shard_i and e[0] not in done]
+    print(f"[collect] {root}: {len(plan)} planned, {len(done)} already staged, {len(todo)} to run "
+          f"(shard {shard_i}/{shard_n})", flush=True)
+    step_s = args.time_step_ms / 1000
+    bar = progress_bar(not args.no_progress, total=len(todo), unit="episode", desc="collect")
+    t0 = time.perf_counter()
+
+    def report(rec):
+        bar.update(1)
+        bar.write(f"[collect] {rec['task']} seed {rec['seed']}: success={rec['success']} reason={rec['end_reason']} "
+                  f"sim_s={rec['sim_s']:.1f} wall_s={rec['wall_s']:.0f}")  # a line per episode, bar or not
+        sys.stdout.flush()
+
+    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads) for pos, task, seed in todo]
+    if args.workers is None:
+        for job in jobs:
+            report(collect_episode(*job))
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with concurrent.futures.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool:
+            for fut in concurrent.futures.as_completed([pool.submit(collect_episode, *job) for job in jobs]):
+                report(fut.result())
+    bar.close()
+    summary = dataset.publish(root)
+    print(f"[collect] {summary['episodes']} episodes / {summary['frames']} frames in the dataset, "
+          f"{len(summary['failed'])} failed{' (kept)' if args.keep_failed else ' and left out'}, "
+          f"{summary['missing']} not yet collected "
+          f"({time.perf_counter() - t0:.0f} s)", flush=True)
+    for f in summary["failed"]:
+        print(f"[collect]   failed: {f['task']} seed {f['seed']} ({f['end_reason']})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,273 @@
+"""Demonstration datasets in the LeRobotDataset v3.0 layout (Drake-free).
+
+    DIR/meta/info.json                     codebase_version v3.0, fps 10, robot_type, features
+    DIR/meta/tasks.parquet                 the instructions (task_index)
+    DIR/meta/episodes/chunk-000/file-000.parquet   one row per episode (+ seed, success, end_reason)
+    DIR/meta/stats.json                    min / max / mean / std / count (+ quantiles) per feature
+    DIR/data/chunk-CCC/file-FFF.parquet    one file per episode: state, action, timestamp, indices
+    DIR/videos/observation.images.head/chunk-CCC/file-FFF.mp4   one AV1 video per episode
+    DIR/meta/rwam_collection.json          this project's record: the plan, every staged episode, the failed ones
+    DIR/staging/                           finished episodes as collected (the source the tables are built from)
+
+A file's (chunk, file) index is the episode's position in the collection plan, so it never changes
+when episodes finish out of order; ``episode_index`` and the global ``index`` count the episodes kept
+(successful ones, in plan order). ``publish`` rebuilds every table from ``staging/``: a resumed
+collection gives the same dataset as an uninterrupted one. LeRobot's own ``LeRobotDataset(repo_id,
+root=DIR, video_backend="pyav")`` reads it; ``load_episodes`` reads it here, and also reads a G1
+recording in this layout made elsewhere.
+"""
+from __future__ import annotations
+
+import fcntl
+import json
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rwam_drake import g1
+from rwam_drake.io import atomic_save_npy, atomic_write, atomic_write_json
+
+CODEBASE_VERSION = "v3.0"
+FPS = 10
+ROBOT_TYPE = "unitree_g1_dex3"
+IMAGE_KEY, STATE_KEY, ACTION_KEY = "observation.images.head", "observation.state", "action"
+CHUNKS_SIZE = 1000
+DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
+COLLECTION = "meta/rwam_collection.json"
+TRAIN_SEED_START = 1000          # demonstrations: seeds 1000 upward
+EVAL_SEEDS = range(0, 100)       # closed-loop evaluation: seeds 0-99 (never collected)
+QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
+
+ACTION_NAMES = [f"motion_latent_{k}" for k in range(g1.LATENT_SIZE)] + [n.replace("_joint", "") for n in g1.HAND_JOINTS]
+
+
+def features() -> dict:
+    """The LeRobot feature table of a G1 demonstration."""
+    scalar = lambda dtype: {"dtype": dtype, "shape": [1], "names": None}  # noqa: E731
+    return {
+        IMAGE_KEY: {"dtype": "video", "shape": [g1.IMAGE_HEIGHT, g1.IMAGE_WIDTH, 3], "names": ["height", "width", "channels"],
+                    "info": {"video.height": g1.IMAGE_HEIGHT, "video.width": g1.IMAGE_WIDTH, "video.codec": "av1",
+                             "video.pix_fmt": "yuv420p", "video.is_depth_map": False, "video.fps": FPS,
+                             "video.channels": 3, "has_audio": False}},
+        STATE_KEY: {"dtype": "float32", "shape": [g1.STATE_DIM], "names": list(g1.ROBOT_JOINTS)},
+        ACTION_KEY: {"dtype": "float32", "shape": [g1.ACTION_SIZE], "names": ACTION_NAMES},
+        "timestamp": scalar("float32"), "frame_index": scalar("int64"), "episode_index": scalar("int64"),
+        "index": scalar("int64"), "task_index": scalar("int64"),
+    }
+
+
+def _chunk_file(pos: int) -> dict:
+    return {"chunk_index": pos // CHUNKS_SIZE, "file_index": pos % CHUNKS_SIZE}
+
+
+def video_path(root, pos: int) -> Path:
+    return Path(root) / VIDEO_PATH.format(video_key=IMAGE_KEY, **_chunk_file(pos))
+
+
+def data_path(root, pos: int) -> Path:
+    return Path(root) / DATA_PATH.format(**_chunk_file(pos))
+
+
+# ------------------------------------------------------------------ collection (staging)
+@contextmanager
+def _locked(root: Path):
+    """An exclusive lock on the dataset (shards of a job array share the directory)."""
+    root.mkdir(parents=True, exist_ok=True)
+    with open(root / ".lock", "w") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = False) -> None:
+    """Create ``root`` for ``plan`` [(position, task, seed)], or check that an existing collection there
+    has the same plan (a resumed run must not mix plans)."""
+    root = Path(root)
+    rec = {"plan": [list(e) for e in plan], "keep_failed": bool(keep_failed),
+           "train_seed_start": TRAIN_SEED_START, "eval_seeds": [EVAL_SEEDS.start, EVAL_SEEDS.stop - 1]}
+    with _locked(root):
+        path = root / COLLECTION
+        if path.exists():
+            old = json.loads(path.read_text())
+            if old["plan"] != rec["plan"] or old["keep_failed"] != rec["keep_failed"]:
+                raise ValueError(f"{root}: holds a collection with another plan ({len(old['plan'])} episodes, "
+                                 f"keep_failed={old['keep_failed']}); choose another --out or the same options")
+            return
+        atomic_write_json(path, {**rec, "episodes": []})
+        (root / "staging").mkdir(exist_ok=True)
+
+
+def staged_positions(root) -> set[int]:
+    return {int(p.stem[1:]) for p in (Path(root) / "staging").glob("p*.json")}
+
+
+def stage_episode(root, record: dict, demo) -> None:
+    """Write one finished episode: its video (in place), its arrays, then its record (which marks it done)."""
+    root, pos = Path(root), int(record["pos"])
+    n = len(demo.frames)
+    if not (len(demo.states) == len(demo.actions) == n) or n == 0:
+        raise ValueError(f"episode {pos}: {n} frames, {len(demo.states)} states, {len(demo.actions)} actions")
+    from rwam_drake.video import write_video
+    write_video(video_path(root, pos), demo.frames, FPS)
+    stage = root / "staging"
+    atomic_save_npy(stage / f"p{pos:05d}_state.npy", np.asarray(demo.states, np.float32))
+    atomic_save_npy(stage / f"p{pos:05d}_action.npy", np.asarray(demo.actions, np.float32))
+    atomic_write_json(stage / f"p{pos:05d}.json", {**record, "length": n})
+
+
+# ------------------------------------------------------------------ publishing the LeRobot tables
+def _stats(x: np.ndarray) -> dict:
+    """min / max / mean / std / count / quantiles over axis 0 (float64 maths, lists out)."""
+    x = np.asarray(x, np.float64)
+    out = {"min": x.min(0), "max": x.max(0), "mean": x.mean(0), "std": x.std(0), "count": np.array([len(x)])}
+    for q in QUANTILES:
+        out[f"q{int(round(q * 100)):02d}"] = np.quantile(x, q, axis=0)
+    return {k: v.tolist() for k, v in out.items()}
+
+
+def _image_stats(root, kept: list[dict], per_video: int = 8) -> dict:
+    """Per-channel statistics of the frames in [0, 1], shape (3, 1, 1), from evenly spaced frames of each video."""
+    from rwam_drake.video import read_video
+    samples = []
+    for rec in kept:
+        idx = np.unique(np.linspace(0, rec["length"] - 1, min(per_video, rec["length"])).round().astype(int))
+        samples.append(read_video(video_path(root, rec["pos"]), idx).reshape(-1, 3) / 255.0)
+    s = _stats(np.concatenate(samples))
+    return {k: (np.asarray(v).reshape(-1, 1, 1).tolist() if k != "count" else v) for k, v in s.items()}
+
+
+def publish(root) -> dict:
+    """Rebuild the dataset's tables from ``staging/`` (episodes in plan order). Returns a summary."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    root = Path(root)
+    with _locked(root):
+        coll = json.loads((root / COLLECTION).read_text())
+        stage = root / "staging"
+        records = [json.loads((stage / f"p{pos:05d}.json").read_text())
+                   for pos, _, _ in coll["plan"] if (stage / f"p{pos:05d}.json").exists()]
+        kept = [r for r in records if r["success"] or coll["keep_failed"]]
+        failed = [r for r in records if not r["success"]]
+        tasks: dict[str, int] = {}
+        for r in kept:
+            tasks.setdefault(r["instruction"], len(tasks))
+        keep_paths = set()
+        episodes, states, actions, start = [], [], [], 0
+        for e, r in enumerate(kept):
+            pos, n = r["pos"], r["length"]
+            st = np.load(stage / f"p{pos:05d}_state.npy")
+            ac = np.load(stage / f"p{pos:05d}_action.npy")
+            states.append(st)
+            actions.append(ac)
+            table = pa.table({
+                STATE_KEY: pa.array(list(st), type=pa.list_(pa.float32(), g1.STATE_DIM)),
+                ACTION_KEY: pa.array(list(ac), type=pa.list_(pa.float32(), g1.ACTION_SIZE)),
+                "timestamp": pa.array(np.arange(n, dtype=np.float32) / FPS, pa.float32()),
+                "frame_index": pa.array(np.arange(n), pa.int64()),
+                "episode_index": pa.array(np.full(n, e), pa.int64()),
+                "index": pa.array(start + np.arange(n), pa.int64()),
+                "task_index": pa.array(np.full(n, tasks[r["instruction"]]), pa.int64()),
+            })
+            path = data_path(root, pos)
+            atomic_write(path, lambda tmp, t=table: pq.write_table(t, tmp), suffix=".parquet")
+            keep_paths.add(path)
+            cf = _chunk_file(pos)
+            row = {"episode_index": e, "tasks": [r["instruction"]], "length": n,
+                   "data/chunk_index": cf["chunk_index"], "data/file_index": cf["file_index"],
+                   "dataset_from_index": start, "dataset_to_index": start + n,
+                   f"videos/{IMAGE_KEY}/chunk_index": cf["chunk_index"], f"videos/{IMAGE_KEY}/file_index": cf["file_index"],
+                   f"videos/{IMAGE_KEY}/from_timestamp": 0.0, f"videos/{IMAGE_KEY}/to_timestamp": n / FPS,
+                   "meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0,
+                   "task_name": r["task"], "seed": r["seed"], "success": r["success"], "end_reason": r["end_reason"]}
+            for key, x in ((STATE_KEY, st), (ACTION_KEY, ac)):
+                for stat, v in _stats(x).items():
+                    row[f"stats/{key}/{stat}"] = v
+            episodes.append(row)
+            start += n
+        for stale in (root / "data").glob("chunk-*/file-*.parquet"):  # e.g. left by a --keep-failed change
+            if stale not in keep_paths:
+                stale.unlink()
+        n_frames = start
+        if episodes:
+            atomic_write(root / "meta/episodes/chunk-000/file-000.parquet",
+                         lambda tmp: pq.write_table(pa.Table.from_pylist(episodes), tmp), suffix=".parquet")
+            task_table = pa.table({"task_index": pa.array(list(tasks.values()), pa.int64()),
+                                   "task": pa.array(list(tasks.keys()), pa.string())})
+            atomic_write(root / "meta/tasks.parquet", lambda tmp: pq.write_table(task_table, tmp), suffix=".parquet")
+            stats = {STATE_KEY: _stats(np.concatenate(states)), ACTION_KEY: _stats(np.concatenate(actions)),
+                     IMAGE_KEY: _image_stats(root, kept)}
+            atomic_write_json(root / "meta/stats.json", stats)
+        info = {"codebase_version": CODEBASE_VERSION, "robot_type": ROBOT_TYPE, "total_episodes": len(episodes),
+                "total_frames": n_frames, "total_tasks": len(tasks), "chunks_size": CHUNKS_SIZE,
+                "data_files_size_in_mb": 100, "video_files_size_in_mb": 200, "fps": FPS,
+                "splits": {"train": f"0:{len(episodes)}"}, "data_path": DATA_PATH, "video_path": VIDEO_PATH,
+                "features": features()}
+        atomic_write_json(root / "meta/info.json", info)
+        coll["episodes"] = [{k: r[k] for k in ("pos", "task", "seed", "instruction", "success", "end_reason",
+                                               "length", "sim_s", "wall_s")} for r in records]
+        coll["failed"] = [{k: r[k] for k in ("pos", "task", "seed", "end_reason")} for r in failed]
+        atomic_write_json(root / COLLECTION, coll)
+    return {"episodes": len(episodes), "frames": n_frames, "failed": coll["failed"],
+            "missing": len(coll["plan"]) - len(records)}
+
+
+# ------------------------------------------------------------------ reading
+@dataclass
+class EpisodeData:
+    episode_index: int
+    instruction: str
+    states: np.ndarray    # (N, 43) float32
+    actions: np.ndarray   # (N, 78) float32
+    video: Path           # its frames: read_frames()
+    from_timestamp: float
+    meta: dict            # the episodes-table row (seed, success, ... when present)
+
+    def read_frames(self, indices=None) -> np.ndarray:
+        """(N, 224, 320, 3) uint8 RGB frames of this episode (all, or those at ``indices``)."""
+        from rwam_drake.video import read_video
+        first = int(round(self.from_timestamp * FPS))
+        idx = np.arange(len(self.states)) if indices is None else np.asarray(indices)
+        return read_video(self.video, first + idx)
+
+
+def load_episodes(root) -> list[EpisodeData]:
+    """The episodes of a LeRobotDataset v3.0 directory with the G1 features (this project's, or made
+    elsewhere in the same layout). Errors name the file and the field."""
+    import pyarrow.parquet as pq
+    root = Path(root)
+    info_path = root / "meta/info.json"
+    if not info_path.is_file():
+        raise FileNotFoundError(f"not a LeRobot dataset: {info_path} missing")
+    info = json.loads(info_path.read_text())
+    if info.get("codebase_version") != CODEBASE_VERSION:
+        raise ValueError(f"{info_path}: codebase_version {info.get('codebase_version')!r}, expected {CODEBASE_VERSION!r}")
+    if info.get("fps") != FPS:
+        raise ValueError(f"{info_path}: fps {info.get('fps')!r}, the G1 policy runs at {FPS}")
+    want = features()
+    for key in (IMAGE_KEY, STATE_KEY, ACTION_KEY):
+        got = info.get("features", {}).get(key)
+        if got is None or list(got.get("shape", [])) != want[key]["shape"]:
+            raise ValueError(f"{info_path}: feature {key!r} must have shape {want[key]['shape']}, "
+                             f"got {None if got is None else got.get('shape')}")
+    tasks = {int(r["task_index"]): r["task"] for r in pq.read_table(root / "meta/tasks.parquet").to_pylist()}
+    rows = []
+    for f in sorted((root / "meta/episodes").glob("chunk-*/file-*.parquet")):
+        rows += pq.read_table(f).to_pylist()
+    out = []
+    for row in sorted(rows, key=lambda r: r["episode_index"]):
+        dpath = root / info["data_path"].format(chunk_index=row["data/chunk_index"], file_index=row["data/file_index"])
+        table = pq.read_table(dpath).to_pydict()
+        sel = [i for i, e in enumerate(table["episode_index"]) if e == row["episode_index"]]
+        states = np.asarray([table[STATE_KEY][i] for i in sel], np.float32)
+        actions = np.asarray([table[ACTION_KEY][i] for i in sel], np.float32)
+        vpath = root / info["video_path"].format(video_key=IMAGE_KEY, chunk_index=row[f"videos/{IMAGE_KEY}/chunk_index"],
+                                                 file_index=row[f"videos/{IMAGE_KEY}/file_index"])
+        task = tasks[table["task_index"][sel[0]]] if sel else row["tasks"][0]
+        out.append(EpisodeData(int(row["episode_index"]), task, states, actions, vpath,
+                               float(row[f"videos/{IMAGE_KEY}/from_timestamp"]), row))
+    return out

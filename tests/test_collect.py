@@ -1,0 +1,118 @@
+"""Demonstration collection: a LeRobotDataset v3.0 layout, atomic episodes, resume to the same content,
+worker processes and shards, failed episodes left out and listed, clear errors."""
+import hashlib
+import json
+
+import numpy as np
+import pytest
+
+from rwam_drake import collect, dataset
+from rwam_drake.episode import demonstration, run_episode
+from rwam_drake.scenario import Scenario, WorldConfig
+
+ARGS = ["--tasks", "plate_stack,doll_place", "--episodes", "1", "--duration", "0.5", "--keep-failed", "--no-progress"]
+
+
+def digest_tree(root):
+    """SHA-256 of every dataset file (the collection log's wall times excluded)."""
+    out = {}
+    for p in sorted(root.rglob("*")):
+        if p.is_file() and p.name != ".lock":
+            data = p.read_bytes()
+            if p.name == "rwam_collection.json" or (p.parent.name == "staging" and p.suffix == ".json"):
+                d = json.loads(data)
+                for e in d.get("episodes", [d]):
+                    e.pop("wall_s", None)
+                data = json.dumps(d, sort_keys=True).encode()
+            out[str(p.relative_to(root))] = hashlib.sha256(data).hexdigest()
+    return out
+
+
+@pytest.fixture(scope="module")
+def collected(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ds") / "demos"
+    assert collect.main(ARGS + ["--out", str(root)]) == 0
+    return root
+
+
+def test_the_dataset_has_the_lerobot_v3_layout_and_the_recorded_frames(collected):
+    info = json.loads((collected / "meta/info.json").read_text())
+    assert info["codebase_version"] == "v3.0" and info["fps"] == 10 and info["total_episodes"] == 2
+    assert info["features"]["observation.images.head"]["shape"] == [224, 320, 3]
+    assert info["features"]["action"]["shape"] == [78] and info["features"]["observation.state"]["shape"] == [43]
+    for name in ("meta/tasks.parquet", "meta/stats.json", "meta/episodes/chunk-000/file-000.parquet",
+                 "data/chunk-000/file-000.parquet", "videos/observation.images.head/chunk-000/file-001.mp4"):
+        assert (collected / name).is_file(), name
+    episodes = dataset.load_episodes(collected)
+    assert [e.meta["task_name"] for e in episodes] == ["plate_stack", "doll_place"]
+    assert [e.meta["seed"] for e in episodes] == [1000, 1000]
+    assert all(len(e.states) == 5 for e in episodes) and episodes[1].meta["end_reason"] == "timeout"
+    # the same episode run again gives the recorded state, action and (through AV1) frames
+    scenario = Scenario(task="plate_stack", seed=1000, commander="expert_latent", world=WorldConfig(keep_frames=True))
+    demo = demonstration(run_episode(scenario, 0.5, progress=False))
+    np.testing.assert_array_equal(episodes[0].states, demo.states)
+    np.testing.assert_array_equal(episodes[0].actions, demo.actions)
+    frames = episodes[0].read_frames()
+    assert frames.shape == demo.frames.shape
+    psnr = 10 * np.log10(255.0 ** 2 / np.mean((frames.astype(float) - demo.frames) ** 2))
+    assert psnr > 30, psnr
+    assert episodes[0].instruction == "stack the three plates on the middle plate"
+    stats = json.loads((collected / "meta/stats.json").read_text())
+    assert len(stats["action"]["mean"]) == 78 and np.asarray(stats["observation.images.head"]["mean"]).shape == (3, 1, 1)
+
+
+def test_an_interrupted_collection_resumes_to_the_same_dataset(collected, tmp_path, monkeypatch):
+    root = tmp_path / "demos"
+    real = collect.collect_episode
+    calls = []
+
+    def crash_on_second(*args):
+        calls.append(args)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(collect, "collect_episode", crash_on_second)
+    with pytest.raises(KeyboardInterrupt):
+        collect.main(ARGS + ["--out", str(root)])
+    assert dataset.staged_positions(root) == {0}
+    monkeypatch.setattr(collect, "collect_episode", real)
+    assert collect.main(ARGS + ["--out", str(root)]) == 0
+    assert digest_tree(root) == digest_tree(collected)
+
+
+def test_worker_processes_and_shards_give_the_same_dataset(collected, tmp_path):
+    workers, shards = tmp_path / "workers", tmp_path / "shards"
+    assert collect.main(ARGS + ["--out", str(workers), "--workers", "2"]) == 0
+    for shard in ("1/2", "0/2"):
+        assert collect.main(ARGS + ["--out", str(shards), "--shard", shard]) == 0
+    assert digest_tree(workers) == digest_tree(collected) == digest_tree(shards)
+
+
+def test_failed_expert_episodes_are_left_out_and_listed(tmp_path, capsys):
+    root = tmp_path / "demos"
+    args = [a for a in ARGS if a != "--keep-failed"]
+    assert collect.main(args + ["--out", str(root)]) == 0
+    assert json.loads((root / "meta/info.json").read_text())["total_episodes"] == 0
+    log = json.loads((root / dataset.COLLECTION).read_text())
+    assert [(f["task"], f["seed"], f["end_reason"]) for f in log["failed"]] == [("plate_stack", 1000, "timeout"),
+                                                                                ("doll_place", 1000, "timeout")]
+    assert "failed: plate_stack seed 1000 (timeout)" in capsys.readouterr().out
+    assert not list((root / "data").glob("**/*.parquet"))
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--shard", "2/2"], "0 <= I < N"),
+    (["--seed-start", "5"], "evaluation seeds"),
+    (["--tasks", "plate_stacking"], "plate_stack"),
+])
+def test_bad_arguments_name_the_option(argv, needle, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        collect.main(["--out", str(tmp_path / "x")] + argv)
+    assert e.value.code == 2 and needle in capsys.readouterr().err
+
+
+def test_a_resumed_collection_must_keep_its_plan(collected, capsys):
+    with pytest.raises(SystemExit):
+        collect.main(ARGS[:3] + ["2"] + ARGS[4:] + ["--out", str(collected)])
+    assert "another plan" in capsys.readouterr().err
