@@ -7,7 +7,8 @@
     DIR/data/chunk-CCC/file-FFF.parquet    one file per episode: state, action, timestamp, indices
     DIR/videos/observation.images.head/chunk-CCC/file-FFF.mp4   one AV1 video per episode
     DIR/meta/rwam_collection.json          this project's record: the plan, every staged episode, the failed ones
-    DIR/staging/                           finished episodes as collected (the source the tables are built from)
+    DIR/staging/                           finished episodes as collected (the source the tables are built from;
+                                           also the objects' positions per frame, for probes: ``object_positions``)
 
 A file's (chunk, file) index is the episode's position in the collection plan, so it never changes
 when episodes finish out of order; ``episode_index`` and the global ``index`` count the episodes kept
@@ -117,7 +118,8 @@ def stage_episode(root, record: dict, demo) -> None:
     stage = root / "staging"
     atomic_save_npy(stage / f"p{pos:05d}_state.npy", np.asarray(demo.states, np.float32))
     atomic_save_npy(stage / f"p{pos:05d}_action.npy", np.asarray(demo.actions, np.float32))
-    atomic_write_json(stage / f"p{pos:05d}.json", {**record, "length": n})
+    atomic_save_npy(stage / f"p{pos:05d}_objects.npy", np.asarray(demo.object_positions, np.float32))
+    atomic_write_json(stage / f"p{pos:05d}.json", {**record, "length": n, "object_names": list(demo.object_names)})
 
 
 # ------------------------------------------------------------------ publishing the LeRobot tables
@@ -271,3 +273,11 @@ def load_episodes(root) -> list[EpisodeData]:
         out.append(EpisodeData(int(row["episode_index"]), task, states, actions, vpath,
                                float(row[f"videos/{IMAGE_KEY}/from_timestamp"]), row))
     return out
+
+
+def object_positions(root, episode: EpisodeData) -> tuple[list[str], np.ndarray]:
+    """The task objects' world positions at each frame of a collected episode, (names, (N, objects, 3)):
+    privileged information recorded beside the dataset, for probes and evaluation, never for a policy."""
+    root, pos = Path(root), episode.meta.get("data/file_index", 0) + CHUNKS_SIZE * episode.meta.get("data/chunk_index", 0)
+    rec = json.loads((root / "staging" / f"p{pos:05d}.json").read_text())
+    return rec["object_names"], np.load(root / "staging" / f"p{pos:05d}_objects.npy")

@@ -121,6 +121,8 @@ class Demonstration:
     states: np.ndarray   # (N, 43) float32
     actions: np.ndarray  # (N, 78) float32
     times_s: np.ndarray  # (N,)
+    object_names: list[str]       # the task's free objects
+    object_positions: np.ndarray  # (N, objects, 3) float32 world positions [m] (privileged: for probes, not policies)
 
 
 def demonstration(ep: Episode) -> Demonstration:
@@ -139,4 +141,12 @@ def demonstration(ep: Episode) -> Demonstration:
         raise ValueError(f"demonstration: {n} frames but {len(states)} states and {len(actions)} action rows")
     _, _, q, _, _ = world.layer.layout.split(states[:n].T)
     times = np.asarray(world.recorder.times(ctx))
-    return Demonstration(frames, np.ascontiguousarray(q.T, np.float32), actions[1:n + 1].astype(np.float32), times)
+    plant, scratch = world.plant, world.plant.CreateDefaultContext()
+    names, positions = None, []
+    for x in world.plant_state_logger.FindLog(ctx).data().T[:n]:
+        plant.SetPositionsAndVelocities(scratch, x)
+        poses = world.task.object_poses(plant, scratch)
+        names = names or sorted(poses)
+        positions.append([poses[k][:3, 3] for k in names])
+    return Demonstration(frames, np.ascontiguousarray(q.T, np.float32), actions[1:n + 1].astype(np.float32), times,
+                         names, np.asarray(positions, np.float32))

@@ -47,6 +47,7 @@ class World:
     camera: RgbdSensor | None = None
     recorder: FrameRecorder | None = None
     state_logger: VectorLogSink | None = None   # the G1 instance state (every 0.1 s: what each decision saw)
+    plant_state_logger: VectorLogSink | None = None  # the whole plant's state, objects included (every 0.1 s)
     decoder: LeafSystem | None = None        # SonicDecoder (expert_latent and learned policies)
     policy: LeafSystem | None = None         # RollingWamPolicy (learned policies)
     action_logger: VectorLogSink | None = None  # the executed 78-d actions (every 0.1 s)
@@ -186,6 +187,8 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
 
     state_logger = LogVectorOutput(plant.get_state_output_port(instance), builder, g1.CONTROL_PERIOD_S)
     state_logger.set_name("state_logger")
+    plant_state_logger = LogVectorOutput(plant.get_state_output_port(), builder, g1.CONTROL_PERIOD_S)
+    plant_state_logger.set_name("plant_state_logger")
     camera = add_head_camera(builder, plant, scene_graph, instance) if config.camera else None
     station = Station(builder, scenario, task, plant, instance, camera)
     cmd = COMMANDERS[scenario.commander](station)
@@ -209,7 +212,7 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
     diagram = builder.Build()
     diagram.set_name(f"g1_{task.name}")
     return World(scenario, task, diagram, plant, scene_graph, instance, layer, cmd.system, camera, recorder,
-                 state_logger, cmd.decoder, cmd.policy, cmd.action_logger, cmd.target_logger, cmd.replan_logger,
+                 state_logger, plant_state_logger, cmd.decoder, cmd.policy, cmd.action_logger, cmd.target_logger, cmd.replan_logger,
                  meshcat, cmd.policy_info)
 
 

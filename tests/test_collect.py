@@ -57,6 +57,11 @@ def test_the_dataset_has_the_lerobot_v3_layout_and_the_recorded_frames(collected
     psnr = 10 * np.log10(255.0 ** 2 / np.mean((frames.astype(float) - demo.frames) ** 2))
     assert psnr > 30, psnr
     assert episodes[0].instruction == "stack the three plates on the middle plate"
+    names, positions = dataset.object_positions(collected, episodes[0])
+    assert names == ["plate_left", "plate_middle", "plate_right"] and positions.shape == (5, 3, 3)
+    from rwam_drake.tasks import make_task
+    start = make_task("plate_stack", 1000).initial_object_poses()
+    np.testing.assert_allclose(positions[0], [start[n][:3, 3] for n in names], atol=1e-3)
     stats = json.loads((collected / "meta/stats.json").read_text())
     assert len(stats["action"]["mean"]) == 78 and np.asarray(stats["observation.images.head"]["mean"]).shape == (3, 1, 1)
 
