@@ -132,15 +132,33 @@ def _stats(x: np.ndarray) -> dict:
     return {k: v.tolist() for k, v in out.items()}
 
 
-def _image_stats(root, kept: list[dict], per_video: int = 8) -> dict:
-    """Per-channel statistics of the frames in [0, 1], shape (3, 1, 1), from evenly spaced frames of each video."""
+def _image_pixels(root, rec: dict, per_video: int = 8) -> np.ndarray:
+    """(pixels, 3) in [0, 1] from evenly spaced frames of an episode's video."""
     from rwam_drake.video import read_video
-    samples = []
-    for rec in kept:
-        idx = np.unique(np.linspace(0, rec["length"] - 1, min(per_video, rec["length"])).round().astype(int))
-        samples.append(read_video(video_path(root, rec["pos"]), idx).reshape(-1, 3) / 255.0)
-    s = _stats(np.concatenate(samples))
-    return {k: (np.asarray(v).reshape(-1, 1, 1).tolist() if k != "count" else v) for k, v in s.items()}
+    idx = np.unique(np.linspace(0, rec["length"] - 1, min(per_video, rec["length"])).round().astype(int))
+    return read_video(video_path(root, rec["pos"]), idx).reshape(-1, 3) / 255.0
+
+
+def _image_stats(pixels: np.ndarray, frames: int) -> dict:
+    """Per-channel statistics in LeRobot's image layout (3, 1, 1); ``count`` is the number of frames sampled."""
+    s = _stats(pixels)
+    s = {k: np.asarray(v).reshape(-1, 1, 1).tolist() for k, v in s.items()}
+    s["count"] = [int(frames)]
+    return s
+
+
+def _tasks_table(tasks: dict[str, int]):
+    """meta/tasks.parquet as LeRobot reads it: pandas restores the task string as the index."""
+    import pyarrow as pa
+    meta = {"index_columns": ["__index_level_0__"], "column_indexes": [],
+            "columns": [{"name": "task_index", "field_name": "task_index", "pandas_type": "int64", "numpy_type": "int64",
+                         "metadata": None},
+                        {"name": None, "field_name": "__index_level_0__", "pandas_type": "unicode", "numpy_type": "object",
+                         "metadata": None}],
+            "creator": {"library": "pyarrow", "version": pa.__version__}, "pandas_version": "2.2.0"}
+    table = pa.table({"task_index": pa.array(list(tasks.values()), pa.int64()),
+                      "__index_level_0__": pa.array(list(tasks.keys()), pa.large_string())})
+    return table.replace_schema_metadata({b"pandas": json.dumps(meta).encode()})
 
 
 def publish(root) -> dict:
@@ -159,22 +177,23 @@ def publish(root) -> dict:
         for r in kept:
             tasks.setdefault(r["instruction"], len(tasks))
         keep_paths = set()
-        episodes, states, actions, start = [], [], [], 0
+        episodes, columns, pixels, start = [], {}, [], 0
         for e, r in enumerate(kept):
             pos, n = r["pos"], r["length"]
-            st = np.load(stage / f"p{pos:05d}_state.npy")
-            ac = np.load(stage / f"p{pos:05d}_action.npy")
-            states.append(st)
-            actions.append(ac)
-            table = pa.table({
-                STATE_KEY: pa.array(list(st), type=pa.list_(pa.float32(), g1.STATE_DIM)),
-                ACTION_KEY: pa.array(list(ac), type=pa.list_(pa.float32(), g1.ACTION_SIZE)),
-                "timestamp": pa.array(np.arange(n, dtype=np.float32) / FPS, pa.float32()),
-                "frame_index": pa.array(np.arange(n), pa.int64()),
-                "episode_index": pa.array(np.full(n, e), pa.int64()),
-                "index": pa.array(start + np.arange(n), pa.int64()),
-                "task_index": pa.array(np.full(n, tasks[r["instruction"]]), pa.int64()),
-            })
+            cols = {STATE_KEY: np.load(stage / f"p{pos:05d}_state.npy"),
+                    ACTION_KEY: np.load(stage / f"p{pos:05d}_action.npy"),
+                    "timestamp": np.arange(n, dtype=np.float32) / np.float32(FPS),
+                    "frame_index": np.arange(n, dtype=np.int64), "episode_index": np.full(n, e, np.int64),
+                    "index": start + np.arange(n, dtype=np.int64),
+                    "task_index": np.full(n, tasks[r["instruction"]], np.int64)}
+            for k, v in cols.items():
+                columns.setdefault(k, []).append(v)
+            px = _image_pixels(root, r)
+            pixels.append(px)
+            vec = lambda x, d: pa.array(list(x), type=pa.list_(pa.float32(), d))  # noqa: E731
+            table = pa.table({STATE_KEY: vec(cols[STATE_KEY], g1.STATE_DIM), ACTION_KEY: vec(cols[ACTION_KEY], g1.ACTION_SIZE),
+                              "timestamp": pa.array(cols["timestamp"], pa.float32()),
+                              **{k: pa.array(cols[k], pa.int64()) for k in ("frame_index", "episode_index", "index", "task_index")}})
             path = data_path(root, pos)
             atomic_write(path, lambda tmp, t=table: pq.write_table(t, tmp), suffix=".parquet")
             keep_paths.add(path)
@@ -184,11 +203,13 @@ def publish(root) -> dict:
                    "dataset_from_index": start, "dataset_to_index": start + n,
                    f"videos/{IMAGE_KEY}/chunk_index": cf["chunk_index"], f"videos/{IMAGE_KEY}/file_index": cf["file_index"],
                    f"videos/{IMAGE_KEY}/from_timestamp": 0.0, f"videos/{IMAGE_KEY}/to_timestamp": n / FPS,
-                   "meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0,
                    "task_name": r["task"], "seed": r["seed"], "success": r["success"], "end_reason": r["end_reason"]}
-            for key, x in ((STATE_KEY, st), (ACTION_KEY, ac)):
-                for stat, v in _stats(x).items():
+            for stat, v in _image_stats(px, min(8, n)).items():
+                row[f"stats/{IMAGE_KEY}/{stat}"] = v
+            for key, x in cols.items():
+                for stat, v in _stats(x.reshape(n, -1)).items():
                     row[f"stats/{key}/{stat}"] = v
+            row["meta/episodes/chunk_index"], row["meta/episodes/file_index"] = 0, 0
             episodes.append(row)
             start += n
         for stale in (root / "data").glob("chunk-*/file-*.parquet"):  # e.g. left by a --keep-failed change
@@ -198,11 +219,9 @@ def publish(root) -> dict:
         if episodes:
             atomic_write(root / "meta/episodes/chunk-000/file-000.parquet",
                          lambda tmp: pq.write_table(pa.Table.from_pylist(episodes), tmp), suffix=".parquet")
-            task_table = pa.table({"task_index": pa.array(list(tasks.values()), pa.int64()),
-                                   "task": pa.array(list(tasks.keys()), pa.string())})
-            atomic_write(root / "meta/tasks.parquet", lambda tmp: pq.write_table(task_table, tmp), suffix=".parquet")
-            stats = {STATE_KEY: _stats(np.concatenate(states)), ACTION_KEY: _stats(np.concatenate(actions)),
-                     IMAGE_KEY: _image_stats(root, kept)}
+            atomic_write(root / "meta/tasks.parquet", lambda tmp: pq.write_table(_tasks_table(tasks), tmp), suffix=".parquet")
+            stats = {IMAGE_KEY: _image_stats(np.concatenate(pixels), sum(min(8, r["length"]) for r in kept))}
+            stats.update({k: _stats(np.concatenate(v).reshape(n_frames, -1)) for k, v in columns.items()})
             atomic_write_json(root / "meta/stats.json", stats)
         info = {"codebase_version": CODEBASE_VERSION, "robot_type": ROBOT_TYPE, "total_episodes": len(episodes),
                 "total_frames": n_frames, "total_tasks": len(tasks), "chunks_size": CHUNKS_SIZE,
@@ -256,7 +275,9 @@ def load_episodes(root) -> list[EpisodeData]:
         if got is None or list(got.get("shape", [])) != want[key]["shape"]:
             raise ValueError(f"{info_path}: feature {key!r} must have shape {want[key]['shape']}, "
                              f"got {None if got is None else got.get('shape')}")
-    tasks = {int(r["task_index"]): r["task"] for r in pq.read_table(root / "meta/tasks.parquet").to_pylist()}
+    task_rows = pq.read_table(root / "meta/tasks.parquet").to_pylist()
+    text_key = "task" if task_rows and "task" in task_rows[0] else "__index_level_0__"
+    tasks = {int(r["task_index"]): r[text_key] for r in task_rows}
     rows = []
     for f in sorted((root / "meta/episodes").glob("chunk-*/file-*.parquet")):
         rows += pq.read_table(f).to_pylist()

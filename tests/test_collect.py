@@ -121,3 +121,36 @@ def test_a_resumed_collection_must_keep_its_plan(collected, capsys):
     with pytest.raises(SystemExit):
         collect.main(ARGS[:3] + ["2"] + ARGS[4:] + ["--out", str(collected)])
     assert "another plan" in capsys.readouterr().err
+
+
+def test_a_recording_in_lerobots_own_layout_reads_the_same(collected, tmp_path):
+    """LeRobot itself concatenates episodes into one data file and one video (an episode's frames start at
+    its from_timestamp): such a recording made elsewhere reads the same as ours."""
+    import shutil
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from rwam_drake.video import write_video
+    ours = dataset.load_episodes(collected)
+    root = tmp_path / "lerobot_style"
+    shutil.copytree(collected / "meta", root / "meta")
+    (root / "data/chunk-000").mkdir(parents=True)
+    tables = [pq.read_table(dataset.data_path(collected, e.meta["data/file_index"])) for e in ours]
+    pq.write_table(pa.concat_tables(tables), root / "data/chunk-000/file-000.parquet")
+    write_video(root / "videos/observation.images.head/chunk-000/file-000.mp4",
+                np.concatenate([e.read_frames() for e in ours]))
+    rows, t = [], 0.0
+    for e in ours:
+        row = dict(e.meta)
+        row.update({"data/file_index": 0, "videos/observation.images.head/file_index": 0,
+                    "videos/observation.images.head/from_timestamp": t})
+        t += len(e.states) / dataset.FPS
+        rows.append(row)
+    pq.write_table(pa.Table.from_pylist(rows), root / "meta/episodes/chunk-000/file-000.parquet")
+    theirs = dataset.load_episodes(root)
+    for a, b in zip(ours, theirs):
+        np.testing.assert_array_equal(a.states, b.states)
+        np.testing.assert_array_equal(a.actions, b.actions)
+        assert a.instruction == b.instruction
+        assert np.abs(a.read_frames().astype(int) - b.read_frames().astype(int)).mean() < 3  # re-encoded once more
