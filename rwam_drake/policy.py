@@ -50,10 +50,13 @@ def check_interface(config: WamConfig, source: str = "checkpoint") -> None:
 
 
 def load_policy_model(checkpoint=None, untrained: bool = False, seed: int = 0,
-                      config: WamConfig | None = None) -> tuple[MoTDenoiser, dict]:
+                      config: WamConfig | None = None, method: str | None = None) -> tuple[MoTDenoiser, dict]:
     """The denoiser for a policy: from ``checkpoint`` (a ``save_checkpoint`` directory) or, only when
     ``untrained`` is set, a randomly initialised one seeded by ``seed`` (the global torch RNG is restored).
-    Returns (model, info) where info says which."""
+    ``method``: the sampler it will run under; a checkpoint trained for another one is refused (a
+    rolling-trained model run as ``fast`` would see an attention mask it never saw in training).
+    Returns (model, info) where info says which; a trained model's ``info["normalization"]`` is its
+    ``windows.Normalization``."""
     if checkpoint is None:
         if not untrained:
             raise ValueError("no policy checkpoint: pass --checkpoint PATH (a directory with model.safetensors "
@@ -66,7 +69,14 @@ def load_policy_model(checkpoint=None, untrained: bool = False, seed: int = 0,
         return model, {"untrained": True, "init_seed": int(seed), "checkpoint": None}
     model, cfg, extra = load_checkpoint(checkpoint)
     check_interface(cfg, str(checkpoint))
-    return model, {"untrained": False, "checkpoint": str(checkpoint), "extra": extra}
+    if method is not None and cfg.method != method:
+        raise ValueError(f"{checkpoint}: config field 'method' is {cfg.method!r}: the model was trained for "
+                         f"{cfg.method!r} sampling and cannot run as {method!r}")
+    info = {"untrained": False, "checkpoint": str(checkpoint), "extra": extra}
+    if "normalization" in extra:
+        from rwam_drake.windows import Normalization
+        info["normalization"] = Normalization.from_dict(extra["normalization"], f"{checkpoint}/config.json")
+    return model, info
 
 
 def parse_latency_ms(value):
@@ -128,9 +138,10 @@ class WamPolicy:
 
     def __init__(self, model: MoTDenoiser, vision: FrameAutoencoder, instruction: str, method: str = "rolling",
                  seed: int = 0, latency_ms=None, period_s: float = g1.CONTROL_PERIOD_S,
-                 latency_tick_s: float = g1.DECODER_PERIOD_S):
+                 latency_tick_s: float = g1.DECODER_PERIOD_S, normalization=None):
         cfg = model.config
         check_interface(cfg, "model")
+        self.normalization = normalization  # windows.Normalization of a trained model (None: raw values)
         self.model = model.eval()
         self.vision = vision.eval()
         self.sampler = WindowSampler(self.model, method=method, seed=int(seed))
@@ -239,7 +250,8 @@ class WamPolicy:
         if "task" in observation and observation["task"] != self.instruction:
             self.set_instruction(observation["task"])
         latent = self.vision.encode(np.ascontiguousarray(rgb, dtype=np.uint8))
-        return Observation(latent=latent, state=q.astype(np.float32), instruction=self.instruction, text_ids=self.text_ids)
+        state = q.astype(np.float32) if self.normalization is None else self.normalization.state(q)
+        return Observation(latent=latent, state=state, instruction=self.instruction, text_ids=self.text_ids)
 
     # ------------------------------------------------------------------ the pure core
     def _cycle(self, s: PolicyState, t: float, observe) -> tuple[PolicyState, np.ndarray]:
@@ -257,7 +269,8 @@ class WamPolicy:
                     sigma_before=before, sigma_after=after,
                     predicted_video=out.predicted_video.astype(np.float64),
                     observation_latent=np.asarray(obs.latent, np.float64))
-        return s, out.action_chunk.astype(np.float64)
+        chunk = out.action_chunk if self.normalization is None else self.normalization.actions_back(out.action_chunk)
+        return s, chunk.astype(np.float64)
 
     def step(self, s: PolicyState, t: float, observe) -> PolicyState:
         """One tick at time ``t`` (every ``tick_s``): the state afterwards; its ``action`` is the command.

@@ -134,3 +134,9 @@ def load_vision(path_dir=None) -> tuple[FrameAutoencoder, dict]:
                                                "frame-encoder checkpoint", "run `python -m rwam_drake.train_vision`")
     model = load_state_checked(FrameAutoencoder(config_from_fields(VisionConfig, meta["config"], cfg_path)), w_path, cfg_path)
     return model.eval(), meta.get("extra", {})
+
+
+def vision_weights_digest(path_dir=None) -> str:
+    """SHA-256 of a frame-encoder directory's weights file: which encoder a policy was trained with."""
+    import hashlib
+    return hashlib.sha256((Path(path_dir if path_dir is not None else WEIGHTS_DIR) / "vision.safetensors").read_bytes()).hexdigest()

@@ -143,12 +143,17 @@ def add_wam_policy(st: Station) -> Commander:
     from rwam_drake.codec import load_codec
     from rwam_drake.policy import WamPolicy, load_policy_model
     from rwam_drake.systems.policy import RollingWamPolicy
-    from rwam_drake.vision import load_vision
+    from rwam_drake.vision import load_vision, vision_weights_digest
     sc, cfg, b = st.scenario, st.scenario.policy, st.builder
     noise_seed = sc.seed if cfg.noise_seed is None else cfg.noise_seed
-    model, info = load_policy_model(cfg.checkpoint, cfg.untrained, noise_seed)
+    model, info = load_policy_model(cfg.checkpoint, cfg.untrained, noise_seed, method=sc.commander)
+    trained_with = info.get("extra", {}).get("vision_sha256")
+    if trained_with is not None and trained_with != vision_weights_digest(cfg.vision_dir):
+        raise ValueError(f"{cfg.checkpoint}: config field 'vision_sha256' names another frame encoder than "
+                         f"{cfg.vision_dir or 'weights/vision'}: pass the one the policy was trained with (vision_dir)")
     runtime = WamPolicy(model, load_vision(cfg.vision_dir)[0], cfg.instruction or st.task.instruction,
-                        method=sc.commander, seed=noise_seed, latency_ms=cfg.latency_ms)
+                        method=sc.commander, seed=noise_seed, latency_ms=cfg.latency_ms,
+                        normalization=info.get("normalization"))
     policy = b.AddSystem(RollingWamPolicy(st.plant, st.instance, runtime))
     policy.set_name(f"{sc.commander}_wam_policy")
     b.Connect(st.camera.color_image_output_port(), policy.GetInputPort("camera_image"))

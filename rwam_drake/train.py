@@ -1,0 +1,229 @@
+"""Train a World Action Model on demonstrations:
+``python -m rwam_drake.train --data DIR --method {rolling,joint,fast} --out RUN [--steps N] [--batch B]``.
+
+The paper's recipe: AdamW (lr 1e-4, weight decay 1e-2), 5% linear warm-up then cosine decay, the
+initialization / rolling modes drawn with probability 0.2 / 0.8, lambda_v = lambda_a = 1, the shifted
+schedule with rho = 5 (``WamConfig`` holds these). Frames are encoded once by the frozen frame encoder
+(``weights/vision``); actions and states are standardized with the dataset's statistics.
+
+Every batch and every noise draw comes from a generator seeded by (seed, rank, step), so a run resumed
+from its last checkpoint (``RUN/trainer_state.pt``, written atomically every ``--ckpt-every`` steps)
+reaches the same weights as an uninterrupted one. Under ``torchrun --nproc_per_node N`` it trains with
+DistributedDataParallel (gloo on CPU, NCCL on GPUs); each rank draws its own batches.
+
+Writes ``RUN/model.safetensors`` + ``RUN/config.json`` (the model config, the normalization, a digest of
+the dataset, the seed, the code version: what ``simulate --checkpoint RUN`` needs), ``RUN/train_log.jsonl``
+and ``RUN/loss.png``."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rwam_drake  # noqa: F401
+from rwam_drake.cli import add_threads_arg, set_threads
+
+SIZES = {
+    # the default: what trains in about an hour on 2 CPU cores (README)
+    "small": dict(depth=4, heads=4, video_width=128, action_width=64),
+    "tiny": None,  # WamConfig.tiny(): tests and smoke runs
+}
+
+
+def code_version() -> str:
+    from rwam_drake.io import REPO_ROOT
+    try:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO_ROOT,
+                               capture_output=True, text=True, check=True).stdout.strip()
+        return rev + ("-dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        from rwam_drake import __version__
+        return f"rwam_drake {__version__} (no git)"
+
+
+def lr_at(step: int, steps: int, lr: float, warmup_frac: float = 0.05) -> float:
+    """5% linear warm-up, then cosine decay to 0."""
+    warm = max(1, int(round(warmup_frac * steps)))
+    if step < warm:
+        return lr * (step + 1) / warm
+    return lr * 0.5 * (1.0 + math.cos(math.pi * min(1.0, (step - warm) / max(1, steps - warm))))
+
+
+def step_generator(seed: int, rank: int, step: int):
+    from rwam_drake.wam.sampler import cycle_generator
+    return cycle_generator(seed * 1009 + rank, step)  # a stateless, well-mixed stream per (seed, rank, step)
+
+
+def model_config(method: str, size: str, data_cfg: dict):
+    from rwam_drake.wam import WamConfig
+    base = WamConfig.tiny(**data_cfg) if SIZES[size] is None else WamConfig(**SIZES[size], **data_cfg)
+    return base.replace(method=method)
+
+
+def setup_distributed():
+    """(rank, world size, device); initializes torch.distributed under torchrun."""
+    import torch
+    import torch.distributed as dist
+    if "RANK" not in os.environ:
+        return 0, 1, torch.device("cpu")
+    cuda = torch.cuda.is_available()
+    dist.init_process_group("nccl" if cuda else "gloo")
+    rank = dist.get_rank()
+    device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0))) if cuda else torch.device("cpu")
+    if cuda:
+        torch.cuda.set_device(device)
+    return rank, dist.get_world_size(), device
+
+
+def save_trainer_state(run: Path, model, opt, step: int) -> None:
+    import torch
+    from rwam_drake.io import atomic_write
+    state = {"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step}
+    atomic_write(run / "trainer_state.pt", lambda tmp: torch.save(state, tmp), suffix=".pt")
+
+
+def plot_losses(log_path: Path, out: Path) -> bool:
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    from rwam_drake.io import atomic_write
+    rows = [json.loads(line) for line in log_path.read_text().splitlines() if line.strip()]
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    for key in ("loss_video", "loss_action"):
+        ax.plot([r["step"] for r in rows], [r[key] for r in rows], label=key.replace("loss_", ""))
+    ax.set_yscale("log"); ax.set_xlabel("step"); ax.set_ylabel("flow-matching loss"); ax.legend()
+    ax.set_title(f"{out.parent.name}: training losses")
+    fig.tight_layout()
+    atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=110), suffix=".png")
+    plt.close(fig)
+    return True
+
+
+def main(argv=None) -> int:
+    from rwam_drake.wam.config import METHODS
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.train", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", required=True, help="a LeRobotDataset v3.0 directory of G1 demonstrations")
+    p.add_argument("--method", required=True, choices=METHODS)
+    p.add_argument("--out", required=True, help="run directory (an existing one is resumed)")
+    p.add_argument("--size", default="small", choices=sorted(SIZES))
+    p.add_argument("--steps", type=int, default=6000)
+    p.add_argument("--batch", type=int, default=32, help="samples per step and rank")
+    p.add_argument("--lr", type=float, default=1e-4)
+    p.add_argument("--weight-decay", type=float, default=1e-2)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--ckpt-every", type=int, default=500)
+    p.add_argument("--log-every", type=int, default=10)
+    p.add_argument("--vision", default=None, help="frame-encoder directory (default: weights/vision)")
+    p.add_argument("--stop-after", type=int, default=None, help="stop (as if interrupted) after this step (tests)")
+    p.add_argument("--no-progress", action="store_true")
+    add_threads_arg(p)
+    args = p.parse_args(argv)
+    if args.steps < 1 or args.batch < 1:
+        p.error("--steps and --batch must be >= 1")
+
+    import hashlib
+
+    import torch
+    from rwam_drake import dataset
+    from rwam_drake.io import atomic_write_text, progress_bar
+    from rwam_drake.vision import load_vision, vision_weights_digest
+    from rwam_drake.wam import MoTDenoiser, flow_matching_loss, save_checkpoint
+    from rwam_drake.windows import WindowData, dataset_digest, frame_latents
+    set_threads(args.threads)
+    rank, world, device = setup_distributed()
+    run = Path(args.out)
+    run.mkdir(parents=True, exist_ok=True)
+
+    try:
+        episodes = dataset.load_episodes(args.data)
+    except (FileNotFoundError, ValueError) as e:
+        p.error(str(e))
+    vision, _ = load_vision(args.vision)
+    vision_key = vision_weights_digest(args.vision)
+    latents = frame_latents(args.data, episodes, vision, vision_key, progress=rank == 0 and not args.no_progress)
+    Tv, Dv = latents[0].shape[1:]
+    cfg = model_config(args.method, args.size, dict(video_tokens=int(Tv), video_dim=int(Dv)))
+    W = cfg.window if args.method == "rolling" else 1  # the baselines denoise one chunk
+    data = WindowData(episodes, latents, cfg.chunk_len, W, cfg.text_vocab, cfg.text_len)
+
+    with torch.random.fork_rng():
+        torch.manual_seed(args.seed)
+        model = MoTDenoiser(cfg)
+    model.to(device)
+    opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
+    start = 0
+    if (run / "trainer_state.pt").exists():
+        state = torch.load(run / "trainer_state.pt", map_location=device, weights_only=False)
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        start = int(state["step"])
+        if rank == 0:
+            print(f"[train] resuming {run} at step {start}", flush=True)
+    net = model
+    if world > 1:
+        from torch.nn.parallel import DistributedDataParallel
+        net = DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
+
+    extra = {"method": args.method, "window": W, "num_steps": cfg.num_steps, "chunk_len": cfg.chunk_len,
+             "normalization": data.norm.to_dict(), "dataset": {"path": str(args.data), "sha256": dataset_digest(args.data),
+                                                               "episodes": len(episodes), "frames": len(data)},
+             "vision_sha256": vision_key, "seed": args.seed, "code_version": code_version(),
+             "recipe": {"optimizer": "AdamW", "lr": args.lr, "weight_decay": args.weight_decay, "warmup": 0.05,
+                        "schedule": "cosine", "steps": args.steps, "batch_per_rank": args.batch, "ranks": world,
+                        "beta": cfg.beta, "rho": cfg.rho, "lambda_video": cfg.lambda_video,
+                        "lambda_action": cfg.lambda_action}}
+    log = run / "train_log.jsonl"
+    if start == 0 and rank == 0 and log.exists():
+        log.unlink()
+    bar = progress_bar(rank == 0 and not args.no_progress, total=args.steps, initial=start, desc="train", unit="step")
+    t0 = time.perf_counter()
+    model.train()
+    end = args.steps if args.stop_after is None else min(args.steps, args.stop_after)
+    for step in range(start, end):
+        for group in opt.param_groups:
+            group["lr"] = lr_at(step, args.steps, args.lr)
+        gen = step_generator(args.seed, rank, step)
+        idx = torch.randint(len(data), (args.batch,), generator=gen)
+        batch = {k: v.to(device) for k, v in data.batch(idx.tolist()).items()}
+        loss, stats = flow_matching_loss(net, batch, gen, cfg)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        done = step + 1
+        if rank == 0:
+            bar.update(1)
+            if done % args.log_every == 0 or done == args.steps:
+                row = {"step": done, "lr": opt.param_groups[0]["lr"], **{k: float(v) for k, v in stats.items()},
+                       "wall_s": round(time.perf_counter() - t0, 2)}
+                bar.set_postfix(video=f"{row['loss_video']:.3f}", action=f"{row['loss_action']:.3f}")
+                with open(log, "a") as f:
+                    f.write(json.dumps(row) + "\n")
+            if done % args.ckpt_every == 0 or done == end:
+                save_trainer_state(run, model, opt, done)
+    bar.close()
+    if world > 1:
+        import torch.distributed as dist
+        dist.barrier()
+        digest = hashlib.sha256(b"".join(v.detach().cpu().numpy().tobytes() for v in model.state_dict().values())).hexdigest()
+        atomic_write_text(run / f"replica_{rank}.sha256", digest + "\n")
+        dist.destroy_process_group()
+    if rank == 0 and end == args.steps:
+        save_checkpoint(run, model.cpu(), cfg, extra)
+        plotted = plot_losses(log, run / "loss.png") if log.exists() else False
+        print(f"[train] wrote {run}/model.safetensors, config.json{', loss.png' if plotted else ''} "
+              f"({args.steps} steps, {time.perf_counter() - t0:.0f} s)", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

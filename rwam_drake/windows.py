@@ -1,0 +1,122 @@
+"""Training windows from a demonstration dataset (Drake-free): what one Rolling-WAM training sample holds.
+
+A sample starts at frame k of an episode: the observation is frame k's latent (the frozen frame encoder),
+the robot state and the instruction; the window holds W chunks of K actions, chunk j = actions
+k + jK .. k + (j+1)K - 1, and chunk j's future video is the latent of the frame at its end, k + (j+1)K.
+Past an episode's last frame the robot holds still: the last action and the last frame repeat.
+Actions and states are standardized with the dataset's statistics (``Normalization``, saved with the
+weights, applied again by the policy at run time). Frame latents are computed once per dataset and
+frame encoder and cached (``.cache/latents``).
+"""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from rwam_drake import dataset
+from rwam_drake.io import atomic_save_npy, cache_root
+from rwam_drake.wam.text import tokenize
+
+
+@dataclass(frozen=True)
+class Normalization:
+    """x_normalized = (x - mean) / std, per dimension (std floored so constant dimensions stay finite)."""
+    action_mean: tuple
+    action_std: tuple
+    state_mean: tuple
+    state_std: tuple
+
+    @classmethod
+    def fit(cls, actions: np.ndarray, states: np.ndarray, min_std: float = 1e-2) -> "Normalization":
+        t = lambda x: tuple(float(v) for v in x)  # noqa: E731
+        return cls(t(actions.mean(0)), t(np.maximum(actions.std(0), min_std)),
+                   t(states.mean(0)), t(np.maximum(states.std(0), min_std)))
+
+    @classmethod
+    def identity(cls, action_dim: int, state_dim: int) -> "Normalization":
+        return cls((0.0,) * action_dim, (1.0,) * action_dim, (0.0,) * state_dim, (1.0,) * state_dim)
+
+    def to_dict(self) -> dict:
+        return {k: list(v) for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "checkpoint") -> "Normalization":
+        try:
+            return cls(**{k: tuple(float(x) for x in d[k]) for k in ("action_mean", "action_std", "state_mean", "state_std")})
+        except (KeyError, TypeError) as e:
+            raise ValueError(f"{source}: normalization needs action_mean, action_std, state_mean, state_std ({e})") from None
+
+    def actions(self, a):
+        return (np.asarray(a, np.float32) - np.float32(self.action_mean)) / np.float32(self.action_std)
+
+    def actions_back(self, a):
+        return np.asarray(a, np.float32) * np.float32(self.action_std) + np.float32(self.action_mean)
+
+    def state(self, s):
+        return (np.asarray(s, np.float32) - np.float32(self.state_mean)) / np.float32(self.state_std)
+
+
+def dataset_digest(root) -> str:
+    """SHA-256 over the dataset's data, videos and LeRobot tables (not this project's collection log)."""
+    root, h = Path(root), hashlib.sha256()
+    for p in sorted(list((root / "data").rglob("*.parquet")) + list((root / "videos").rglob("*.mp4"))
+                    + [root / "meta/info.json", root / "meta/tasks.parquet"] + sorted((root / "meta/episodes").rglob("*.parquet"))):
+        h.update(str(p.relative_to(root)).encode() + p.read_bytes())
+    return h.hexdigest()
+
+
+def frame_latents(root, episodes: list[dataset.EpisodeData], vision, vision_key: str, progress: bool = True) -> list[np.ndarray]:
+    """(N, Tv, Dv) frame-encoder latents of every episode's frames, cached per dataset and encoder."""
+    from rwam_drake.io import progress_bar
+    cache = cache_root() / "latents" / f"{dataset_digest(root)[:16]}_{vision_key[:16]}"
+    out = []
+    for ep in progress_bar(progress, episodes, desc="encode frames", unit="episode", leave=False):
+        path = cache / f"episode_{ep.episode_index:06d}.npy"
+        if path.exists():
+            out.append(np.load(path))
+            continue
+        frames = ep.read_frames()
+        with torch.inference_mode():
+            lat = np.concatenate([vision.encode(frames[i:i + 64]) for i in range(0, len(frames), 64)])
+        atomic_save_npy(path, lat.astype(np.float32))
+        out.append(lat.astype(np.float32))
+    return out
+
+
+class WindowData:
+    """All training samples of a dataset; ``batch(indices)`` assembles them as the loss expects."""
+
+    def __init__(self, episodes: list[dataset.EpisodeData], latents: list[np.ndarray], chunk_len: int, window: int,
+                 text_vocab: int, text_len: int, norm: Normalization | None = None):
+        if not episodes:
+            raise ValueError("the dataset holds no episodes")
+        self.K, self.W = int(chunk_len), int(window)
+        self.norm = norm or Normalization.fit(np.concatenate([e.actions for e in episodes]),
+                                              np.concatenate([e.states for e in episodes]))
+        self.actions = [self.norm.actions(e.actions) for e in episodes]
+        self.states = [self.norm.state(e.states) for e in episodes]
+        self.latents = latents
+        self.text = [tokenize(e.instruction, text_vocab, text_len) for e in episodes]
+        lengths = np.array([len(a) for a in self.actions])
+        self.episode_of = np.repeat(np.arange(len(episodes)), lengths)
+        self.frame_of = np.concatenate([np.arange(n) for n in lengths])
+
+    def __len__(self) -> int:
+        return len(self.episode_of)
+
+    def sample(self, i: int) -> dict:
+        e, k = int(self.episode_of[i]), int(self.frame_of[i])
+        acts, lat = self.actions[e], self.latents[e]
+        n = len(acts)
+        steps = np.minimum(k + np.arange(self.W * self.K), n - 1)
+        ends = np.minimum(k + (np.arange(self.W) + 1) * self.K, n - 1)
+        return {"obs_latent": lat[k], "text_ids": self.text[e], "state": self.states[e][k],
+                "video": lat[ends], "actions": acts[steps].reshape(self.W, self.K, -1)}
+
+    def batch(self, indices) -> dict[str, torch.Tensor]:
+        items = [self.sample(int(i)) for i in indices]
+        return {k: torch.from_numpy(np.stack([it[k] for it in items])) for k in items[0]}

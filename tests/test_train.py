@@ -1,0 +1,93 @@
+"""Training: the paper's recipe on a tiny config, resume to the same weights, two DDP replicas that agree,
+a checkpoint that records where it came from and refuses another sampling method."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from safetensors.torch import load_file
+
+from rwam_drake import collect, simulate, train
+from rwam_drake.windows import WindowData
+
+TRAIN = ["--method", "rolling", "--size", "tiny", "--steps", "12", "--batch", "4", "--ckpt-every", "4",
+         "--log-every", "2", "--no-progress", "--threads", "1"]
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory):
+    root = tmp_path_factory.mktemp("train") / "demos"
+    assert collect.main(["--tasks", "plate_stack,bead_pour", "--episodes", "1", "--duration", "0.8", "--keep-failed",
+                         "--no-progress", "--out", str(root)]) == 0
+    return root
+
+
+@pytest.fixture(scope="module")
+def trained(demos, tmp_path_factory):
+    run = tmp_path_factory.mktemp("train") / "run"
+    assert train.main(["--data", str(demos), "--out", str(run)] + TRAIN) == 0
+    return run
+
+
+def test_the_learning_rate_warms_up_linearly_for_5_percent_then_decays_by_a_cosine():
+    lrs = [train.lr_at(s, 100, 1e-4) for s in range(100)]
+    np.testing.assert_allclose(lrs[:5], [2e-5, 4e-5, 6e-5, 8e-5, 1e-4])
+    assert all(a >= b for a, b in zip(lrs[5:], lrs[6:])) and lrs[-1] < 1e-6
+
+
+def test_the_checkpoint_records_what_runs_the_policy_and_where_it_came_from(trained, demos):
+    meta = json.loads((trained / "config.json").read_text())
+    extra = meta["extra"]
+    assert meta["config"]["method"] == "rolling" and (extra["window"], extra["num_steps"], extra["chunk_len"]) == (5, 10, 4)
+    assert len(extra["normalization"]["action_mean"]) == 78 and len(extra["normalization"]["state_std"]) == 43
+    assert len(extra["dataset"]["sha256"]) == 64 and extra["dataset"]["episodes"] == 2 and extra["seed"] == 0
+    assert extra["code_version"] and extra["recipe"]["optimizer"] == "AdamW" and extra["recipe"]["beta"] == 0.8
+    rows = [json.loads(line) for line in (trained / "train_log.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in rows] == [2, 4, 6, 8, 10, 12] and {"loss_video", "loss_action"} <= set(rows[0])
+    assert (trained / "loss.png").stat().st_size > 1000
+
+
+def test_a_resumed_run_reaches_the_same_weights(trained, demos, tmp_path):
+    run = tmp_path / "run"
+    assert train.main(["--data", str(demos), "--out", str(run), "--stop-after", "6"] + TRAIN) == 0
+    assert not (run / "model.safetensors").exists() and torch.load(run / "trainer_state.pt")["step"] == 6
+    assert train.main(["--data", str(demos), "--out", str(run)] + TRAIN) == 0
+    a, b = load_file(trained / "model.safetensors"), load_file(run / "model.safetensors")
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_two_distributed_replicas_agree(demos, tmp_path):
+    run = tmp_path / "ddp"
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29517",
+           "-m", "rwam_drake.train", "--data", str(demos), "--out", str(run), "--method", "rolling", "--size", "tiny",
+           "--steps", "4", "--batch", "4", "--no-progress", "--threads", "1"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert out.returncode == 0, out.stderr[-3000:]
+    digests = [(run / f"replica_{r}.sha256").read_text() for r in (0, 1)]
+    assert digests[0] == digests[1] and (run / "model.safetensors").exists()
+
+
+def test_windows_hold_w_chunks_of_k_actions_and_the_frame_at_each_chunks_end(demos):
+    from rwam_drake import dataset
+    eps = dataset.load_episodes(demos)
+    lat = [np.arange(len(e.states), dtype=np.float32)[:, None, None] * np.ones((1, 2, 2), np.float32) for e in eps]
+    data = WindowData(eps, lat, chunk_len=2, window=3, text_vocab=64, text_len=6)
+    s = data.sample(1)  # episode 0, frame 1 (8 frames)
+    assert s["actions"].shape == (3, 2, 78) and s["video"].shape == (3, 2, 2)
+    np.testing.assert_array_equal(s["video"][:, 0, 0], [3, 5, 7])   # frames 1 + 2, 1 + 4, 1 + 6
+    np.testing.assert_array_equal(s["actions"][2, 1], data.actions[0][6])
+    end = data.sample(7)  # the last frame: the robot holds still
+    np.testing.assert_array_equal(end["actions"][2, 1], data.actions[0][7])
+    np.testing.assert_array_equal(end["video"][:, 0, 0], [7, 7, 7])
+
+
+def test_a_trained_checkpoint_drives_the_diagram_and_refuses_another_method(trained, capsys):
+    assert simulate.main(["--task", "plate_stack", "--policy", "rolling", "--checkpoint", str(trained),
+                          "--duration", "0.5", "--no-progress"]) == 0
+    assert "UNTRAINED" not in capsys.readouterr().out
+    assert simulate.main(["--task", "plate_stack", "--policy", "fast", "--checkpoint", str(trained),
+                          "--duration", "0.5", "--no-progress"]) == 2
+    assert "'method'" in capsys.readouterr().err
