@@ -1,0 +1,179 @@
+"""Closed-loop success of learned policies on the evaluation seeds:
+``python -m rwam_drake.evaluate --tasks all --methods rolling --rollouts 20 --workers 2 [--checkpoint DIR] --out DIR``.
+
+Rollout r of a task runs evaluation seed r (``rwam_drake.dataset.EVAL_SEEDS``, never collected). Each
+rollout's record (seed, success, end reason, simulated and wall seconds, replanning latencies) is written
+atomically to ``DIR/rollouts/`` as it finishes, so a rerun resumes. At the end ``DIR/results.json`` and
+``DIR/results.md`` hold the success rate per task and on average, and the end reasons. ``--video N`` keeps
+the head-camera video of the first N failures of each task (``DIR/videos/``).
+
+``--checkpoint`` is a run directory (``rwam_drake.train``) for a single method, or METHOD=DIR once per
+method; the default is the shipped ``weights/policy``. ``--untrained`` evaluates randomly initialised
+policies (a baseline for the pipeline, never a default)."""
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import json
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+
+import rwam_drake  # noqa: F401
+from rwam_drake.cli import add_latency_arg, add_threads_arg, add_time_step_arg, set_threads
+
+
+def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: bool, latency_ms, video: bool,
+            time_step_s: float, threads: int) -> dict:
+    """One closed-loop episode; its record is written to ``out/rollouts/`` (and its video if asked)."""
+    from rwam_drake.episode import run_episode
+    from rwam_drake.io import atomic_write_json
+    from rwam_drake.scenario import PolicyConfig, Scenario, WorldConfig
+    from rwam_drake.systems.camera import write_mp4
+    set_threads(threads)
+    scenario = Scenario(task=task, seed=seed, commander=method,
+                        policy=PolicyConfig(checkpoint=checkpoint, untrained=untrained, latency_ms=latency_ms),
+                        world=WorldConfig(keep_frames=video, time_step_s=time_step_s))
+    ep = run_episode(scenario, progress=False)
+    r = ep.result
+    rec = {"method": method, "task": task, "seed": seed, "success": r.success, "end_reason": r.reason,
+           "sim_s": r.sim_s, "wall_s": round(r.wall_s, 2), "realtime_factor": round(r.realtime_factor, 3),
+           "replan_compute_ms": ep.digests.get("replan_compute_ms", []), "checkpoint": checkpoint,
+           "untrained": untrained, "sim_error": r.sim_error}
+    if video and not r.success:
+        write_mp4(Path(out) / "videos" / f"{method}_{task}_seed{seed:03d}.mp4", ep.world.recorder.frames(ep.context))
+    atomic_write_json(Path(out) / "rollouts" / f"{method}_{task}_seed{seed:03d}.json", rec)
+    return rec
+
+
+def summarize(records: list[dict], methods, tasks) -> dict:
+    import numpy as np
+    out = {}
+    for m in methods:
+        per_task = {}
+        for t in tasks:
+            rs = [r for r in records if r["method"] == m and r["task"] == t]
+            if not rs:
+                continue
+            lat = [x for r in rs for x in r["replan_compute_ms"][1:]]  # steady state: without the first cycle
+            per_task[t] = {"successes": sum(r["success"] for r in rs), "rollouts": len(rs),
+                           "success_rate": sum(r["success"] for r in rs) / len(rs),
+                           "end_reasons": {k: sum(r["end_reason"] == k for r in rs) for k in sorted({r["end_reason"] for r in rs})},
+                           "median_sim_s": float(np.median([r["sim_s"] for r in rs])),
+                           "median_replan_ms": float(np.median(lat)) if lat else None}
+        rates = [v["success_rate"] for v in per_task.values()]
+        out[m] = {"tasks": per_task, "average_success_rate": float(np.mean(rates)) if rates else None}
+    return out
+
+
+def markdown(summary: dict) -> str:
+    lines = ["| method | task | success | rate | end reasons | median replan ms |", "|---|---|---|---|---|---|"]
+    for m, s in summary.items():
+        for t, v in s["tasks"].items():
+            reasons = ", ".join(f"{k} {n}" for k, n in v["end_reasons"].items())
+            lat = "-" if v["median_replan_ms"] is None else f"{v['median_replan_ms']:.1f}"
+            lines.append(f"| {m} | {t} | {v['successes']}/{v['rollouts']} | {100 * v['success_rate']:.0f}% | {reasons} | {lat} |")
+        if s["average_success_rate"] is not None:
+            lines.append(f"| {m} | **average** | | **{100 * s['average_success_rate']:.0f}%** | | |")
+    return "\n".join(lines) + "\n"
+
+
+def _checkpoints(p, values: list[str], methods: list[str], untrained: bool) -> dict:
+    from rwam_drake.io import weights_dir
+    if untrained:
+        if values:
+            p.error("--untrained and --checkpoint exclude each other")
+        return {m: None for m in methods}
+    named = dict(v.split("=", 1) for v in values if "=" in v)
+    plain = [v for v in values if "=" not in v]
+    if plain and (len(plain) > 1 or len(methods) > 1):
+        p.error("with several methods, give --checkpoint METHOD=DIR for each")
+    out = {}
+    for m in methods:
+        path = named.get(m) or (plain[0] if plain else None)
+        if path is None:
+            path = str(weights_dir("policy"))
+            if not (Path(path) / "config.json").is_file():
+                p.error(f"no checkpoint for {m}: pass --checkpoint (no trained policy is shipped in weights/policy yet)")
+        if not (Path(path) / "config.json").is_file():
+            p.error(f"--checkpoint {path!r}: not a checkpoint directory (config.json missing)")
+        out[m] = path
+    return out
+
+
+def main(argv=None) -> int:
+    from rwam_drake import dataset
+    from rwam_drake.io import atomic_write_json, atomic_write_text, progress_bar
+    from rwam_drake.tasks import TASKS
+    from rwam_drake.wam.config import METHODS
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.evaluate", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--tasks", default="all", help=f"comma-separated tasks or 'all' ({', '.join(TASKS)})")
+    p.add_argument("--methods", default="rolling", help=f"comma-separated, from {', '.join(METHODS)}")
+    p.add_argument("--rollouts", type=int, default=20, help="rollouts per task: evaluation seeds 0..N-1 (default 20)")
+    p.add_argument("--checkpoint", action="append", default=[], help="DIR, or METHOD=DIR (repeatable)")
+    p.add_argument("--untrained", action="store_true", help="randomly initialised policies (a pipeline baseline)")
+    p.add_argument("--out", required=True)
+    p.add_argument("--workers", type=int, default=None, help="rollouts in fresh processes, this many at a time")
+    p.add_argument("--video", type=int, default=0, metavar="N", help="keep videos of the first N failures per task")
+    p.add_argument("--no-progress", action="store_true")
+    add_latency_arg(p)
+    add_threads_arg(p)
+    add_time_step_arg(p)
+    args = p.parse_args(argv)
+    tasks = list(TASKS) if args.tasks == "all" else [t.strip() for t in args.tasks.split(",") if t.strip()]
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    bad = [t for t in tasks if t not in TASKS] + [m for m in methods if m not in METHODS]
+    if bad:
+        p.error(f"unknown task(s)/method(s) {bad}; tasks: {', '.join(TASKS)}; methods: {', '.join(METHODS)}")
+    if not 1 <= args.rollouts <= len(dataset.EVAL_SEEDS):
+        p.error(f"--rollouts must lie in 1..{len(dataset.EVAL_SEEDS)}")
+    ckpts = _checkpoints(p, args.checkpoint, methods, args.untrained)
+    out = Path(args.out)
+    (out / "rollouts").mkdir(parents=True, exist_ok=True)
+    seeds = list(dataset.EVAL_SEEDS)[:args.rollouts]
+    plan = [(m, t, s) for m in methods for t in tasks for s in seeds]
+    path = lambda m, t, s: out / "rollouts" / f"{m}_{t}_seed{s:03d}.json"  # noqa: E731
+    todo = [job for job in plan if not path(*job).exists()]
+    print(f"[evaluate] {len(plan)} rollouts ({len(plan) - len(todo)} already done) -> {out}", flush=True)
+    step_s = args.time_step_ms / 1000
+    bar = progress_bar(not args.no_progress, total=len(todo), unit="rollout", desc="evaluate")
+    t0 = time.perf_counter()
+
+    def job_args(m, t, s):
+        return (str(out), m, t, s, ckpts[m], args.untrained, args.latency, args.video > 0, step_s, args.threads)
+
+    def report(rec):
+        bar.update(1)
+        bar.write(f"[evaluate] {rec['method']} {rec['task']} seed {rec['seed']}: success={rec['success']} "
+                  f"reason={rec['end_reason']} sim_s={rec['sim_s']:.1f} wall_s={rec['wall_s']:.0f}")
+        sys.stdout.flush()
+
+    if args.workers is None:
+        for job in todo:
+            report(rollout(*job_args(*job)))
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with concurrent.futures.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool:
+            for fut in concurrent.futures.as_completed([pool.submit(rollout, *job_args(*job)) for job in todo]):
+                report(fut.result())
+    bar.close()
+    records = [json.loads(path(*job).read_text()) for job in plan]
+    for m in methods:  # keep the videos of the first N failures (in seed order) of each task
+        for t in tasks:
+            failed = [r["seed"] for r in records if (r["method"], r["task"]) == (m, t) and not r["success"]]
+            for s in failed[args.video:]:
+                (out / "videos" / f"{m}_{t}_seed{s:03d}.mp4").unlink(missing_ok=True)
+    summary = summarize(records, methods, tasks)
+    atomic_write_json(out / "results.json", {"rollouts_per_task": args.rollouts, "seeds": seeds, "checkpoints": ckpts,
+                                             "untrained": args.untrained, "latency_ms": args.latency,
+                                             "summary": summary, "rollouts": records})
+    table = markdown(summary)
+    atomic_write_text(out / "results.md", table)
+    print(table + f"[evaluate] {len(todo)} rollouts in {time.perf_counter() - t0:.0f} s", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
