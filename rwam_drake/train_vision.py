@@ -81,6 +81,9 @@ def main(argv=None) -> int:
     p.add_argument("--task", default="plate_stack")
     p.add_argument("--seeds", default="0-5")
     p.add_argument("--per-seed", type=int, default=80)
+    p.add_argument("--data", default=None, help="train on the frames of a demonstration dataset (rwam_drake.collect) "
+                   "instead of kinematic renders: every --stride-th frame of every episode")
+    p.add_argument("--stride", type=int, default=5)
     add_training_args(p, steps=1500, batch=16, lr=2e-3)
     args = p.parse_args(argv)
     import torch
@@ -88,15 +91,21 @@ def main(argv=None) -> int:
 
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
-    seeds = parse_seeds(args.seeds)
-    source_key = render_source_key(args.task)
-    key = f"{args.task}_{args.seeds}_{args.per_seed}_{args.seed}_{source_key}"
-    path = CACHE / f"{key}.npy"
-    if path.exists():
-        frames = np.load(path)
+    if args.data is not None:
+        from rwam_drake import dataset
+        source_key = "dataset"
+        eps = dataset.load_episodes(args.data)
+        frames = np.concatenate([e.read_frames(np.arange(0, len(e.states), args.stride)) for e in eps])
     else:
-        frames = render_frames(args.task, seeds, args.per_seed, np.random.default_rng(args.seed))
-        atomic_save_npy(path, frames)
+        seeds = parse_seeds(args.seeds)
+        source_key = render_source_key(args.task)
+        key = f"{args.task}_{args.seeds}_{args.per_seed}_{args.seed}_{source_key}"
+        path = CACHE / f"{key}.npy"
+        if path.exists():
+            frames = np.load(path)
+        else:
+            frames = render_frames(args.task, seeds, args.per_seed, np.random.default_rng(args.seed))
+            atomic_save_npy(path, frames)
     print(f"[vision] {len(frames)} frames ready in {time.perf_counter() - t0:.0f} s", flush=True)
     n_test = max(8, len(frames) // 10)
     perm = np.random.default_rng(args.seed).permutation(len(frames))
@@ -128,7 +137,9 @@ def main(argv=None) -> int:
         model.std.copy_(tok.std(0).clamp_min(1e-3))
         rec = model.decode(model.encode(test)).astype(np.float64)
         test_psnr = float(10 * np.log10(255.0 ** 2 / np.mean((rec - test.astype(np.float64)) ** 2)))
-    extra = {"task": args.task, "seeds": args.seeds, "per_seed": args.per_seed, "frames": int(len(frames)),
+    source = ({"data": str(args.data), "stride": args.stride} if args.data is not None else
+              {"task": args.task, "seeds": args.seeds, "per_seed": args.per_seed})
+    extra = {**source, "frames": int(len(frames)),
              "steps": args.steps, "batch": args.batch, "lr": args.lr, "seed": args.seed, "threads": args.threads,
              "render_source_key": source_key, "heldout_psnr_db": round(test_psnr, 2), "wall_s": round(time.perf_counter() - t0, 1)}
     save_vision(args.out, model, extra)
