@@ -80,3 +80,25 @@ def add_time_step_arg(p: argparse.ArgumentParser) -> None:
     default_ms = 1000 * WorldConfig.time_step_s
     p.add_argument("--time-step-ms", type=time_step_ms, default=default_ms,
                    help=f"plant (SAP) time step in ms (default {default_ms:g})")
+
+
+def positive_int(text: str) -> int:
+    """A whole number >= 1 (argparse ``type=``)."""
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number >= 1")
+    return int(text)
+
+
+def run_jobs(fn, jobs: list[tuple], workers: int | None, on_result) -> None:
+    """``on_result(fn(*job))`` for every job: in this process, or with ``workers`` each job in a fresh
+    spawned process (pydrake never frees Python LeafSystems, ~250 MB per episode), results in completion order."""
+    if workers is None:
+        for job in jobs:
+            on_result(fn(*job))
+        return
+    import concurrent.futures
+    import multiprocessing
+    ctx = multiprocessing.get_context("spawn")  # a clean interpreter per job: no forked pydrake state
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx, max_tasks_per_child=1) as pool:
+        for fut in concurrent.futures.as_completed([pool.submit(fn, *job) for job in jobs]):
+            on_result(fut.result())

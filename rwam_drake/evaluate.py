@@ -13,15 +13,13 @@ policies (a baseline for the pipeline, never a default)."""
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import json
-import multiprocessing
 import sys
 import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_latency_arg, add_threads_arg, add_time_step_arg, set_threads
+from rwam_drake.cli import add_latency_arg, add_threads_arg, add_time_step_arg, positive_int, run_jobs, set_threads
 
 
 def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: bool, latency_ms, video: bool,
@@ -115,7 +113,7 @@ def main(argv=None) -> int:
     p.add_argument("--checkpoint", action="append", default=[], help="DIR, or METHOD=DIR (repeatable)")
     p.add_argument("--untrained", action="store_true", help="randomly initialised policies (a pipeline baseline)")
     p.add_argument("--out", required=True)
-    p.add_argument("--workers", type=int, default=None, help="rollouts in fresh processes, this many at a time")
+    p.add_argument("--workers", type=positive_int, default=None, help="rollouts in fresh processes, this many at a time")
     p.add_argument("--video", type=int, default=0, metavar="N", help="keep videos of the first N failures per task")
     p.add_argument("--no-progress", action="store_true")
     add_latency_arg(p)
@@ -150,14 +148,7 @@ def main(argv=None) -> int:
                   f"reason={rec['end_reason']} sim_s={rec['sim_s']:.1f} wall_s={rec['wall_s']:.0f}")
         sys.stdout.flush()
 
-    if args.workers is None:
-        for job in todo:
-            report(rollout(*job_args(*job)))
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool:
-            for fut in concurrent.futures.as_completed([pool.submit(rollout, *job_args(*job)) for job in todo]):
-                report(fut.result())
+    run_jobs(rollout, [job_args(*job) for job in todo], args.workers, report)
     bar.close()
     records = [json.loads(path(*job).read_text()) for job in plan]
     for m in methods:  # keep the videos of the first N failures (in seed order) of each task

@@ -10,11 +10,10 @@ without bound. Episodes are seeded, so the results do not depend on the process 
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
-import multiprocessing
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_threads_arg, add_time_step_arg, parse_seeds, positive_seconds, set_threads
+from rwam_drake.cli import (add_threads_arg, add_time_step_arg, parse_seeds, positive_int, positive_seconds, run_jobs,
+                            set_threads)
 
 
 def _episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, progress: bool, threads: int):
@@ -28,12 +27,6 @@ def _episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, 
     return f"{result.line()} rtf={result.realtime_factor:.2f}", result.to_json()
 
 
-def _positive_int(text: str) -> int:
-    if not text.isdigit() or int(text) < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number >= 1")
-    return int(text)
-
-
 def main(argv=None) -> int:
     from rwam_drake.tasks import TASKS
     p = argparse.ArgumentParser(prog="python -m rwam_drake.expert_eval", description=__doc__)
@@ -42,7 +35,7 @@ def main(argv=None) -> int:
     p.add_argument("--policy", default="expert", choices=("expert", "expert_latent"),
                    help="expert_latent: the expert acting through the motion-latent codec (encode -> decode)")
     p.add_argument("--json", default=None)
-    p.add_argument("--workers", type=_positive_int, default=None,
+    p.add_argument("--workers", type=positive_int, default=None,
                    help="run each episode in a fresh process, this many at a time (default: all in this process)")
     p.add_argument("--duration", type=positive_seconds, default=None, help="stop each episode after this many simulated seconds")
     add_threads_arg(p)
@@ -52,21 +45,15 @@ def main(argv=None) -> int:
     job = (args.policy, step_s, args.duration)
 
     rows = []
-    if args.workers is None:
-        for seed in args.seeds:
-            line, row = _episode(args.task, seed, *job, True, args.threads)
-            print(line, flush=True)
-            rows.append(row)
-    else:
-        # spawn: a clean interpreter per episode (no forked pydrake state); one episode per process
-        ctx = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool:
-            futures = [pool.submit(_episode, args.task, seed, *job, False, args.threads) for seed in args.seeds]
-            for done in concurrent.futures.as_completed(futures):
-                line, row = done.result()
-                print(line, flush=True)
-                rows.append(row)
-        rows.sort(key=lambda r: r["seed"])
+
+    def report(result):
+        line, row = result
+        print(line, flush=True)
+        rows.append(row)
+
+    progress = args.workers is None  # a bar per episode only in this process
+    run_jobs(_episode, [(args.task, seed, *job, progress, args.threads) for seed in args.seeds], args.workers, report)
+    rows.sort(key=lambda r: r["seed"])
     n_ok = sum(r["success"] for r in rows)
     sim, wall = sum(r["sim_s"] for r in rows), sum(r["wall_s"] for r in rows)
     summary = {"task": args.task, "policy": args.policy, "time_step_ms": args.time_step_ms, "workers": args.workers,
