@@ -5,8 +5,9 @@ For each task in a collected dataset, frames of the training episodes (every ``-
 by the frame encoder; a ridge regression maps the latent (16 x 16 = 256 numbers) to the task objects'
 xyz positions (recorded beside the dataset). Held-out episodes (every ``--holdout``-th) measure its
 error in millimetres, against the error of always predicting the training mean (what a latent that
-cannot locate the objects achieves). The objects move by about +-1.5 cm between seeds and the grasps
-tolerate a few millimetres, so a useful encoder must do far better than the mean."""
+cannot locate the objects achieves), over all frames and over the first ``--start-s`` seconds, before
+the robot touches anything: there the objects differ only by their seeded placement (about +-1.5 cm),
+and the grasps tolerate a few millimetres, so a useful encoder must do far better than the mean."""
 from __future__ import annotations
 
 import argparse
@@ -58,6 +59,7 @@ def main(argv=None) -> int:
     p.add_argument("--vision", default=None, help="frame-encoder directory (default: weights/vision)")
     p.add_argument("--stride", type=int, default=5, help="use every n-th frame (default 5)")
     p.add_argument("--holdout", type=int, default=5, help="every n-th episode of a task is held out (default 5)")
+    p.add_argument("--start-s", type=float, default=2.0, help="the 'start' frames: before this time (default 2 s)")
     p.add_argument("--json", default=None)
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
@@ -75,7 +77,7 @@ def main(argv=None) -> int:
         task["n"] += 1
         # the beads of bead_pour are many small objects: probe the cup and the glass
         keep = [i for i, n in enumerate(names) if not n.startswith("bead_")]
-        task[split].append((lat, pos[idx][:, keep]))
+        task[split].append((lat, pos[idx][:, keep], idx < args.start_s * dataset.FPS))
         task["names"] = [names[i] for i in keep]
     out = {}
     for name, t in by_task.items():
@@ -83,14 +85,18 @@ def main(argv=None) -> int:
             print(f"[probe] {name}: needs at least {args.holdout} episodes (has {t['n']})")
             continue
         cat = lambda parts, i: np.concatenate([x[i] for x in parts])  # noqa: E731
-        res = probe_task(cat(t["train"], 0), cat(t["train"], 1), cat(t["test"], 0), cat(t["test"], 1))
-        res.update({"objects": t["names"], "episodes": t["n"]})
+        res = {"objects": t["names"], "episodes": t["n"]}
+        for subset in ("all", "start"):
+            pick = (lambda parts: cat(parts, 2)) if subset == "start" else (lambda parts: np.ones(len(cat(parts, 0)), bool))
+            tr, te = pick(t["train"]), pick(t["test"])
+            res[subset] = probe_task(cat(t["train"], 0)[tr], cat(t["train"], 1)[tr], cat(t["test"], 0)[te], cat(t["test"], 1)[te])
+            r = res[subset]
+            print(f"[probe] {name} ({subset} frames): object position error median {r['median_mm']} mm (p90 {r['p90_mm']}), "
+                  f"per axis RMS {r['rms_mm_per_axis']} mm; the mean predictor: {r['mean_predictor_median_mm']} mm")
         out[name] = res
-        print(f"[probe] {name}: object position error median {res['median_mm']} mm (p90 {res['p90_mm']}), "
-              f"per axis RMS {res['rms_mm_per_axis']} mm; the mean predictor: {res['mean_predictor_median_mm']} mm")
     if args.json:
         atomic_write_json(args.json, {"data": str(args.data), "vision": args.vision or "weights/vision",
-                                      "stride": args.stride, "holdout": args.holdout, "tasks": out})
+                                      "stride": args.stride, "holdout": args.holdout, "start_s": args.start_s, "tasks": out})
     return 0
 
 
