@@ -1,6 +1,10 @@
 """Run one episode: ``python -m rwam_drake.simulate --task plate_stack [--policy expert] [--seed S]
 [--duration SECONDS] [--video out.mp4] [--meshcat] [--json out.json]``.
 
+Without ``--policy`` it runs the shipped trained Rolling-WAM (``weights/policy``) when there is one, and
+says so; until one is shipped it runs the scripted expert (and says that). ``--policy expert`` always runs
+the scripted expert.
+
 Learned policies: ``--policy {rolling,joint,fast} --checkpoint DIR [--latency {none,measured,MS}]``;
 without a checkpoint a learned policy runs only with ``--untrained`` (a seeded random initialisation,
 and the output says so). ``--json`` then adds ``actions_sha256`` (the executed 78-d action log),
@@ -36,7 +40,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default=None, help="a scenario YAML file (rwam_drake.scenario.Scenario); "
                    "the other options then must not be given, except --duration, --video, --json and --no-progress")
     p.add_argument("--save-scenario", type=_writable, default=None, help="write this run's scenario as YAML")
-    p.add_argument("--policy", default="expert", choices=POLICIES, help="who drives the robot (default: expert)")
+    p.add_argument("--policy", default=None, choices=POLICIES,
+                   help="who drives the robot (default: the shipped trained policy in weights/policy, else expert)")
     p.add_argument("--seed", type=int, default=0, help="scene randomization seed (default 0)")
     p.add_argument("--duration", type=positive_seconds, default=None, help="stop after this many simulated seconds "
                    "(default: the task's time limit)")
@@ -52,6 +57,25 @@ def make_parser() -> argparse.ArgumentParser:
     add_threads_arg(p)
     add_time_step_arg(p)
     return p
+
+
+def default_policy(checkpoint):
+    """(policy, checkpoint) when --policy is not given: the shipped Rolling-WAM, else the scripted expert."""
+    import json
+    from pathlib import Path
+
+    from rwam_drake.io import weights_dir
+    if checkpoint is not None:  # the method the checkpoint was trained for
+        cfg = Path(checkpoint) / "config.json"
+        return (json.loads(cfg.read_text())["config"].get("method", "rolling") if cfg.is_file() else "rolling"), checkpoint
+    shipped = weights_dir("policy")
+    if (shipped / "config.json").is_file():
+        method = json.loads((shipped / "config.json").read_text())["config"].get("method", "rolling")
+        print(f"NOTE: running the shipped trained {method} policy ({shipped}); --policy expert runs the scripted expert",
+              file=sys.stderr)
+        return method, str(shipped)
+    print("NOTE: no trained policy is shipped in weights/policy yet: running the scripted expert", file=sys.stderr)
+    return "expert", None
 
 
 def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
@@ -70,6 +94,8 @@ def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
         return scenario
     if args.task is None:
         parser.error("--task is required (or --scenario FILE)")
+    if args.policy is None:
+        args.policy, args.checkpoint = default_policy(args.checkpoint)
     learned = args.policy in LEARNED_POLICIES
     if learned and args.checkpoint is None and not args.untrained:
         parser.error(f"--policy {args.policy} needs --checkpoint PATH (no trained policy is shipped yet); "
