@@ -3,9 +3,10 @@
     python scripts/lerobot_dump.py --root DIR --out dump.npz
 
 Uses LeRobotDataset(repo_id, root=DIR, video_backend="pyav") (LeRobot's torchcodec decoder needs system
-FFmpeg libraries this machine lacks). Saves the images as uint8 (N, H, W, 3), states, actions, indices
-and task strings, for scripts/compare_lerobot_dump.py."""
+FFmpeg libraries this machine lacks). Saves, per item, the SHA-256 of the image as uint8 (H, W, 3) bytes,
+the state, the action, the indices and the task string, for scripts/compare_lerobot_dump.py."""
 import argparse
+import hashlib
 
 import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -20,7 +21,8 @@ print(f"LeRobotDataset: {ds.num_episodes} episodes, {ds.num_frames} frames, fps 
 out = {k: [] for k in ("observation.images.head", "observation.state", "action", "episode_index", "frame_index", "task")}
 for i in range(len(ds)):
     item = ds[i]
-    out["observation.images.head"].append((item["observation.images.head"].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8))
+    img = (item["observation.images.head"].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+    out["observation.images.head"].append(hashlib.sha256(np.ascontiguousarray(img).tobytes()).hexdigest())
     for k in ("observation.state", "action"):
         out[k].append(item[k].numpy())
     for k in ("episode_index", "frame_index"):
