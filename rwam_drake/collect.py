@@ -18,14 +18,12 @@ Writes are atomic per episode and a rerun resumes: each finished episode is stag
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
-import multiprocessing
 import sys
 import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
-from rwam_drake.cli import add_threads_arg, add_time_step_arg, positive_seconds, set_threads
+from rwam_drake.cli import add_threads_arg, add_time_step_arg, positive_int, positive_seconds, run_jobs, set_threads
 
 
 def plan_episodes(tasks: list[str], episodes: int, seed_start: int) -> list[tuple[int, str, int]]:
@@ -59,12 +57,6 @@ def _parse_shard(text: str) -> tuple[int, int]:
     return i, n
 
 
-def _positive_int(text: str) -> int:
-    if not text.isdigit() or int(text) < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number >= 1")
-    return int(text)
-
-
 def main(argv=None) -> int:
     from rwam_drake import dataset
     from rwam_drake.io import progress_bar
@@ -72,11 +64,11 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.collect", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma-separated tasks or 'all' ({', '.join(TASKS)})")
-    p.add_argument("--episodes", type=_positive_int, default=50, help="episodes per task (default 50)")
+    p.add_argument("--episodes", type=positive_int, default=50, help="episodes per task (default 50)")
     p.add_argument("--seed-start", type=int, default=dataset.TRAIN_SEED_START,
                    help=f"first training seed (default {dataset.TRAIN_SEED_START}; evaluation uses 0-99)")
     p.add_argument("--out", required=True, help="dataset directory (created; an existing one is resumed)")
-    p.add_argument("--workers", type=_positive_int, default=None,
+    p.add_argument("--workers", type=positive_int, default=None,
                    help="run each episode in a fresh process, this many at a time (default: all in this process)")
     p.add_argument("--shard", type=_parse_shard, default=(0, 1), metavar="I/N", help="take plan positions p with p %% N == I")
     p.add_argument("--duration", type=positive_seconds, default=None, help="cap each episode (smoke runs)")
@@ -114,14 +106,7 @@ def main(argv=None) -> int:
         sys.stdout.flush()
 
     jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads) for pos, task, seed in todo]
-    if args.workers is None:
-        for job in jobs:
-            report(collect_episode(*job))
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool:
-            for fut in concurrent.futures.as_completed([pool.submit(collect_episode, *job) for job in jobs]):
-                report(fut.result())
+    run_jobs(collect_episode, jobs, args.workers, report)
     bar.close()
     summary = dataset.publish(root)
     print(f"[collect] {summary['episodes']} episodes / {summary['frames']} frames in the dataset, "
