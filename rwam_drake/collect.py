@@ -10,6 +10,10 @@ listed in ``meta/rwam_collection.json`` (``--keep-failed`` keeps them).
 Seeds: training episodes use seeds ``--seed-start`` (default 1000) upward, disjoint from the evaluation
 seeds 0-99 (``rwam_drake.dataset.EVAL_SEEDS``).
 
+Recovery data (``--perturb ARMS,WAIST,LEGS``, DART-style): the expert executes its plan plus smooth
+per-joint noise of these amplitudes (``rwam_drake.scenario.MotionPerturbation``) while the recorded action
+stays the clean expert's, the latent that brings the robot back onto the plan.
+
 Writes are atomic per episode and a rerun resumes: each finished episode is staged under ``DIR/staging``
 (its record written last), and the dataset's tables are rebuilt from the staged episodes in plan order
 (``rwam_drake.dataset.publish``), so a resumed run gives the same dataset as an uninterrupted one.
@@ -31,20 +35,33 @@ def plan_episodes(tasks: list[str], episodes: int, seed_start: int) -> list[tupl
     return [(i * episodes + k, task, seed_start + k) for i, task in enumerate(tasks) for k in range(episodes)]
 
 
-def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: float, duration_s, threads: int) -> dict:
+def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: float, duration_s, threads: int,
+                    perturb_rad: tuple = (0.0, 0.0, 0.0)) -> dict:
     """Run one expert_latent episode with the camera recording and stage it under ``root``."""
     from rwam_drake import dataset
     from rwam_drake.episode import demonstration, run_episode
-    from rwam_drake.scenario import Scenario, WorldConfig
+    from rwam_drake.scenario import MotionPerturbation, Scenario, WorldConfig
     set_threads(threads)
+    arms, waist, legs = perturb_rad
     scenario = Scenario(task=task, seed=seed, commander="expert_latent",
-                        world=WorldConfig(keep_frames=True, time_step_s=time_step_s))
+                        world=WorldConfig(keep_frames=True, time_step_s=time_step_s),
+                        perturbation=MotionPerturbation(arms_rad=arms, waist_rad=waist, legs_rad=legs))
     ep = run_episode(scenario, duration_s, progress=False)
     record = {"pos": pos, "task": task, "seed": seed, "instruction": ep.world.task.instruction,
               "success": ep.result.success, "end_reason": ep.result.reason, "sim_s": ep.result.sim_s,
               "wall_s": round(ep.result.wall_s, 2), "scenario": scenario.to_yaml()}
     dataset.stage_episode(root, record, demonstration(ep))
     return record
+
+
+def _parse_perturb(text: str) -> tuple[float, float, float]:
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != 3 or min(vals) < 0:
+        raise argparse.ArgumentTypeError(f"--perturb {text!r}: expected ARMS,WAIST,LEGS in rad (>= 0), e.g. 0.04,0.02,0.01")
+    return vals
 
 
 def _parse_shard(text: str) -> tuple[int, int]:
@@ -72,6 +89,9 @@ def main(argv=None) -> int:
                    help="run each episode in a fresh process, this many at a time (default: all in this process)")
     p.add_argument("--shard", type=_parse_shard, default=(0, 1), metavar="I/N", help="take plan positions p with p %% N == I")
     p.add_argument("--duration", type=positive_seconds, default=None, help="cap each episode (smoke runs)")
+    p.add_argument("--perturb", type=_parse_perturb, default=(0.0, 0.0, 0.0), metavar="ARMS,WAIST,LEGS",
+                   help="recovery data: execute the plan plus smooth joint noise of these amplitudes (rad, std), "
+                        "record the clean expert action (default: none)")
     p.add_argument("--keep-failed", action="store_true", help="keep unsuccessful episodes in the training data")
     p.add_argument("--no-progress", action="store_true")
     add_threads_arg(p)
@@ -87,7 +107,7 @@ def main(argv=None) -> int:
     root = Path(args.out)
     plan = plan_episodes(tasks, args.episodes, args.seed_start)
     try:
-        dataset.init_collection(root, plan, keep_failed=args.keep_failed)
+        dataset.init_collection(root, plan, keep_failed=args.keep_failed, perturb_rad=args.perturb)
     except ValueError as e:
         p.error(str(e))
     shard_i, shard_n = args.shard
@@ -105,7 +125,7 @@ def main(argv=None) -> int:
                   f"sim_s={rec['sim_s']:.1f} wall_s={rec['wall_s']:.0f}")  # a line per episode, bar or not
         sys.stdout.flush()
 
-    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads) for pos, task, seed in todo]
+    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb) for pos, task, seed in todo]
     run_jobs(collect_episode, jobs, args.workers, report)
     bar.close()
     summary = dataset.publish(root)

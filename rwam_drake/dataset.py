@@ -85,19 +85,24 @@ def _locked(root: Path):
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
-def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = False) -> None:
+def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = False,
+                    perturb_rad: tuple = (0.0, 0.0, 0.0)) -> None:
     """Create ``root`` for ``plan`` [(position, task, seed)], or check that an existing collection there
-    has the same plan (a resumed run must not mix plans)."""
+    has the same plan and motion perturbation (a resumed run must not mix them)."""
     root = Path(root)
     rec = {"plan": [list(e) for e in plan], "keep_failed": bool(keep_failed),
            "train_seed_start": TRAIN_SEED_START, "eval_seeds": [EVAL_SEEDS.start, EVAL_SEEDS.stop - 1]}
+    if any(perturb_rad):
+        rec["perturb_rad"] = {"arms": perturb_rad[0], "waist": perturb_rad[1], "legs": perturb_rad[2]}
     with _locked(root):
         path = root / COLLECTION
         if path.exists():
             old = json.loads(path.read_text())
-            if old["plan"] != rec["plan"] or old["keep_failed"] != rec["keep_failed"]:
+            if (old["plan"] != rec["plan"] or old["keep_failed"] != rec["keep_failed"]
+                    or old.get("perturb_rad") != rec.get("perturb_rad")):
                 raise ValueError(f"{root}: holds a collection with another plan ({len(old['plan'])} episodes, "
-                                 f"keep_failed={old['keep_failed']}); choose another --out or the same options")
+                                 f"keep_failed={old['keep_failed']}, perturb_rad={old.get('perturb_rad')}); "
+                                 f"choose another --out or the same options")
             return
         atomic_write_json(path, {**rec, "episodes": []})
         (root / "staging").mkdir(exist_ok=True)

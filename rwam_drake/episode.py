@@ -136,7 +136,10 @@ def demonstration(ep: Episode) -> Demonstration:
     frames = np.stack(world.recorder.frames(ctx))
     n = len(frames)
     states = world.state_logger.FindLog(ctx).data().T  # row k: the state at time k * 0.1 s
-    actions = action_log(world, ctx)                    # row k + 1: the action emitted at time k * 0.1 s
+    # row k + 1: the action emitted at time k * 0.1 s; the expert's clean label where it has one
+    # (equal to the executed action unless the scenario perturbs the motion)
+    labels = world.label_logger if world.label_logger is not None else world.action_logger
+    actions = np.ascontiguousarray(labels.FindLog(ctx).data().T, dtype=np.float64)
     if len(states) < n or len(actions) < n + 1:
         raise ValueError(f"demonstration: {n} frames but {len(states)} states and {len(actions)} action rows")
     _, _, q, _, _ = world.layer.layout.split(states[:n].T)

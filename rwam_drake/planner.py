@@ -199,3 +199,32 @@ class ExpertPlanner:
                 h.update(frame.encode() + np.ascontiguousarray(wp.palms[frame], np.float64).tobytes())
             h.update(b"-" if wp.hands is None else np.ascontiguousarray(wp.hands, np.float64).tobytes())
         return h.hexdigest()
+
+
+class MotionNoise:
+    """A smooth, seeded offset on the 29 body joint targets: per joint a sum of three slow sinusoids
+    (0.1-0.6 Hz, random phases) scaled to the joint's amplitude (its std over time), ramped in over
+    ``ramp_s``. A pure function of time, so a Context needs no noise state and every run repeats."""
+
+    TERMS = 3
+
+    def __init__(self, amplitude_rad: np.ndarray, seed: int, ramp_s: float = 1.0):
+        amplitude_rad = np.asarray(amplitude_rad, float)
+        if amplitude_rad.shape != (g1.NUM_BODY,):
+            raise ValueError(f"MotionNoise: amplitude_rad must have shape ({g1.NUM_BODY},), got {amplitude_rad.shape}")
+        rng = np.random.default_rng([int(seed), 0x6E6F69])  # its own stream, apart from the task's seed use
+        self.freq_hz = rng.uniform(0.1, 0.6, (self.TERMS, g1.NUM_BODY))
+        self.phase = rng.uniform(0.0, 2 * np.pi, (self.TERMS, g1.NUM_BODY))
+        weights = rng.uniform(0.5, 1.0, (self.TERMS, g1.NUM_BODY))
+        self.weights = weights * amplitude_rad / np.sqrt(0.5 * (weights ** 2).sum(0))  # std = amplitude
+        self.ramp_s = float(ramp_s)
+
+    @classmethod
+    def from_groups(cls, arms_rad: float, waist_rad: float, legs_rad: float, seed: int, ramp_s: float = 1.0):
+        a = np.zeros(g1.NUM_BODY)
+        a[g1.ARMS], a[g1.WAIST], a[g1.LEGS] = arms_rad, waist_rad, legs_rad
+        return cls(a, seed, ramp_s)
+
+    def __call__(self, t_s: float) -> np.ndarray:
+        ramp = 1.0 if self.ramp_s <= 0 else min(1.0, max(0.0, t_s / self.ramp_s))
+        return ramp * (self.weights * np.sin(2 * np.pi * self.freq_hz * t_s + self.phase)).sum(0)

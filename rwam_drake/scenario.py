@@ -50,12 +50,33 @@ class PolicyConfig:
 
 
 @dataclass
+class MotionPerturbation:
+    """Smooth noise on the motion the ``expert_latent`` commander executes (DART-style recovery data).
+
+    With amplitudes > 0 the commander executes its plan plus a smooth per-joint offset (a sum of slow
+    sinusoids, std = the amplitude, ramped in over the first ``ramp_s``) but still records the clean
+    expert action: the latent that moves the robot from where the noise put it back onto the plan. A
+    policy cloned from such episodes sees how to recover from its own drift. Zero (the default): none.
+    ``seed`` defaults to the episode seed."""
+    arms_rad: float = 0.0
+    waist_rad: float = 0.0
+    legs_rad: float = 0.0
+    ramp_s: float = 1.0
+    seed: int | None = None
+
+    @property
+    def active(self) -> bool:
+        return max(self.arms_rad, self.waist_rad, self.legs_rad) > 0.0
+
+
+@dataclass
 class Scenario:
     task: str = "plate_stack"
     seed: int = 0
     commander: str = "expert"  # one of POLICIES
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     world: WorldConfig = field(default_factory=WorldConfig)
+    perturbation: MotionPerturbation = field(default_factory=MotionPerturbation)
 
     def validate(self) -> "Scenario":
         """Raise a ValueError naming the field that cannot work."""
@@ -69,6 +90,13 @@ class Scenario:
         if self.commander in LEARNED_POLICIES and not self.world.camera:
             raise ValueError(f"policy {self.commander!r} needs the head camera: scenario field 'world.camera' must be true")
         parse_latency_ms(self.policy.latency_ms)
+        pt = self.perturbation
+        for name in ("arms_rad", "waist_rad", "legs_rad", "ramp_s"):
+            if not getattr(pt, name) >= 0.0:
+                raise ValueError(f"scenario field 'perturbation.{name}' must be >= 0, got {getattr(pt, name)!r}")
+        if pt.active and self.commander != "expert_latent":
+            raise ValueError(f"scenario field 'perturbation' applies to the expert_latent commander only, "
+                             f"not {self.commander!r}")
         return self
 
     @property

@@ -112,7 +112,8 @@ def main(argv=None) -> int:
     from rwam_drake.wam.config import METHODS
     p = argparse.ArgumentParser(prog="python -m rwam_drake.train", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--data", required=True, help="a LeRobotDataset v3.0 directory of G1 demonstrations")
+    p.add_argument("--data", required=True, nargs="+", metavar="DIR",
+                   help="LeRobotDataset v3.0 directories of G1 demonstrations (several are trained on together)")
     p.add_argument("--method", required=True, choices=METHODS)
     p.add_argument("--out", required=True, help="run directory (an existing one is resumed)")
     p.add_argument("--size", default="small", choices=sorted(SIZES))
@@ -145,12 +146,16 @@ def main(argv=None) -> int:
     run.mkdir(parents=True, exist_ok=True)
 
     try:
-        episodes = dataset.load_episodes(args.data)
+        per_root = [dataset.load_episodes(root) for root in args.data]
     except (FileNotFoundError, ValueError) as e:
         p.error(str(e))
     vision, _ = load_vision(args.vision)
     vision_key = vision_weights_digest(args.vision)
-    latents = frame_latents(args.data, episodes, vision, vision_key, progress=rank == 0 and not args.no_progress)
+    episodes, latents, sources = [], [], []
+    for root, eps in zip(args.data, per_root):
+        episodes += eps
+        latents += frame_latents(root, eps, vision, vision_key, progress=rank == 0 and not args.no_progress)
+        sources.append({"path": str(root), "sha256": dataset_digest(root), "episodes": len(eps)})
     Tv, Dv = latents[0].shape[1:]
     cfg = model_config(args.method, args.size, dict(video_tokens=int(Tv), video_dim=int(Dv)))
     W = cfg.window if args.method == "rolling" else 1  # the baselines denoise one chunk
@@ -175,8 +180,11 @@ def main(argv=None) -> int:
         net = DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
 
     extra = {"method": args.method, "window": W, "num_steps": cfg.num_steps, "chunk_len": cfg.chunk_len,
-             "normalization": data.norm.to_dict(), "dataset": {"path": str(args.data), "sha256": dataset_digest(args.data),
-                                                               "episodes": len(episodes), "frames": len(data)},
+             "normalization": data.norm.to_dict(),
+             "dataset": {"path": ",".join(str(r) for r in args.data), "episodes": len(episodes), "frames": len(data),
+                         "sha256": sources[0]["sha256"] if len(sources) == 1 else
+                         hashlib.sha256("".join(s["sha256"] for s in sources).encode()).hexdigest(),
+                         **({"sources": sources} if len(sources) > 1 else {})},
              "vision_sha256": vision_key, "seed": args.seed, "code_version": code_version(),
              "recipe": {"optimizer": "AdamW", "lr": args.lr, "weight_decay": args.weight_decay, "warmup": 0.05,
                         "schedule": "cosine", "steps": args.steps, "batch_per_rank": args.batch, "ranks": world,

@@ -53,6 +53,7 @@ class World:
     action_logger: VectorLogSink | None = None  # the executed 78-d actions (every 0.1 s)
     target_logger: VectorLogSink | None = None  # the decoded 29 body targets (50 Hz)
     replan_logger: VectorLogSink | None = None  # the policy's ``replan`` port (every 0.1 s)
+    label_logger: VectorLogSink | None = None   # expert_latent: the clean expert actions (every 0.1 s)
     meshcat: Meshcat | None = None
     policy_info: dict | None = None          # where the learned model came from ({"untrained": ...})
 
@@ -90,6 +91,7 @@ class Commander:
     target_logger: VectorLogSink | None = None
     replan_logger: VectorLogSink | None = None
     policy_info: dict | None = None
+    label_logger: VectorLogSink | None = None
 
 
 def _robot_state(st: Station):
@@ -129,13 +131,22 @@ def add_expert(st: Station) -> Commander:
 def add_expert_latent(st: Station) -> Commander:
     from rwam_drake.codec import load_codec
     from rwam_drake.systems.expert_latent import ExpertLatentCommander
+    from rwam_drake.planner import MotionNoise
     codec = load_codec(st.scenario.policy.codec_dir)[0]
-    commander = st.builder.AddSystem(ExpertLatentCommander(st.plant, st.instance, _planner(st), codec))
+    pt = st.scenario.perturbation
+    noise = None
+    if pt.active:
+        noise = MotionNoise.from_groups(pt.arms_rad, pt.waist_rad, pt.legs_rad,
+                                        st.scenario.seed if pt.seed is None else pt.seed, pt.ramp_s)
+    commander = st.builder.AddSystem(ExpertLatentCommander(st.plant, st.instance, _planner(st), codec, noise=noise))
     commander.set_name("expert_latent_commander")
     st.builder.Connect(_robot_state(st), commander.GetInputPort("robot_state"))
     decoder, action_logger, target_logger = add_decoder(st, commander, codec)
     st.builder.Connect(decoder.GetOutputPort("body_targets_rad"), commander.GetInputPort("current_command_rad"))
-    return Commander(commander, decoder, decoder, action_logger=action_logger, target_logger=target_logger)
+    label_logger = LogVectorOutput(commander.GetOutputPort("expert_action"), st.builder, g1.CONTROL_PERIOD_S)
+    label_logger.set_name("expert_action_logger")
+    return Commander(commander, decoder, decoder, action_logger=action_logger, target_logger=target_logger,
+                     label_logger=label_logger)
 
 
 def add_wam_policy(st: Station) -> Commander:
@@ -218,7 +229,7 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
     diagram.set_name(f"g1_{task.name}")
     return World(scenario, task, diagram, plant, scene_graph, instance, layer, cmd.system, camera, recorder,
                  state_logger, plant_state_logger, cmd.decoder, cmd.policy, cmd.action_logger, cmd.target_logger, cmd.replan_logger,
-                 meshcat, cmd.policy_info)
+                 cmd.label_logger, meshcat, cmd.policy_info)
 
 
 def initialize(world: World, root_context) -> None:

@@ -4,6 +4,8 @@ import numpy as np
 from rwam_drake import codec as C
 from rwam_drake import g1
 from rwam_drake.episode import action_log, run_episode
+from rwam_drake.planner import MotionNoise
+from rwam_drake.scenario import MotionPerturbation
 from worlds import scenario
 
 
@@ -23,3 +25,36 @@ def test_expert_latent_emits_78d_actions_on_the_fsq_grid_and_the_decoder_follows
     got = world.decoder.GetOutputPort("body_targets_rad").Eval(world.decoder.GetMyContextFromRoot(ctx))
     assert np.sqrt(np.mean((got - want) ** 2)) < 0.05
     assert result.reason == "timeout"  # 2 s of a 26 s plan
+
+
+def test_motion_noise_is_smooth_seeded_zero_at_the_start_and_has_the_asked_amplitude():
+    noise = MotionNoise.from_groups(arms_rad=0.04, waist_rad=0.02, legs_rad=0.0, seed=3)
+    t = np.arange(0.0, 600.0, 0.02)
+    x = np.array([noise(ti) for ti in t])
+    assert np.all(x[0] == 0.0)  # ramped in: the robot starts on its plan
+    assert np.all(x[:, g1.LEGS] == 0.0)
+    np.testing.assert_allclose(x[:, g1.ARMS].std(0), 0.04, rtol=0.25)
+    np.testing.assert_allclose(x[:, g1.WAIST].std(0), 0.02, rtol=0.25)
+    assert np.abs(np.diff(x, axis=0)).max() < 0.01  # slow: at most 10 mrad per 20 ms tick
+    again = MotionNoise.from_groups(arms_rad=0.04, waist_rad=0.02, legs_rad=0.0, seed=3)
+    other = MotionNoise.from_groups(arms_rad=0.04, waist_rad=0.02, legs_rad=0.0, seed=4)
+    assert np.array_equal(again(7.3), noise(7.3)) and not np.array_equal(other(7.3), noise(7.3))
+
+
+def test_a_perturbed_expert_executes_noisy_latents_but_records_the_clean_correcting_ones():
+    plain = scenario(commander="expert_latent")
+    noisy = scenario(commander="expert_latent")
+    noisy.perturbation = MotionPerturbation(arms_rad=0.05, waist_rad=0.02, legs_rad=0.01, ramp_s=0.3)
+    logs = {}
+    for name, sc in (("plain", plain), ("noisy", noisy)):
+        ep = run_episode(sc, 1.5, progress=False)
+        w, c = ep.world, ep.context
+        logs[name] = (action_log(w, c), np.asarray(w.label_logger.FindLog(c).data().T))
+    executed, label = logs["plain"]
+    assert np.array_equal(executed, label)  # no noise: the label is what ran
+    executed, label = logs["noisy"]
+    latent = slice(0, g1.LATENT_SIZE)
+    assert np.abs(executed[5:, latent] - label[5:, latent]).max() > 0.05  # the noise reached the motion
+    np.testing.assert_array_equal(executed[:, g1.LATENT_SIZE:], label[:, g1.LATENT_SIZE:])  # hands untouched
+    # the clean expert's labels differ from the unperturbed run's: they correct the drift
+    assert np.abs(label[8:, latent] - logs["plain"][1][8:, latent]).max() > 0.05

@@ -8,7 +8,7 @@ import pytest
 
 from rwam_drake import loop_bench, simulate
 from rwam_drake.io import atomic_write, atomic_write_json, progress_bar
-from rwam_drake.scenario import PolicyConfig, Scenario, WorldConfig
+from rwam_drake.scenario import MotionPerturbation, PolicyConfig, Scenario, WorldConfig
 
 
 def test_a_scenario_round_trips_through_yaml_and_a_file(tmp_path):
@@ -16,6 +16,8 @@ def test_a_scenario_round_trips_through_yaml_and_a_file(tmp_path):
                  policy=PolicyConfig(untrained=True, latency_ms="measured", instruction="pour it"),
                  world=WorldConfig(time_step_s=0.002, keep_frames=False))
     assert Scenario.from_yaml(s.to_yaml()) == s
+    p = Scenario(commander="expert_latent", perturbation=MotionPerturbation(arms_rad=0.03, legs_rad=0.01, seed=4))
+    assert Scenario.from_yaml(p.to_yaml()) == p
     s.save(tmp_path / "run.yaml")
     assert Scenario.load(tmp_path / "run.yaml") == s
 
@@ -26,6 +28,8 @@ def test_a_scenario_round_trips_through_yaml_and_a_file(tmp_path):
     ("commander: random", "expert"),                      # an unknown commander too
     ("commander: rolling\nworld: {camera: false}", "world.camera"),
     ("policy: {latency_ms: -5}", "latency"),
+    ("commander: expert_latent\nperturbation: {arms_rad: -0.1}", "perturbation.arms_rad"),
+    ("commander: expert\nperturbation: {arms_rad: 0.03}", "expert_latent"),  # only that commander perturbs
 ])
 def test_a_bad_scenario_names_the_field(text, needle):
     with pytest.raises(ValueError, match=needle):

@@ -7,12 +7,16 @@ into the 64-d motion latent, and emits the 78-d action [latent | 7 left hand | 7
 action stamp: exactly what a learned policy emits. The ``SonicDecoder`` turns it back into body targets.
 If an expert episode still succeeds this way, the latent carries everything the motion needs.
 
+With a ``MotionNoise`` (DART-style recovery data) it executes the plan plus the noise's smooth offset, but
+its ``expert_action`` output is still the clean expert's: the latent that takes the decoder from where
+the noise left it back onto the plan. Without one, ``expert_action`` equals ``action``.
+
 Input ports
   ``robot_state`` (G1 instance state), ``current_command_rad`` (29: the decoder's body targets now).
 Output ports
-  ``action`` (78), ``action_stamp`` (1).
+  ``action`` (78, executed), ``action_stamp`` (1), ``expert_action`` (78, the clean label).
 Discrete state
-  ``action`` ([stamp, action]: 1 + 78); ``knots`` (see ``systems.expert.PlanKnots``).
+  ``action`` ([stamp, action, expert_action]: 1 + 78 + 78); ``knots`` (see ``systems.expert.PlanKnots``).
 """
 from __future__ import annotations
 
@@ -21,27 +25,31 @@ from pydrake.systems.framework import LeafSystem
 
 from rwam_drake import codec as C
 from rwam_drake import g1, robots
-from rwam_drake.planner import ExpertPlanner
+from rwam_drake.planner import ExpertPlanner, MotionNoise
 from rwam_drake.systems.expert import PlanKnots
 
 
 class ExpertLatentCommander(LeafSystem):
     def __init__(self, plant, instance, planner: ExpertPlanner, codec: C.MotionCodec,
-                 period_s: float = g1.CONTROL_PERIOD_S):
+                 period_s: float = g1.CONTROL_PERIOD_S, noise: MotionNoise | None = None):
         super().__init__()
-        self.planner, self.codec = planner, codec
+        self.planner, self.codec, self.noise = planner, codec, noise
         self.layout = robots.G1StateLayout.from_plant(plant, instance)
         self.tick_s = period_s / g1.DECODER_TICKS_PER_ACTION
         self.DeclareVectorInputPort("robot_state", self.layout.nq + self.layout.nv)
         self.DeclareVectorInputPort("current_command_rad", g1.NUM_BODY)
-        self._x = self.DeclareDiscreteState(np.zeros(1 + g1.ACTION_SIZE))
+        self._x = self.DeclareDiscreteState(np.zeros(1 + 2 * g1.ACTION_SIZE))
         self._knots = PlanKnots(self, planner)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareVectorOutputPort("action", g1.ACTION_SIZE,
-                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[1:]),
+        n = g1.ACTION_SIZE
+        self.DeclareVectorOutputPort("action", n,
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[1:1 + n]),
                                      {self.xd_ticket()})
         self.DeclareVectorOutputPort("action_stamp", 1,
                                      lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[:1]),
+                                     {self.xd_ticket()})
+        self.DeclareVectorOutputPort("expert_action", n,
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[1 + n:]),
                                      {self.xd_ticket()})
 
     def _update(self, context, discrete_state):
@@ -54,4 +62,9 @@ class ExpertLatentCommander(LeafSystem):
                            for k in range(g1.DECODER_TICKS_PER_ACTION)])
         current = self.get_input_port(1).Eval(context)
         latent = self.codec.encode(future[:, g1.BODY], current)
-        discrete_state.get_mutable_vector(self._x).set_value(np.r_[stamp + 1.0, latent, future[0, g1.HANDS]])
+        label = np.r_[latent, future[0, g1.HANDS]]
+        executed = label
+        if self.noise is not None:
+            offsets = np.array([self.noise(t + k * self.tick_s) for k in range(g1.DECODER_TICKS_PER_ACTION)])
+            executed = np.r_[self.codec.encode(future[:, g1.BODY] + offsets, current), future[0, g1.HANDS]]
+        discrete_state.get_mutable_vector(self._x).set_value(np.r_[stamp + 1.0, executed, label])
