@@ -121,6 +121,8 @@ def main(argv=None) -> int:
     p.add_argument("--batch", type=int, default=32, help="samples per step and rank")
     p.add_argument("--lr", type=float, default=1e-4)
     p.add_argument("--weight-decay", type=float, default=1e-2)
+    p.add_argument("--smooth-actions", type=int, default=1, metavar="N",
+                   help="train on the centred N-frame moving average of the motion-latent labels (odd; 1 = as recorded)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--ckpt-every", type=int, default=500)
     p.add_argument("--log-every", type=int, default=10)
@@ -131,6 +133,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.steps < 1 or args.batch < 1:
         p.error("--steps and --batch must be >= 1")
+    if args.smooth_actions < 1 or args.smooth_actions % 2 == 0:
+        p.error(f"--smooth-actions {args.smooth_actions}: expected an odd integer >= 1")
 
     import hashlib
 
@@ -159,7 +163,8 @@ def main(argv=None) -> int:
     Tv, Dv = latents[0].shape[1:]
     cfg = model_config(args.method, args.size, dict(video_tokens=int(Tv), video_dim=int(Dv)))
     W = cfg.window if args.method == "rolling" else 1  # the baselines denoise one chunk
-    data = WindowData(episodes, latents, cfg.chunk_len, W, cfg.text_vocab, cfg.text_len)
+    data = WindowData(episodes, latents, cfg.chunk_len, W, cfg.text_vocab, cfg.text_len,
+                      smooth_actions=args.smooth_actions)
 
     with torch.random.fork_rng():
         torch.manual_seed(args.seed)
@@ -185,7 +190,7 @@ def main(argv=None) -> int:
                          "sha256": sources[0]["sha256"] if len(sources) == 1 else
                          hashlib.sha256("".join(s["sha256"] for s in sources).encode()).hexdigest(),
                          **({"sources": sources} if len(sources) > 1 else {})},
-             "vision_sha256": vision_key, "seed": args.seed, "code_version": code_version(),
+             "vision_sha256": vision_key, "seed": args.seed, "smooth_actions": args.smooth_actions, "code_version": code_version(),
              "recipe": {"optimizer": "AdamW", "lr": args.lr, "weight_decay": args.weight_decay, "warmup": 0.05,
                         "schedule": "cosine", "steps": args.steps, "batch_per_rank": args.batch, "ranks": world,
                         "beta": cfg.beta, "rho": cfg.rho, "lambda_video": cfg.lambda_video,

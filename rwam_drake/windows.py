@@ -5,7 +5,11 @@ the robot state and the instruction; the window holds W chunks of K actions, chu
 k + jK .. k + (j+1)K - 1, and chunk j's future video is the latent of the frame at its end, k + (j+1)K.
 Past an episode's last frame the robot holds still: the last action and the last frame repeat.
 Actions and states are standardized with the dataset's statistics (``Normalization``, saved with the
-weights, applied again by the policy at run time). Frame latents are computed once per dataset and
+weights, applied again by the policy at run time). ``smooth_actions = n > 1`` replaces the motion-latent
+part of the action labels by its centred n-frame moving average within each episode: the codec's
+quantized latents dither between neighbouring levels from one decision to the next (a quarter of their
+variance), which no observation predicts; their local average drives the decoder as well (replays of
+3- and 5-frame averages succeed) and is what a policy can learn. Frame latents are computed once per dataset and
 frame encoder and cached (``.cache/latents``).
 """
 from __future__ import annotations
@@ -60,6 +64,22 @@ class Normalization:
         return (np.asarray(s, np.float32) - np.float32(self.state_mean)) / np.float32(self.state_std)
 
 
+def smooth_latents(actions: np.ndarray, n: int) -> np.ndarray:
+    """(T, A) actions with the motion-latent columns replaced by their centred n-frame moving average
+    (the episode's ends repeated); hand commands untouched. n = 1: unchanged."""
+    from rwam_drake import g1
+    n = int(n)
+    if n < 1 or n % 2 == 0:
+        raise ValueError(f"smooth_actions must be an odd integer >= 1, got {n}")
+    if n == 1:
+        return actions
+    lat = actions[:, g1.ACTION_LATENT]
+    pad = np.pad(lat, ((n // 2, n // 2), (0, 0)), mode="edge")
+    out = actions.copy()
+    out[:, g1.ACTION_LATENT] = np.mean([pad[i:i + len(lat)] for i in range(n)], axis=0)
+    return out
+
+
 def dataset_digest(root) -> str:
     """SHA-256 over the dataset's data, videos and LeRobot tables (not this project's collection log)."""
     root, h = Path(root), hashlib.sha256()
@@ -91,13 +111,13 @@ class WindowData:
     """All training samples of a dataset; ``batch(indices)`` assembles them as the loss expects."""
 
     def __init__(self, episodes: list[dataset.EpisodeData], latents: list[np.ndarray], chunk_len: int, window: int,
-                 text_vocab: int, text_len: int, norm: Normalization | None = None):
+                 text_vocab: int, text_len: int, norm: Normalization | None = None, smooth_actions: int = 1):
         if not episodes:
             raise ValueError("the dataset holds no episodes")
         self.K, self.W = int(chunk_len), int(window)
         self.norm = norm or Normalization.fit(np.concatenate([e.actions for e in episodes]),
                                               np.concatenate([e.states for e in episodes]))
-        self.actions = [self.norm.actions(e.actions) for e in episodes]
+        self.actions = [smooth_latents(self.norm.actions(e.actions), smooth_actions) for e in episodes]
         self.states = [self.norm.state(e.states) for e in episodes]
         self.latents = latents
         self.text = [tokenize(e.instruction, text_vocab, text_len) for e in episodes]

@@ -91,3 +91,33 @@ def test_a_trained_checkpoint_drives_the_diagram_and_refuses_another_method(trai
     assert simulate.main(["--task", "plate_stack", "--policy", "fast", "--checkpoint", str(trained),
                           "--duration", "0.5", "--no-progress"]) == 2
     assert "'method'" in capsys.readouterr().err
+
+
+def test_offline_eval_scores_a_run_on_its_demonstrations_per_task(trained, demos, tmp_path):
+    from rwam_drake import offline_eval
+    out = tmp_path / "offline.json"
+    assert offline_eval.main(["--checkpoint", str(trained), "--data", str(demos), "--every", "1",
+                              "--json", str(out), "--threads", "1"]) == 0
+    rec = json.loads(out.read_text())
+    assert set(rec["summary"]) == {"plate_stack", "bead_pour", "all"}
+    for task in ("plate_stack", "bead_pour"):
+        s = rec["summary"][task]
+        assert s["episodes"] == 1 and s["cycles"] >= 1 and np.isfinite(s["latent_mse"]) and s["latent_mse"] > 0
+    # the same seed gives the same numbers
+    again = tmp_path / "again.json"
+    offline_eval.main(["--checkpoint", str(trained), "--data", str(demos), "--every", "1", "--json", str(again), "--threads", "1"])
+    assert json.loads(again.read_text())["summary"] == rec["summary"]
+
+
+def test_smoothed_labels_average_the_motion_latent_over_centred_frames_and_leave_the_hands():
+    from rwam_drake import g1
+    from rwam_drake.windows import smooth_latents
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(20, g1.ACTION_SIZE))
+    s = smooth_latents(a, 5)
+    np.testing.assert_allclose(s[7, g1.ACTION_LATENT], a[5:10, g1.ACTION_LATENT].mean(0))
+    np.testing.assert_allclose(s[0, g1.ACTION_LATENT], (3 * a[0] + a[1] + a[2])[g1.ACTION_LATENT] / 5)  # ends repeat
+    np.testing.assert_array_equal(s[:, g1.ACTION_HANDS], a[:, g1.ACTION_HANDS])
+    assert smooth_latents(a, 1) is a
+    with pytest.raises(ValueError, match="odd"):
+        smooth_latents(a, 4)

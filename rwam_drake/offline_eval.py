@@ -1,0 +1,113 @@
+"""How well a trained policy predicts the demonstrations' actions, without a simulator:
+``python -m rwam_drake.offline_eval --checkpoint RUN --data DIR [--every 10] [--json F]``.
+
+For each chosen episode the sampler runs as it does in closed loop (one cycle per K frames, the rolling
+window carried from cycle to cycle, the policy's own noise seed) but on the recorded observations
+(teacher forcing): the frame latent and the state at frame k give the chunk for frames k .. k + K - 1,
+which is compared with the recorded actions there (smoothed as the run's labels were,
+``--smooth-actions`` in ``train``). Errors are mean squared errors in the normalized action
+space the model is trained in (1.0 = no better than the dataset mean), for the motion latent and the
+hand commands, per task, for the first (initialization) cycle and the rolling ones.
+
+A minute or two on a CPU, against about 20 minutes for a closed-loop evaluation: a quick check of a
+training run, not a substitute for ``rwam_drake.evaluate``. On training episodes it measures fit; on
+another dataset (e.g. other seeds) it measures generalization.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+
+import numpy as np
+
+import rwam_drake  # noqa: F401
+from rwam_drake.cli import add_threads_arg, set_threads
+
+
+def episode_errors(sampler, norm, latents: np.ndarray, episode, seed: int, smooth_actions: int = 1) -> list[dict]:
+    """Per cycle: {"cycle", "frame", "latent_mse", "hands_mse"} of one teacher-forced episode, against the
+    labels the model was trained on (``smooth_actions``: see ``windows.smooth_latents``)."""
+    from rwam_drake import g1
+    from rwam_drake.wam.sampler import Observation
+    from rwam_drake.windows import smooth_latents
+    K = sampler.config.chunk_len
+    actions = smooth_latents(norm.actions(episode.actions), smooth_actions)
+    states = norm.state(episode.states)
+    n = len(actions)
+    sampler.reset(seed)
+    rows = []
+    for c, k in enumerate(range(0, n, K)):
+        chunk = sampler.next_chunk(Observation(latents[k], states[k], episode.instruction))
+        want = actions[np.minimum(np.arange(k, k + K), n - 1)]
+        err = (chunk - want) ** 2
+        rows.append({"cycle": c, "frame": k, "latent_mse": float(err[:, g1.ACTION_LATENT].mean()),
+                     "hands_mse": float(err[:, g1.ACTION_HANDS].mean())})
+    return rows
+
+
+def summarize(per_episode: dict) -> dict:
+    """{task: {"episodes", "latent_mse", "hands_mse", "init_latent_mse", "rolling_latent_mse"}} and "all"."""
+    out, pooled = {}, defaultdict(list)
+    for task, eps in sorted(per_episode.items()):
+        rows = [r for ep in eps for r in ep]
+        out[task] = {"episodes": len(eps), "cycles": len(rows),
+                     "latent_mse": float(np.mean([r["latent_mse"] for r in rows])),
+                     "hands_mse": float(np.mean([r["hands_mse"] for r in rows])),
+                     "init_latent_mse": float(np.mean([r["latent_mse"] for r in rows if r["cycle"] == 0])),
+                     "rolling_latent_mse": float(np.mean([r["latent_mse"] for r in rows if r["cycle"] > 0] or [np.nan]))}
+        for key in ("latent_mse", "hands_mse"):
+            pooled[key] += [r[key] for r in rows]
+    out["all"] = {k: float(np.mean(v)) for k, v in pooled.items()}
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.offline_eval", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--checkpoint", required=True, help="a trained run directory (model.safetensors + config.json)")
+    p.add_argument("--data", required=True, help="a LeRobotDataset v3.0 directory of G1 demonstrations")
+    p.add_argument("--every", type=int, default=10, help="take every n-th episode (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="the sampler's noise seed")
+    p.add_argument("--vision", default=None, help="frame-encoder directory (default: weights/vision)")
+    p.add_argument("--json", default=None, help="write the summary and per-cycle errors here")
+    add_threads_arg(p)
+    args = p.parse_args(argv)
+    if args.every < 1:
+        p.error("--every must be >= 1")
+    set_threads(args.threads)
+    from rwam_drake import dataset
+    from rwam_drake.io import atomic_write_json, progress_bar
+    from rwam_drake.policy import load_policy_model
+    from rwam_drake.vision import load_vision, vision_weights_digest
+    from rwam_drake.wam.sampler import WindowSampler
+    from rwam_drake.windows import Normalization, frame_latents
+    try:
+        model, info = load_policy_model(args.checkpoint)
+        episodes = dataset.load_episodes(args.data)[::args.every]
+    except (FileNotFoundError, ValueError) as e:
+        p.error(str(e))
+    norm = info.get("normalization")
+    if norm is None:
+        norm = Normalization.identity(model.config.action_dim, model.config.state_dim)
+    smooth = int(info.get("extra", {}).get("smooth_actions", 1))
+    model.eval()
+    sampler = WindowSampler(model, seed=args.seed)
+    latents = frame_latents(args.data, episodes, load_vision(args.vision)[0], vision_weights_digest(args.vision))
+    per_episode = defaultdict(list)
+    for ep, lat in progress_bar(True, list(zip(episodes, latents)), desc="offline eval", unit="episode"):
+        per_episode[ep.meta.get("task_name", ep.instruction)].append(
+            episode_errors(sampler, norm, lat, ep, args.seed, smooth))
+    summary = summarize(per_episode)
+    for task, s in summary.items():
+        print(f"[offline_eval] {task}: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
+                                                     for k, v in s.items()))
+    if args.json:
+        atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
+                                      "smooth_actions": smooth, "summary": summary, "episodes": dict(per_episode)})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
