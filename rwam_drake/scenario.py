@@ -16,7 +16,7 @@ from pathlib import Path
 from rwam_drake import g1
 from rwam_drake.wam.config import METHODS
 
-POLICIES = ("expert", "expert_latent") + METHODS  # who drives the robot
+POLICIES = ("expert", "expert_latent", "replay") + METHODS  # who drives the robot
 LEARNED_POLICIES = METHODS                       # the learned ones: Rolling-WAM and its baselines
 
 
@@ -70,6 +70,19 @@ class MotionPerturbation:
 
 
 @dataclass
+class ReplayConfig:
+    """The ``replay`` commander: episode ``episode`` of the dataset ``data`` played open loop, its motion
+    latent optionally averaged over ``smooth_actions`` centred frames and/or given white Gaussian noise of
+    ``noise_std`` x the dataset's per-dimension action std (seeded by ``noise_seed``). The scenario's task
+    and seed must be the episode's."""
+    data: str | None = None
+    episode: int = 0
+    smooth_actions: int = 1
+    noise_std: float = 0.0
+    noise_seed: int = 0
+
+
+@dataclass
 class Scenario:
     task: str = "plate_stack"
     seed: int = 0
@@ -77,6 +90,7 @@ class Scenario:
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     world: WorldConfig = field(default_factory=WorldConfig)
     perturbation: MotionPerturbation = field(default_factory=MotionPerturbation)
+    replay: ReplayConfig = field(default_factory=ReplayConfig)
 
     def validate(self) -> "Scenario":
         """Raise a ValueError naming the field that cannot work."""
@@ -90,6 +104,10 @@ class Scenario:
         if self.commander in LEARNED_POLICIES and not self.world.camera:
             raise ValueError(f"policy {self.commander!r} needs the head camera: scenario field 'world.camera' must be true")
         parse_latency_ms(self.policy.latency_ms)
+        if self.commander == "replay" and not self.replay.data:
+            raise ValueError("scenario field 'replay.data' must name a dataset for the replay commander")
+        if self.replay.noise_std < 0:
+            raise ValueError(f"scenario field 'replay.noise_std' must be >= 0, got {self.replay.noise_std!r}")
         pt = self.perturbation
         for name in ("arms_rad", "waist_rad", "legs_rad", "ramp_s"):
             if not getattr(pt, name) >= 0.0:

@@ -149,6 +149,38 @@ def add_expert_latent(st: Station) -> Commander:
                      label_logger=label_logger)
 
 
+def replay_actions(cfg, task: str, seed: int) -> np.ndarray:
+    """The (T, 78) actions a ``ReplayConfig`` plays: the episode's, smoothed and noised as configured."""
+    from rwam_drake import dataset
+    from rwam_drake.windows import smooth_latents
+    episodes = dataset.load_episodes(cfg.data)
+    if not 0 <= cfg.episode < len(episodes):
+        raise ValueError(f"scenario field 'replay.episode': {cfg.data} holds episodes 0-{len(episodes) - 1}, not {cfg.episode}")
+    ep = episodes[cfg.episode]
+    want = (ep.meta.get("task_name"), ep.meta.get("seed"))
+    if want != (task, seed):
+        raise ValueError(f"scenario fields 'task'/'seed' ({task}, {seed}) differ from episode {cfg.episode}'s "
+                         f"({want[0]}, {want[1]}): a replay runs in the scene it was recorded in")
+    actions = smooth_latents(np.asarray(ep.actions, np.float64), cfg.smooth_actions)
+    if cfg.noise_std > 0:
+        std = np.concatenate([e.actions for e in episodes]).std(0)
+        rng = np.random.default_rng([int(cfg.noise_seed), int(cfg.episode)])
+        actions = actions.copy()
+        actions[:, g1.ACTION_LATENT] += cfg.noise_std * std[g1.ACTION_LATENT] * rng.standard_normal(
+            (len(actions), g1.LATENT_SIZE))
+    return actions
+
+
+def add_replay(st: Station) -> Commander:
+    from rwam_drake.codec import load_codec
+    from rwam_drake.systems.replay import ActionReplay
+    sc = st.scenario
+    replay = st.builder.AddSystem(ActionReplay(replay_actions(sc.replay, sc.task, sc.seed)))
+    replay.set_name("action_replay")
+    decoder, action_logger, target_logger = add_decoder(st, replay, load_codec(sc.policy.codec_dir)[0])
+    return Commander(replay, decoder, decoder, action_logger=action_logger, target_logger=target_logger)
+
+
 def add_wam_policy(st: Station) -> Commander:
     """A learned policy (Rolling-WAM or a baseline, ``scenario.commander``) on the head camera."""
     from rwam_drake.codec import load_codec
@@ -176,7 +208,7 @@ def add_wam_policy(st: Station) -> Commander:
 
 
 COMMANDERS: dict[str, Callable[[Station], Commander]] = {
-    "expert": add_expert, "expert_latent": add_expert_latent,
+    "expert": add_expert, "expert_latent": add_expert_latent, "replay": add_replay,
     "rolling": add_wam_policy, "joint": add_wam_policy, "fast": add_wam_policy,
 }
 assert tuple(COMMANDERS) == POLICIES

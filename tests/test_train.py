@@ -121,3 +121,21 @@ def test_smoothed_labels_average_the_motion_latent_over_centred_frames_and_leave
     assert smooth_latents(a, 1) is a
     with pytest.raises(ValueError, match="odd"):
         smooth_latents(a, 4)
+
+
+def test_a_replayed_episode_repeats_its_recorded_actions_and_states(demos):
+    from rwam_drake import dataset
+    from rwam_drake.episode import action_log, run_episode
+    from rwam_drake.scenario import ReplayConfig, Scenario, WorldConfig
+    ep = dataset.load_episodes(demos)[0]
+    sc = Scenario(task=ep.meta["task_name"], seed=int(ep.meta["seed"]), commander="replay",
+                  world=WorldConfig(camera=False, keep_frames=False), replay=ReplayConfig(data=str(demos), episode=0))
+    run = run_episode(sc, 0.8, progress=False)
+    n = len(ep.actions)
+    np.testing.assert_allclose(action_log(run.world, run.context)[1:n + 1], ep.actions, atol=1e-6)
+    states = run.world.state_logger.FindLog(run.context).data().T[:n]
+    _, _, q, _, _ = run.world.layer.layout.split(states.T)
+    np.testing.assert_allclose(q.T, ep.states, atol=1e-5)  # the simulator repeats the recording
+    wrong = Scenario(task=sc.task, seed=sc.seed + 1, commander="replay", replay=sc.replay)
+    with pytest.raises(ValueError, match="recorded in"):
+        run_episode(wrong, 0.1, progress=False)

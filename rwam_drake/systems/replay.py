@@ -1,0 +1,39 @@
+"""``ActionReplay``: plays a recorded sequence of 78-d actions at the 10 Hz decision rate, open loop.
+
+The action for decision k (time 0.1 k s) is row k of the table; past its end the last row holds. It has
+the same outputs as a learned policy, so the ``SonicDecoder`` executes it unchanged: a dataset check (do
+the recorded actions, as they are or smoothed or noised, still do the task?).
+
+Output ports
+  ``action`` (78), ``action_stamp`` (1).
+Discrete state
+  ``action`` ([stamp, action]: 1 + 78).
+"""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from rwam_drake import g1
+
+
+class ActionReplay(LeafSystem):
+    def __init__(self, actions: np.ndarray, period_s: float = g1.CONTROL_PERIOD_S):
+        super().__init__()
+        actions = np.asarray(actions, np.float64)
+        if actions.ndim != 2 or actions.shape[1] != g1.ACTION_SIZE or len(actions) == 0:
+            raise ValueError(f"ActionReplay: actions must be (T >= 1, {g1.ACTION_SIZE}), got {actions.shape}")
+        self.actions, self.period_s = actions, float(period_s)
+        self._x = self.DeclareDiscreteState(np.zeros(1 + g1.ACTION_SIZE))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareVectorOutputPort("action", g1.ACTION_SIZE,
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[1:]),
+                                     {self.xd_ticket()})
+        self.DeclareVectorOutputPort("action_stamp", 1,
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[:1]),
+                                     {self.xd_ticket()})
+
+    def _update(self, context, discrete_state):
+        stamp = context.get_discrete_state(self._x).value()[0]
+        k = min(int(round(context.get_time() / self.period_s)), len(self.actions) - 1)
+        discrete_state.get_mutable_vector(self._x).set_value(np.r_[stamp + 1.0, self.actions[k]])
