@@ -9,6 +9,10 @@ which is compared with the recorded actions there (smoothed as the run's labels 
 space the model is trained in (1.0 = no better than the dataset mean), for the motion latent and the
 hand commands, per task, for the first (initialization) cycle and the rolling ones.
 
+``--regression-baseline`` answers a different question: how predictable are the labels from the same
+inputs at all? It fits a plain 2-layer MLP regressor (frame latent, state, instruction -> the next K
+actions) on all other episodes and reports its error on the chosen ones: a yardstick for the denoiser.
+
 A minute or two on a CPU, against about 20 minutes for a closed-loop evaluation: a quick check of a
 training run, not a substitute for ``rwam_drake.evaluate``. On training episodes it measures fit; on
 another dataset (e.g. other seeds) it measures generalization.
@@ -47,6 +51,45 @@ def episode_errors(sampler, norm, latents: np.ndarray, episode, seed: int, smoot
     return rows
 
 
+def regression_baseline(episodes, latents, held_out: set, smooth_actions: int, chunk_len: int = 16,
+                        steps: int = 2000, batch: int = 128, seed: int = 0) -> dict:
+    """Fit an MLP (latent, state, instruction one-hot -> next ``chunk_len`` actions) on the episodes not in
+    ``held_out``; return its normalized MSE on the held-out ones (motion latent and hands)."""
+    import torch
+    from rwam_drake import g1
+    from rwam_drake.windows import WindowData
+    data = WindowData(episodes, latents, chunk_len, 1, 2, 1, smooth_actions=smooth_actions)
+    words = {t: i for i, t in enumerate(sorted({e.instruction for e in episodes}))}
+    task = np.array([words[e.instruction] for e in episodes])
+
+    def features(idx):
+        b = data.batch(idx)
+        onehot = torch.nn.functional.one_hot(torch.from_numpy(task[data.episode_of[idx]]), len(words)).float()
+        return torch.cat([b["obs_latent"].flatten(1), b["state"], onehot], 1), b["actions"][:, 0]
+
+    test = np.isin(data.episode_of, sorted(held_out))
+    train_idx, test_idx = np.flatnonzero(~test), np.flatnonzero(test)
+    if len(train_idx) == 0 or len(test_idx) == 0:
+        raise ValueError("regression baseline: needs both training and held-out episodes")
+    gen = torch.Generator().manual_seed(seed)
+    x_test, y_test = features(test_idx)
+    with torch.random.fork_rng():
+        torch.manual_seed(seed)
+        net = torch.nn.Sequential(torch.nn.Linear(x_test.shape[1], 512), torch.nn.GELU(), torch.nn.Linear(512, 512),
+                                  torch.nn.GELU(), torch.nn.Linear(512, y_test[0].numel()))
+    opt = torch.optim.AdamW(net.parameters(), 1e-3)
+    for _ in range(steps):
+        x, y = features(train_idx[torch.randint(len(train_idx), (batch,), generator=gen).numpy()])
+        loss = ((net(x).view_as(y) - y) ** 2).mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+    with torch.no_grad():
+        err = (net(x_test).view_as(y_test) - y_test) ** 2
+    return {"latent_mse": float(err[..., g1.ACTION_LATENT].mean()), "hands_mse": float(err[..., g1.ACTION_HANDS].mean()),
+            "train_frames": int(len(train_idx)), "test_frames": int(len(test_idx)), "steps": steps, "batch": batch}
+
+
 def summarize(per_episode: dict) -> dict:
     """{task: {"episodes", "latent_mse", "hands_mse", "init_latent_mse", "rolling_latent_mse"}} and "all"."""
     out, pooled = {}, defaultdict(list)
@@ -66,7 +109,11 @@ def summarize(per_episode: dict) -> dict:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.offline_eval", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--checkpoint", required=True, help="a trained run directory (model.safetensors + config.json)")
+    p.add_argument("--checkpoint", default=None, help="a trained run directory (model.safetensors + config.json)")
+    p.add_argument("--regression-baseline", action="store_true",
+                   help="instead: fit an MLP regressor on the other episodes and score it on the chosen ones")
+    p.add_argument("--smooth-actions", type=int, default=1, help="labels for --regression-baseline (see train)")
+    p.add_argument("--baseline-steps", type=int, default=2000, help="training steps of the regression baseline")
     p.add_argument("--data", required=True, help="a LeRobotDataset v3.0 directory of G1 demonstrations")
     p.add_argument("--every", type=int, default=10, help="take every n-th episode (default 10)")
     p.add_argument("--seed", type=int, default=0, help="the sampler's noise seed")
@@ -76,6 +123,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.every < 1:
         p.error("--every must be >= 1")
+    if (args.checkpoint is None) == (not args.regression_baseline):
+        p.error("give --checkpoint RUN or --regression-baseline")
     set_threads(args.threads)
     from rwam_drake import dataset
     from rwam_drake.io import atomic_write_json, progress_bar
@@ -83,6 +132,20 @@ def main(argv=None) -> int:
     from rwam_drake.vision import load_vision, vision_weights_digest
     from rwam_drake.wam.sampler import WindowSampler
     from rwam_drake.windows import Normalization, frame_latents
+    if args.regression_baseline:
+        try:
+            everything = dataset.load_episodes(args.data)
+        except (FileNotFoundError, ValueError) as e:
+            p.error(str(e))
+        lat = frame_latents(args.data, everything, load_vision(args.vision)[0], vision_weights_digest(args.vision))
+        held_out = set(range(0, len(everything), args.every))
+        res = regression_baseline(everything, lat, held_out, args.smooth_actions, steps=args.baseline_steps, seed=args.seed)
+        print(f"[offline_eval] regression baseline (smooth_actions={args.smooth_actions}): latent_mse {res['latent_mse']:.3f}, "
+              f"hands_mse {res['hands_mse']:.3f} on {res['test_frames']} held-out frames")
+        if args.json:
+            atomic_write_json(args.json, {"data": str(args.data), "every": args.every, "smooth_actions": args.smooth_actions,
+                                          "regression_baseline": res})
+        return 0
     try:
         model, info = load_policy_model(args.checkpoint)
         episodes = dataset.load_episodes(args.data)[::args.every]

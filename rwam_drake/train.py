@@ -123,6 +123,8 @@ def main(argv=None) -> int:
     p.add_argument("--weight-decay", type=float, default=1e-2)
     p.add_argument("--smooth-actions", type=int, default=1, metavar="N",
                    help="train on the centred N-frame moving average of the motion-latent labels (odd; 1 = as recorded)")
+    p.add_argument("--state-adaln", action="store_true",
+                   help="also condition every token's adaLN on a state embedding (WamConfig.state_adaln)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--ckpt-every", type=int, default=500)
     p.add_argument("--log-every", type=int, default=10)
@@ -161,7 +163,7 @@ def main(argv=None) -> int:
         latents += frame_latents(root, eps, vision, vision_key, progress=rank == 0 and not args.no_progress)
         sources.append({"path": str(root), "sha256": dataset_digest(root), "episodes": len(eps)})
     Tv, Dv = latents[0].shape[1:]
-    cfg = model_config(args.method, args.size, dict(video_tokens=int(Tv), video_dim=int(Dv)))
+    cfg = model_config(args.method, args.size, dict(video_tokens=int(Tv), video_dim=int(Dv), state_adaln=args.state_adaln))
     W = cfg.window if args.method == "rolling" else 1  # the baselines denoise one chunk
     data = WindowData(episodes, latents, cfg.chunk_len, W, cfg.text_vocab, cfg.text_len,
                       smooth_actions=args.smooth_actions)

@@ -139,3 +139,12 @@ def test_a_replayed_episode_repeats_its_recorded_actions_and_states(demos):
     wrong = Scenario(task=sc.task, seed=sc.seed + 1, commander="replay", replay=sc.replay)
     with pytest.raises(ValueError, match="recorded in"):
         run_episode(wrong, 0.1, progress=False)
+
+
+def test_the_regression_baseline_scores_held_out_episodes(demos, tmp_path):
+    from rwam_drake import offline_eval
+    out = tmp_path / "baseline.json"
+    assert offline_eval.main(["--regression-baseline", "--data", str(demos), "--every", "2", "--json", str(out),
+                              "--baseline-steps", "20", "--threads", "1"]) == 0
+    res = json.loads(out.read_text())["regression_baseline"]
+    assert res["test_frames"] > 0 and res["train_frames"] > 0 and np.isfinite(res["latent_mse"])

@@ -58,10 +58,11 @@ def test_output_shapes_are_one_velocity_per_video_token_and_per_action():
     assert a.shape == (2, W, cfg.chunk_len, cfg.action_dim)
 
 
-@pytest.mark.parametrize("chunks,with_video", [(W, True), (1, True), (1, False)])
-def test_cached_context_path_matches_single_pass(chunks, with_video):
+@pytest.mark.parametrize("chunks,with_video,state_adaln", [(W, True, False), (1, True, False), (1, False, False),
+                                                          (W, True, True), (1, False, True)])
+def test_cached_context_path_matches_single_pass(chunks, with_video, state_adaln):
     """encode_context + denoise (the per-cycle K/V cache) equals the uncached forward to 1e-5."""
-    model = make_model()
+    model = make_model(state_adaln=state_adaln)
     x = make_inputs(model.config, chunks=chunks)
     video = x["video"] if with_video else None
     with torch.no_grad():
@@ -131,6 +132,22 @@ def test_actions_attend_to_future_video_unless_disabled():
     _, b0 = run(model, x, actions_see_video=False)
     _, b1 = run(model, y, actions_see_video=False)
     assert torch.equal(b0, b1)
+
+
+def test_state_adaln_lets_the_state_modulate_every_token_but_starts_at_zero_output():
+    fresh = MoTDenoiser(WamConfig.tiny(state_adaln=True))
+    x = make_inputs(fresh.config, chunks=fresh.config.window)
+    v, a = run(fresh, x)
+    assert torch.count_nonzero(v) == 0 and torch.count_nonzero(a) == 0  # still adaLN-Zero
+    model = make_model(state_adaln=True)
+    plain = make_model()
+    for m in (model, plain):  # cut the cross-attention route: only the adaLN route to the state is left
+        for blk in m.blocks:
+            for ex in (blk.video, blk.action):
+                torch.nn.init.zeros_(ex.cross_out.weight); torch.nn.init.zeros_(ex.cross_out.bias)
+    y = dict(x, state=x["state"] + 1.0)
+    assert not torch.allclose(run(model, x)[1], run(model, y)[1])
+    torch.testing.assert_close(run(plain, x)[1], run(plain, y)[1])
 
 
 def test_noise_level_modulates_outputs_per_chunk():

@@ -49,6 +49,7 @@ class WamConfig:
     text_vocab: int = 1024  # hashed word vocabulary (id 0 = padding)
     text_len: int = 16  # instruction tokens kept (padded / truncated)
     a2a_bidirectional: bool = False  # A2A ablation: action tokens attend across chunks
+    state_adaln: bool = False  # also add a state embedding to every token's adaLN conditioning (DiT's c = t + y)
 
     # --- training objective (eqs. 6-8 and the ablations) ---
     beta: float = 0.8  # probability of rolling mode (else initialization mode)
@@ -117,4 +118,4 @@ class WamConfig:
     # Fields that change the network's parameters (a checkpoint must match these exactly).
     ARCH_FIELDS = ("action_dim", "state_dim", "video_tokens", "video_dim", "depth", "heads",
                    "video_width", "action_width", "mlp_ratio", "action_mlp_ratio", "state_tokens",
-                   "text_vocab", "text_len", "chunk_len")
+                   "text_vocab", "text_len", "chunk_len", "state_adaln")

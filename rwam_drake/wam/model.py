@@ -16,7 +16,9 @@ the concatenated tokens [obs | video chunks | action chunks] with the boolean ma
     action chunk j      yes    yes (all)    chunk j only (all chunks if a2a_bidirectional)
 
 Text and proprioception tokens condition both experts through cross-attention. Every token is modulated
-(adaLN-Zero, modulation and output layers zero-initialised) by its own chunk's noise level.
+(adaLN-Zero, modulation and output layers zero-initialised) by its own chunk's noise level; with
+``state_adaln`` the modulation vector is the noise-level embedding plus a linear embedding of the robot
+state, as DiT adds its class embedding to the timestep embedding, so every layer sees the state directly.
 
 Two ways to run it, numerically equivalent (tested to 1e-5):
   ``forward``        one pass over all tokens, obs queries included (training);
@@ -216,6 +218,8 @@ class Context:
     cond_kv_action: list  # per layer: (k, v) for the action expert
     cond_mask: torch.Tensor  # (B, 1, 1, Lc) bool, False at text padding
     obs_hidden: torch.Tensor  # (B, Tv, d_v) observation features after the last layer
+    state_v: torch.Tensor | float = 0.0  # (B, 1, d_v) state term of the adaLN conditioning (state_adaln)
+    state_a: torch.Tensor | float = 0.0  # (B, 1, d_a)
 
 
 # ----------------------------------------------------------------------------- the denoiser
@@ -241,6 +245,9 @@ class MoTDenoiser(nn.Module):
         self.state_in = nn.Linear(cfg.state_dim, cfg.state_tokens * dv)
         self.state_pos = nn.Parameter(torch.zeros(cfg.state_tokens, dv))
         self.cond_norm = nn.LayerNorm(dv)
+        if cfg.state_adaln:
+            self.state_ada_v = nn.Linear(cfg.state_dim, dv)
+            self.state_ada_a = nn.Linear(cfg.state_dim, da)
         # trunk and heads
         self.blocks = nn.ModuleList([MoTBlock(cfg) for _ in range(cfg.depth)])
         self.video_out = FinalLayer(dv, cfg.video_dim)
@@ -257,6 +264,9 @@ class MoTDenoiser(nn.Module):
         for emb in (self.sigma_video, self.sigma_action):
             nn.init.normal_(emb.mlp[0].weight, std=0.02)
             nn.init.normal_(emb.mlp[2].weight, std=0.02)
+        if self.config.state_adaln:
+            for lin in (self.state_ada_v, self.state_ada_a):
+                nn.init.normal_(lin.weight, std=0.02)
         # adaLN-Zero: every block starts as the identity, outputs start at zero
         for blk in self.blocks:
             for ex in (blk.video, blk.action):
@@ -283,6 +293,12 @@ class MoTDenoiser(nn.Module):
         C = actions.shape[1]
         return (self.action_in(actions) + self.action_tok_pos
                 + self._chunk_pos(1, C, self.config.action_width, actions.device))
+
+    def _state_ada(self, state: torch.Tensor):
+        """The state's terms of the adaLN conditioning, (B, 1, d_v) and (B, 1, d_a); 0 without state_adaln."""
+        if not self.config.state_adaln:
+            return 0.0, 0.0
+        return self.state_ada_v(state)[:, None], self.state_ada_a(state)[:, None]
 
     def _conditioning(self, text_ids: torch.Tensor, state: torch.Tensor):
         B = state.shape[0]
@@ -319,13 +335,14 @@ class MoTDenoiser(nn.Module):
         kv_v, kv_a, cond_mask = self._conditioning(text_ids, state)
         xv = self._embed_video(obs_latent[:, None], first_chunk=0)  # (B, 1, Tv, dv)
         xa = obs_latent.new_zeros(B, 0, self.config.chunk_len, self.config.action_width)
-        cv = self.sigma_video(obs_latent.new_zeros(B, 1))  # observation tokens: sigma = 0
+        sv, sa = self._state_ada(state)
+        cv = self.sigma_video(obs_latent.new_zeros(B, 1)) + sv  # observation tokens: sigma = 0
         ca = obs_latent.new_zeros(B, 0, self.config.action_width)
         obs_kv = []
         for blk, kvv, kva in zip(self.blocks, kv_v, kv_a):
             xv, xa, own = blk(xv, xa, cv, ca, None, kvv, kva, cond_mask)
             obs_kv.append(own)
-        return Context(obs_kv, kv_v, kv_a, cond_mask, xv[:, 0])
+        return Context(obs_kv, kv_v, kv_a, cond_mask, xv[:, 0], sv, sa)
 
     def denoise(self, ctx: Context, video: torch.Tensor | None, actions: torch.Tensor, sigma: torch.Tensor,
                 actions_see_video: bool = True):
@@ -342,8 +359,8 @@ class MoTDenoiser(nn.Module):
         xv = (self._embed_video(video, first_chunk=1) if video is not None
               else actions.new_zeros(B, 0, cfg.video_tokens, cfg.video_width))
         xa = self._embed_actions(actions)
-        cv = self.sigma_video(sigma[:, :Cv])
-        ca = self.sigma_action(sigma)
+        cv = self.sigma_video(sigma[:, :Cv]) + ctx.state_v
+        ca = self.sigma_action(sigma) + ctx.state_a
         mask = attention_mask(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
                               cfg.a2a_bidirectional, actions_see_video, obs_queries=False).to(actions.device)
         for blk, kvv, kva, pkv in zip(self.blocks, ctx.cond_kv_video, ctx.cond_kv_action, ctx.obs_kv):
@@ -364,8 +381,9 @@ class MoTDenoiser(nn.Module):
         obs = self._embed_video(obs_latent[:, None], first_chunk=0)
         xv = obs if video is None else torch.cat([obs, self._embed_video(video, first_chunk=1)], dim=1)
         xa = self._embed_actions(actions)
-        cv = self.sigma_video(torch.cat([sigma.new_zeros(B, 1), sigma[:, :Cv]], dim=1))
-        ca = self.sigma_action(sigma)
+        sv, sa = self._state_ada(state)
+        cv = self.sigma_video(torch.cat([sigma.new_zeros(B, 1), sigma[:, :Cv]], dim=1)) + sv
+        ca = self.sigma_action(sigma) + sa
         mask = attention_mask(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
                               cfg.a2a_bidirectional, actions_see_video, obs_queries=True).to(actions.device)
         for blk, kvv, kva in zip(self.blocks, kv_v, kv_a):
@@ -416,4 +434,6 @@ def context_flops(cfg: WamConfig) -> int:
     f = cfg.depth * _layer_flops(cfg, Tv, 1, 0, 0, Tv)
     f += cfg.depth * (2 * Lc * dv * 2 * dv + 2 * Lc * dv * 2 * da)  # cross-attn K/V of both experts
     f += 2 * cfg.state_dim * cfg.state_tokens * dv + 2 * Tv * cfg.video_dim * dv + 2 * (256 * dv + dv * dv)
+    if cfg.state_adaln:
+        f += 2 * cfg.state_dim * (dv + da)
     return int(f)
