@@ -82,6 +82,18 @@ def add_time_step_arg(p: argparse.ArgumentParser) -> None:
                    help=f"plant (SAP) time step in ms (default {default_ms:g})")
 
 
+def odd_positive_int(text: str) -> int:
+    """An odd whole number >= 1 (argparse ``type=``), e.g. a centred window length."""
+    if not text.isdigit() or int(text) < 1 or int(text) % 2 == 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an odd whole number >= 1")
+    return int(text)
+
+
+def add_smooth_actions_arg(p: argparse.ArgumentParser, help: str) -> None:
+    """``--smooth-actions N``: the centred N-frame average of the motion-latent labels (``windows.smooth_latents``)."""
+    p.add_argument("--smooth-actions", type=odd_positive_int, default=1, metavar="N", help=help)
+
+
 def positive_int(text: str) -> int:
     """A whole number >= 1 (argparse ``type=``)."""
     if not text.isdigit() or int(text) < 1:

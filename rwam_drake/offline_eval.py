@@ -27,7 +27,7 @@ from collections import defaultdict
 import numpy as np
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_threads_arg, set_threads
+from rwam_drake.cli import add_smooth_actions_arg, add_threads_arg, set_threads
 
 
 def episode_errors(sampler, norm, latents: np.ndarray, episode, seed: int, smooth_actions: int = 1) -> list[dict]:
@@ -112,7 +112,7 @@ def main(argv=None) -> int:
     p.add_argument("--checkpoint", default=None, help="a trained run directory (model.safetensors + config.json)")
     p.add_argument("--regression-baseline", action="store_true",
                    help="instead: fit an MLP regressor on the other episodes and score it on the chosen ones")
-    p.add_argument("--smooth-actions", type=int, default=1, help="labels for --regression-baseline (see train)")
+    add_smooth_actions_arg(p, "labels for --regression-baseline (see train)")
     p.add_argument("--baseline-steps", type=int, default=2000, help="training steps of the regression baseline")
     p.add_argument("--data", required=True, help="a LeRobotDataset v3.0 directory of G1 demonstrations")
     p.add_argument("--every", type=int, default=10, help="take every n-th episode (default 10)")

@@ -13,7 +13,7 @@ import argparse
 import sys
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_threads_arg, parse_seeds, positive_int, run_jobs, set_threads
+from rwam_drake.cli import add_smooth_actions_arg, add_threads_arg, parse_seeds, positive_int, run_jobs, set_threads
 
 
 def replay_episode(data: str, episode: int, smooth_actions: int, noise_std: float, threads: int) -> dict:
@@ -36,14 +36,12 @@ def main(argv=None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--data", required=True, help="a LeRobotDataset v3.0 directory recorded by rwam_drake.collect")
     p.add_argument("--episodes", type=parse_seeds, default=[0], help="episode indices, e.g. 0,50,100 or 0-9")
-    p.add_argument("--smooth-actions", type=int, default=1, metavar="N", help="centred N-frame average of the latent (odd)")
+    add_smooth_actions_arg(p, "centred N-frame average of the latent (odd)")
     p.add_argument("--noise-std", type=float, default=0.0, metavar="S", help="white latent noise, S x the action std")
     p.add_argument("--workers", type=positive_int, default=None, help="episodes in fresh processes, this many at a time")
     p.add_argument("--json", default=None, help="write the results here")
     add_threads_arg(p)
     args = p.parse_args(argv)
-    if args.smooth_actions < 1 or args.smooth_actions % 2 == 0:
-        p.error(f"--smooth-actions {args.smooth_actions}: expected an odd integer >= 1")
     if args.noise_std < 0:
         p.error("--noise-std must be >= 0")
     from rwam_drake import dataset

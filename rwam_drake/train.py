@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_threads_arg, set_threads
+from rwam_drake.cli import add_smooth_actions_arg, add_threads_arg, set_threads
 
 SIZES = {
     # the default: what trains in about an hour on 2 CPU cores (README)
@@ -121,8 +121,7 @@ def main(argv=None) -> int:
     p.add_argument("--batch", type=int, default=32, help="samples per step and rank")
     p.add_argument("--lr", type=float, default=1e-4)
     p.add_argument("--weight-decay", type=float, default=1e-2)
-    p.add_argument("--smooth-actions", type=int, default=1, metavar="N",
-                   help="train on the centred N-frame moving average of the motion-latent labels (odd; 1 = as recorded)")
+    add_smooth_actions_arg(p, "train on the centred N-frame moving average of the motion-latent labels (odd; 1 = as recorded)")
     p.add_argument("--state-adaln", action="store_true",
                    help="also condition every token's adaLN on a state embedding (WamConfig.state_adaln)")
     p.add_argument("--seed", type=int, default=0)
@@ -135,8 +134,6 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.steps < 1 or args.batch < 1:
         p.error("--steps and --batch must be >= 1")
-    if args.smooth_actions < 1 or args.smooth_actions % 2 == 0:
-        p.error(f"--smooth-actions {args.smooth_actions}: expected an odd integer >= 1")
 
     import hashlib
 
