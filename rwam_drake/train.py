@@ -6,6 +6,11 @@ initialization / rolling modes drawn with probability 0.2 / 0.8, lambda_v = lamb
 schedule with rho = 5 (``WamConfig`` holds these). Frames are encoded once by the frozen frame encoder
 (``weights/vision``); actions and states are standardized with the dataset's statistics.
 
+``--ema DECAY`` keeps an exponential moving average of the weights (decay warmed up as
+min(DECAY, (1 + step) / (10 + step))); the written model is then the average, which samples with less
+spread than the last iterate. ``--snapshot-every N`` also writes the model every N steps to
+``RUN/snapshots/step_NNNNNN`` (a full checkpoint directory, e.g. for ``offline_eval`` during a run).
+
 Every batch and every noise draw comes from a generator seeded by (seed, rank, step), so a run resumed
 from its last checkpoint (``RUN/trainer_state.pt``, written atomically every ``--ckpt-every`` steps)
 reaches the same weights as an uninterrupted one. Under ``torchrun --nproc_per_node N`` it trains with
@@ -62,7 +67,7 @@ def step_generator(seed: int, rank: int, step: int):
 
 def model_config(method: str, size: str, data_cfg: dict):
     from rwam_drake.wam import WamConfig
-    base = WamConfig.tiny(**data_cfg) if SIZES[size] is None else WamConfig(**SIZES[size], **data_cfg)
+    base = WamConfig.tiny(**data_cfg) if SIZES[size] is None else WamConfig(**{**SIZES[size], **data_cfg})
     return base.replace(method=method)
 
 
@@ -81,10 +86,26 @@ def setup_distributed():
     return rank, dist.get_world_size(), device
 
 
-def save_trainer_state(run: Path, model, opt, step: int) -> None:
+def ema_decay_at(step: int, decay: float) -> float:
+    """The averaging weight at ``step`` (0-based): short memory while the weights move fast early on."""
+    return min(decay, (1.0 + step) / (10.0 + step))
+
+
+def update_ema(ema, model, decay: float) -> None:
+    import torch
+    with torch.no_grad():
+        for e, p in zip(ema.parameters(), model.parameters()):
+            e.lerp_(p.detach(), 1.0 - decay)
+        for e, b in zip(ema.buffers(), model.buffers()):
+            e.copy_(b)
+
+
+def save_trainer_state(run: Path, model, opt, step: int, ema=None) -> None:
     import torch
     from rwam_drake.io import atomic_write
     state = {"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step}
+    if ema is not None:
+        state["ema"] = ema.state_dict()
     atomic_write(run / "trainer_state.pt", lambda tmp: torch.save(state, tmp), suffix=".pt")
 
 
@@ -117,6 +138,8 @@ def main(argv=None) -> int:
     p.add_argument("--method", required=True, choices=METHODS)
     p.add_argument("--out", required=True, help="run directory (an existing one is resumed)")
     p.add_argument("--size", default="small", choices=sorted(SIZES))
+    p.add_argument("--action-width", type=int, default=None,
+                   help="width of the action expert (default: the size's; WamConfig.action_width)")
     p.add_argument("--steps", type=int, default=6000)
     p.add_argument("--batch", type=int, default=32, help="samples per step and rank")
     p.add_argument("--lr", type=float, default=1e-4)
@@ -124,9 +147,13 @@ def main(argv=None) -> int:
     add_smooth_actions_arg(p, "train on the centred N-frame moving average of the motion-latent labels (odd; 1 = as recorded)")
     p.add_argument("--state-adaln", action="store_true",
                    help="also condition every token's adaLN on a state embedding (WamConfig.state_adaln)")
+    p.add_argument("--ema", type=float, default=0.0, metavar="DECAY",
+                   help="write the exponential moving average of the weights with this decay, e.g. 0.999 (0 = off)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--ckpt-every", type=int, default=500)
     p.add_argument("--log-every", type=int, default=10)
+    p.add_argument("--snapshot-every", type=int, default=0,
+                   help="also write the model to RUN/snapshots/step_NNNNNN every this many steps (0 = never)")
     p.add_argument("--vision", default=None, help="frame-encoder directory (default: weights/vision)")
     p.add_argument("--stop-after", type=int, default=None, help="stop (as if interrupted) after this step (tests)")
     p.add_argument("--no-progress", action="store_true")
@@ -134,6 +161,10 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.steps < 1 or args.batch < 1:
         p.error("--steps and --batch must be >= 1")
+    if not 0.0 <= args.ema < 1.0:
+        p.error(f"--ema must lie in [0, 1), got {args.ema}")
+    if args.snapshot_every < 0 or (args.action_width is not None and args.action_width < 1):
+        p.error("--snapshot-every must be >= 0 and --action-width >= 1")
 
     import hashlib
 
@@ -160,7 +191,13 @@ def main(argv=None) -> int:
         latents += frame_latents(root, eps, vision, vision_key, progress=rank == 0 and not args.no_progress)
         sources.append({"path": str(root), "sha256": dataset_digest(root), "episodes": len(eps)})
     Tv, Dv = latents[0].shape[1:]
-    cfg = model_config(args.method, args.size, dict(video_tokens=int(Tv), video_dim=int(Dv), state_adaln=args.state_adaln))
+    shape = dict(video_tokens=int(Tv), video_dim=int(Dv), state_adaln=args.state_adaln)
+    if args.action_width is not None:
+        shape["action_width"] = args.action_width
+    try:
+        cfg = model_config(args.method, args.size, shape)
+    except ValueError as e:
+        p.error(str(e))
     W = cfg.window if args.method == "rolling" else 1  # the baselines denoise one chunk
     data = WindowData(episodes, latents, cfg.chunk_len, W, cfg.text_vocab, cfg.text_len,
                       smooth_actions=args.smooth_actions)
@@ -170,11 +207,20 @@ def main(argv=None) -> int:
         model = MoTDenoiser(cfg)
     model.to(device)
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
+    ema = None
+    if args.ema > 0:
+        import copy
+        ema = copy.deepcopy(model).requires_grad_(False)
     start = 0
     if (run / "trainer_state.pt").exists():
         state = torch.load(run / "trainer_state.pt", map_location=device, weights_only=False)
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
+        if (ema is not None) != ("ema" in state):
+            p.error(f"{run}/trainer_state.pt was written {'with' if 'ema' in state else 'without'} --ema; "
+                    f"resume it the same way")
+        if ema is not None:
+            ema.load_state_dict(state["ema"])
         start = int(state["step"])
         if rank == 0:
             print(f"[train] resuming {run} at step {start}", flush=True)
@@ -189,7 +235,8 @@ def main(argv=None) -> int:
                          "sha256": sources[0]["sha256"] if len(sources) == 1 else
                          hashlib.sha256("".join(s["sha256"] for s in sources).encode()).hexdigest(),
                          **({"sources": sources} if len(sources) > 1 else {})},
-             "vision_sha256": vision_key, "seed": args.seed, "smooth_actions": args.smooth_actions, "code_version": code_version(),
+             "vision_sha256": vision_key, "seed": args.seed, "smooth_actions": args.smooth_actions, "ema": args.ema,
+             "code_version": code_version(),
              "recipe": {"optimizer": "AdamW", "lr": args.lr, "weight_decay": args.weight_decay, "warmup": 0.05,
                         "schedule": "cosine", "steps": args.steps, "batch_per_rank": args.batch, "ranks": world,
                         "beta": cfg.beta, "rho": cfg.rho, "lambda_video": cfg.lambda_video,
@@ -211,6 +258,8 @@ def main(argv=None) -> int:
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
+        if ema is not None:
+            update_ema(ema, model, ema_decay_at(step, args.ema))
         done = step + 1
         if rank == 0:
             bar.update(1)
@@ -221,7 +270,9 @@ def main(argv=None) -> int:
                 with open(log, "a") as f:
                     f.write(json.dumps(row) + "\n")
             if done % args.ckpt_every == 0 or done == end:
-                save_trainer_state(run, model, opt, done)
+                save_trainer_state(run, model, opt, done, ema)
+            if args.snapshot_every and done % args.snapshot_every == 0 and done < args.steps:
+                save_checkpoint(run / "snapshots" / f"step_{done:06d}", (ema if ema is not None else model), cfg, {**extra, "trained_steps": done})
     bar.close()
     if world > 1:
         import torch.distributed as dist
@@ -230,7 +281,7 @@ def main(argv=None) -> int:
         atomic_write_text(run / f"replica_{rank}.sha256", digest + "\n")
         dist.destroy_process_group()
     if rank == 0 and end == args.steps:
-        save_checkpoint(run, model.cpu(), cfg, extra)
+        save_checkpoint(run, (ema if ema is not None else model).cpu(), cfg, {**extra, "trained_steps": args.steps})
         plotted = plot_losses(log, run / "loss.png") if log.exists() else False
         print(f"[train] wrote {run}/model.safetensors, config.json{', loss.png' if plotted else ''} "
               f"({args.steps} steps, {time.perf_counter() - t0:.0f} s)", flush=True)

@@ -59,6 +59,30 @@ def test_a_resumed_run_reaches_the_same_weights(trained, demos, tmp_path):
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
 
 
+def test_ema_writes_the_averaged_weights_resumes_exactly_and_snapshots_the_run(demos, tmp_path):
+    args = ["--data", str(demos), "--ema", "0.9", "--snapshot-every", "4", "--action-width", "8"] + TRAIN
+    whole, halves = tmp_path / "whole", tmp_path / "halves"
+    assert train.main(args + ["--out", str(whole)]) == 0
+    assert train.main(args + ["--out", str(halves), "--stop-after", "6"]) == 0
+    assert train.main(args + ["--out", str(halves)]) == 0
+    a, b = load_file(whole / "model.safetensors"), load_file(halves / "model.safetensors")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    state = torch.load(whole / "trainer_state.pt", weights_only=False)
+    assert not all(torch.equal(state["model"][k], state["ema"][k]) for k in state["ema"])  # an average, not the last step
+    assert all(torch.equal(state["ema"][k], a[k]) for k in a)
+    meta = json.loads((whole / "config.json").read_text())
+    assert meta["extra"]["ema"] == 0.9 and meta["config"]["action_width"] == 8 and meta["extra"]["trained_steps"] == 12
+    snaps = sorted(p.name for p in (whole / "snapshots").iterdir())
+    assert snaps == ["step_000004", "step_000008"]
+    assert json.loads((whole / "snapshots" / "step_000008" / "config.json").read_text())["extra"]["trained_steps"] == 8
+    with pytest.raises(SystemExit):  # a run started with --ema is not resumed without it
+        train.main(["--data", str(demos), "--out", str(halves), "--action-width", "8"] + TRAIN)
+
+
+def test_the_ema_decay_starts_short_and_reaches_the_requested_value():
+    assert train.ema_decay_at(0, 0.999) == pytest.approx(0.1) and train.ema_decay_at(10_000, 0.999) == 0.999
+
+
 def test_two_distributed_replicas_agree(demos, tmp_path):
     run = tmp_path / "ddp"
     cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29517",
