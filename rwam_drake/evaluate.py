@@ -4,8 +4,15 @@
 Rollout r of a task runs evaluation seed r (``rwam_drake.dataset.EVAL_SEEDS``, never collected). Each
 rollout's record (seed, success, end reason, simulated and wall seconds, replanning latencies) is written
 atomically to ``DIR/rollouts/`` as it finishes, so a rerun resumes. At the end ``DIR/results.json`` and
-``DIR/results.md`` hold the success rate per task and on average, and the end reasons. ``--video N`` keeps
-the head-camera video of the first N failures of each task (``DIR/videos/``).
+``DIR/results.md`` hold the success rate per task and on average (with Wilson 95% intervals), the end
+reasons, and a table in the shape of the paper's G1 table: success per task and on average for each method
+beside its median steady-state replanning latency and its denoiser evaluations per cycle;
+``DIR/latency.png`` shows each method's replanning latency, the initialization cycle against the steady
+ones. ``--video N`` keeps the head-camera video of the first N failures of each task (``DIR/videos/``),
+``--video-failures`` of every failure.
+
+``--methods`` takes the learned methods (rolling, joint, fast) and ``expert`` (the scripted expert, the
+reference row of the table: no checkpoint, no replanning).
 
 ``--checkpoint`` is a run directory (``rwam_drake.train``) for a single method, or METHOD=DIR once per
 method; the default is the shipped ``weights/policy``. ``--untrained`` evaluates randomly initialised
@@ -45,6 +52,31 @@ def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: 
     return rec
 
 
+EXPERT = "expert"
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95% by default): sound at 0/n and n/n too."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * ((p * (1 - p) / n + z * z / (4 * n * n)) ** 0.5) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def denoiser_evals(checkpoint) -> dict | None:
+    """Denoiser evaluations per cycle of a checkpoint's method: {"init", "steady"} (None: no checkpoint)."""
+    if checkpoint is None:
+        return None
+    from rwam_drake.wam.schedule import steps_per_cycle
+    cfg = json.loads((Path(checkpoint) / "config.json").read_text())["config"]
+    N, W = int(cfg["num_steps"]), int(cfg["window"])
+    if cfg["method"] == "rolling":
+        return {"init": steps_per_cycle(N, W, "init"), "steady": steps_per_cycle(N, W, "rolling")}
+    return {"init": N, "steady": N}
+
+
 def summarize(records: list[dict], methods, tasks) -> dict:
     import numpy as np
     out = {}
@@ -57,24 +89,85 @@ def summarize(records: list[dict], methods, tasks) -> dict:
             lat = [x for r in rs for x in r["replan_compute_ms"][1:]]  # steady state: without the first cycle
             per_task[t] = {"successes": sum(r["success"] for r in rs), "rollouts": len(rs),
                            "success_rate": sum(r["success"] for r in rs) / len(rs),
+                           "success_ci95": wilson_interval(sum(r["success"] for r in rs), len(rs)),
                            "end_reasons": {k: sum(r["end_reason"] == k for r in rs) for k in sorted({r["end_reason"] for r in rs})},
                            "median_sim_s": float(np.median([r["sim_s"] for r in rs])),
                            "median_replan_ms": float(np.median(lat)) if lat else None}
         rates = [v["success_rate"] for v in per_task.values()]
-        out[m] = {"tasks": per_task, "average_success_rate": float(np.mean(rates)) if rates else None}
+        steady = [x for r in records if r["method"] == m for x in r["replan_compute_ms"][1:]]
+        first = [r["replan_compute_ms"][0] for r in records if r["method"] == m and r["replan_compute_ms"]]
+        n_all = sum(v["rollouts"] for v in per_task.values())
+        out[m] = {"tasks": per_task, "average_success_rate": float(np.mean(rates)) if rates else None,
+                  # pooled over tasks (equal rollouts per task, so it brackets the average)
+                  "average_success_ci95": wilson_interval(sum(v["successes"] for v in per_task.values()), n_all),
+                  "median_steady_replan_ms": float(np.median(steady)) if steady else None,
+                  "median_init_replan_ms": float(np.median(first)) if first else None}
     return out
 
 
+def _pct(x) -> str:
+    return f"{100 * x:.0f}%"
+
+
+def _ci(ci) -> str:
+    return f"[{100 * ci[0]:.0f}, {100 * ci[1]:.0f}]"
+
+
 def markdown(summary: dict) -> str:
-    lines = ["| method | task | success | rate | end reasons | median replan ms |", "|---|---|---|---|---|---|"]
+    lines = ["| method | task | success | rate (95% CI) | end reasons | median replan ms |", "|---|---|---|---|---|---|"]
     for m, s in summary.items():
         for t, v in s["tasks"].items():
             reasons = ", ".join(f"{k} {n}" for k, n in v["end_reasons"].items())
             lat = "-" if v["median_replan_ms"] is None else f"{v['median_replan_ms']:.1f}"
-            lines.append(f"| {m} | {t} | {v['successes']}/{v['rollouts']} | {100 * v['success_rate']:.0f}% | {reasons} | {lat} |")
+            lines.append(f"| {m} | {t} | {v['successes']}/{v['rollouts']} | {_pct(v['success_rate'])} {_ci(v['success_ci95'])} "
+                         f"| {reasons} | {lat} |")
         if s["average_success_rate"] is not None:
-            lines.append(f"| {m} | **average** | | **{100 * s['average_success_rate']:.0f}%** | | |")
+            lines.append(f"| {m} | **average** | | **{_pct(s['average_success_rate'])}** {_ci(s['average_success_ci95'])} | | |")
     return "\n".join(lines) + "\n"
+
+
+def paper_table(summary: dict, evals: dict) -> str:
+    """Methods as rows, tasks as columns (the paper's G1 table), with latency and denoiser evaluations."""
+    tasks = sorted({t for s in summary.values() for t in s["tasks"]})
+    head = ["method"] + tasks + ["average (95% CI)", "steady replan ms (median)", "init cycle ms", "denoiser evals / cycle"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for m, s in summary.items():
+        cells = [m] + [_pct(s["tasks"][t]["success_rate"]) if t in s["tasks"] else "-" for t in tasks]
+        cells.append(f"{_pct(s['average_success_rate'])} {_ci(s['average_success_ci95'])}")
+        ms = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
+        cells += [ms(s["median_steady_replan_ms"]), ms(s["median_init_replan_ms"])]
+        e = evals.get(m)
+        cells.append("-" if e is None else (f"{e['steady']} ({e['init']} at start)" if e["init"] != e["steady"] else str(e["steady"])))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_latency(records: list[dict], methods, out: Path) -> bool:
+    """Per method: the steady cycles' replanning latency (box) and the initialization cycle's (dots)."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    from rwam_drake.io import atomic_write
+    learned = [m for m in methods if any(r["replan_compute_ms"] for r in records if r["method"] == m)]
+    if not learned:
+        return False
+    fig, ax = plt.subplots(figsize=(1.6 + 1.4 * len(learned), 3.4))
+    steady = [[x for r in records if r["method"] == m for x in r["replan_compute_ms"][1:]] or [float("nan")] for m in learned]
+    ax.boxplot(steady, showfliers=False)
+    for i, m in enumerate(learned, 1):
+        first = [r["replan_compute_ms"][0] for r in records if r["method"] == m and r["replan_compute_ms"]]
+        ax.plot([i + 0.25] * len(first), first, "o", ms=3, alpha=0.5, color="C3", label="init cycle" if i == 1 else None)
+    ax.set_xticks(range(1, len(learned) + 1), learned)
+    ax.set_ylabel("replanning compute [ms]")
+    ax.set_title("replanning latency: steady cycles (box) and the first cycle (dots)", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=110), suffix=".png")
+    plt.close(fig)
+    return True
 
 
 def _checkpoints(p, values: list[str], methods: list[str], untrained: bool) -> dict:
@@ -83,6 +176,7 @@ def _checkpoints(p, values: list[str], methods: list[str], untrained: bool) -> d
         if values:
             p.error("--untrained and --checkpoint exclude each other")
         return {m: None for m in methods}
+    methods = [m for m in methods if m != EXPERT]
     named = dict(v.split("=", 1) for v in values if "=" in v)
     plain = [v for v in values if "=" not in v]
     if plain and (len(plain) > 1 or len(methods) > 1):
@@ -97,7 +191,7 @@ def _checkpoints(p, values: list[str], methods: list[str], untrained: bool) -> d
         if not (Path(path) / "config.json").is_file():
             p.error(f"--checkpoint {path!r}: not a checkpoint directory (config.json missing)")
         out[m] = path
-    return out
+    return out  # the expert has none
 
 
 def main(argv=None) -> int:
@@ -108,13 +202,14 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.evaluate", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma-separated tasks or 'all' ({', '.join(TASKS)})")
-    p.add_argument("--methods", default="rolling", help=f"comma-separated, from {', '.join(METHODS)}")
+    p.add_argument("--methods", default="rolling", help=f"comma-separated, from {', '.join(METHODS + (EXPERT,))}")
     p.add_argument("--rollouts", type=int, default=20, help="rollouts per task: evaluation seeds 0..N-1 (default 20)")
     p.add_argument("--checkpoint", action="append", default=[], help="DIR, or METHOD=DIR (repeatable)")
     p.add_argument("--untrained", action="store_true", help="randomly initialised policies (a pipeline baseline)")
     p.add_argument("--out", required=True)
     p.add_argument("--workers", type=positive_int, default=None, help="rollouts in fresh processes, this many at a time")
     p.add_argument("--video", type=int, default=0, metavar="N", help="keep videos of the first N failures per task")
+    p.add_argument("--video-failures", action="store_true", help="keep a video of every failed rollout")
     p.add_argument("--no-progress", action="store_true")
     add_latency_arg(p)
     add_threads_arg(p)
@@ -122,9 +217,11 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     tasks = list(TASKS) if args.tasks == "all" else [t.strip() for t in args.tasks.split(",") if t.strip()]
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    bad = [t for t in tasks if t not in TASKS] + [m for m in methods if m not in METHODS]
+    bad = [t for t in tasks if t not in TASKS] + [m for m in methods if m not in METHODS + (EXPERT,)]
     if bad:
-        p.error(f"unknown task(s)/method(s) {bad}; tasks: {', '.join(TASKS)}; methods: {', '.join(METHODS)}")
+        p.error(f"unknown task(s)/method(s) {bad}; tasks: {', '.join(TASKS)}; methods: {', '.join(METHODS + (EXPERT,))}")
+    if args.video_failures:
+        args.video = args.rollouts
     if not 1 <= args.rollouts <= len(dataset.EVAL_SEEDS):
         p.error(f"--rollouts must lie in 1..{len(dataset.EVAL_SEEDS)}")
     ckpts = _checkpoints(p, args.checkpoint, methods, args.untrained)
@@ -140,7 +237,8 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
 
     def job_args(m, t, s):
-        return (str(out), m, t, s, ckpts[m], args.untrained, args.latency, args.video > 0, step_s, args.threads)
+        return (str(out), m, t, s, ckpts.get(m), args.untrained and m != EXPERT, args.latency, args.video > 0, step_s,
+                args.threads)
 
     def report(rec):
         bar.update(1)
@@ -157,11 +255,13 @@ def main(argv=None) -> int:
             for s in failed[args.video:]:
                 (out / "videos" / f"{m}_{t}_seed{s:03d}.mp4").unlink(missing_ok=True)
     summary = summarize(records, methods, tasks)
+    evals = {m: denoiser_evals(ckpts.get(m)) for m in methods}
     atomic_write_json(out / "results.json", {"rollouts_per_task": args.rollouts, "seeds": seeds, "checkpoints": ckpts,
                                              "untrained": args.untrained, "latency_ms": args.latency,
-                                             "summary": summary, "rollouts": records})
+                                             "denoiser_evals_per_cycle": evals, "summary": summary, "rollouts": records})
     table = markdown(summary)
-    atomic_write_text(out / "results.md", table)
+    atomic_write_text(out / "results.md", table + "\n" + paper_table(summary, evals))
+    plot_latency(records, methods, out / "latency.png")
     print(table + f"[evaluate] {len(todo)} rollouts in {time.perf_counter() - t0:.0f} s", flush=True)
     return 0
 

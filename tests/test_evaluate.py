@@ -25,6 +25,38 @@ def test_evaluation_writes_records_resumes_and_summarizes(tmp_path, capsys):
     assert "2 rollouts (2 already done)" in capsys.readouterr().out
 
 
+def test_the_expert_is_the_reference_row_of_the_paper_shaped_table(tmp_path):
+    out = tmp_path / "eval"
+    assert evaluate.main(["--tasks", "doll_place", "--methods", "rolling,expert", "--rollouts", "1", "--untrained",
+                          "--out", str(out), "--no-progress", "--video-failures"]) == 0
+    res = json.loads((out / "results.json").read_text())
+    expert, rolling = res["summary"]["expert"], res["summary"]["rolling"]
+    assert expert["tasks"]["doll_place"]["successes"] == 1 and expert["median_steady_replan_ms"] is None
+    assert rolling["median_init_replan_ms"] > 0 and res["denoiser_evals_per_cycle"] == {"rolling": None, "expert": None}
+    rows = (out / "results.md").read_text().split("\n")
+    assert any(r.startswith("| method | doll_place | average (95% CI) | steady replan ms") for r in rows)
+    assert any(r.startswith("| expert | 100% | 100% [21, 100] |") for r in rows)
+    assert (out / "latency.png").stat().st_size > 1000
+    assert [p.name for p in (out / "videos").glob("*.mp4")] == ["rolling_doll_place_seed000.mp4"]  # failures only
+
+
+def test_success_intervals_are_wilson_intervals():
+    assert evaluate.wilson_interval(20, 20)[0] == pytest.approx(0.839, abs=1e-3)
+    lo, hi = evaluate.wilson_interval(17, 20)
+    assert lo == pytest.approx(0.640, abs=1e-3) and hi == pytest.approx(0.948, abs=1e-3)
+    assert evaluate.wilson_interval(0, 20) == (0.0, pytest.approx(0.161, abs=1e-3))
+
+
+def test_denoiser_evaluations_per_cycle_follow_the_method(tmp_path):
+    import dataclasses
+    from rwam_drake.wam import WamConfig
+    for method, want in (("rolling", {"init": 10, "steady": 2}), ("joint", {"init": 10, "steady": 10})):
+        d = tmp_path / method
+        d.mkdir()
+        (d / "config.json").write_text(json.dumps({"config": dataclasses.asdict(WamConfig(method=method))}))
+        assert evaluate.denoiser_evals(d) == want
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["--methods", "rolling,fast", "--checkpoint", "runs/x"], "METHOD=DIR"),
     (["--methods", "warp"], "warp"),
