@@ -74,10 +74,11 @@ def digests(world: World, root_context) -> dict:
 
 
 def run_episode(scenario: Scenario, duration_s: float | None = None, progress: bool = True,
-                world: World | None = None) -> Episode:
+                world: World | None = None, on_tick=None) -> Episode:
     """Simulate ``scenario`` (or an already built ``world`` of it) from a fresh Context.
     ``duration_s`` caps the episode below the task's time limit (the episode then ends with ``timeout``
-    unless the task already succeeded). The progress bar shows itself only on a terminal."""
+    unless the task already succeeded). ``on_tick(world, context)`` is called after every monitor period
+    (0.1 s), e.g. to read a port the loggers do not keep. The progress bar shows itself only on a terminal."""
     world = world or build_world(scenario)
     context = world.diagram.CreateDefaultContext()
     initialize(world, context)
@@ -97,6 +98,8 @@ def run_episode(scenario: Scenario, duration_s: float | None = None, progress: b
             reason, success, sim_error = "sim_error", False, repr(e)
             break
         bar.update(MONITOR_PERIOD_S)
+        if on_tick is not None:
+            on_tick(world, context)
         verdict = world.task.judge(t, world.robot_summary(context), world.object_poses(context), success_since)
         success_since = (success_since if success_since is not None else t) if verdict.success else None
         if verdict.done:
