@@ -11,6 +11,10 @@ beside its median steady-state replanning latency and its denoiser evaluations p
 ones. ``--video N`` keeps the head-camera video of the first N failures of each task (``DIR/videos/``),
 ``--video-failures`` of every failure.
 
+``--latency`` makes execution latency-aware: ``measured`` (each chunk takes effect after its own compute
+time), a fixed number of milliseconds, or ``paper``: each method's A100 latency from the paper's G1 table
+(rolling 215 ms, joint 978 ms, fast 548 ms), which shows what those pauses do to success and episode time.
+
 ``--methods`` takes the learned methods (rolling, joint, fast) and ``expert`` (the scripted expert, the
 reference row of the table: no checkpoint, no replanning).
 
@@ -26,7 +30,7 @@ import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_latency_arg, add_threads_arg, add_time_step_arg, positive_int, run_jobs, set_threads
+from rwam_drake.cli import add_threads_arg, add_time_step_arg, latency_ms, positive_int, run_jobs, set_threads
 
 
 def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: bool, latency_ms, video: bool,
@@ -45,7 +49,7 @@ def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: 
     rec = {"method": method, "task": task, "seed": seed, "success": r.success, "end_reason": r.reason,
            "sim_s": r.sim_s, "wall_s": round(r.wall_s, 2), "realtime_factor": round(r.realtime_factor, 3),
            "replan_compute_ms": ep.digests.get("replan_compute_ms", []), "checkpoint": checkpoint,
-           "untrained": untrained, "sim_error": r.sim_error}
+           "untrained": untrained, "latency_ms": latency_ms, "sim_error": r.sim_error}
     if video and not r.success:
         write_mp4(Path(out) / "videos" / f"{method}_{task}_seed{seed:03d}.mp4", ep.world.recorder.frames(ep.context))
     atomic_write_json(Path(out) / "rollouts" / f"{method}_{task}_seed{seed:03d}.json", rec)
@@ -53,6 +57,14 @@ def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: 
 
 
 EXPERT = "expert"
+PAPER_LATENCY_MS = {"rolling": 215.0, "joint": 978.0, "fast": 548.0}  # the paper's G1 table (A100)
+
+
+def evaluation_latency(text: str):
+    """--latency: none, measured, milliseconds, or ``paper`` (``PAPER_LATENCY_MS`` per method)."""
+    if text.strip().lower() == "paper":
+        return "paper"
+    return latency_ms(text)
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -211,7 +223,9 @@ def main(argv=None) -> int:
     p.add_argument("--video", type=int, default=0, metavar="N", help="keep videos of the first N failures per task")
     p.add_argument("--video-failures", action="store_true", help="keep a video of every failed rollout")
     p.add_argument("--no-progress", action="store_true")
-    add_latency_arg(p)
+    p.add_argument("--latency", type=evaluation_latency, default=None, metavar="{none,measured,MS,paper}",
+                   help="latency-aware execution: a new chunk takes effect after its compute time (measured), "
+                        "a fixed time in ms, or each method's A100 latency in the paper (paper); default none")
     add_threads_arg(p)
     add_time_step_arg(p)
     args = p.parse_args(argv)
@@ -237,8 +251,9 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
 
     def job_args(m, t, s):
-        return (str(out), m, t, s, ckpts.get(m), args.untrained and m != EXPERT, args.latency, args.video > 0, step_s,
-                args.threads)
+        lat = PAPER_LATENCY_MS.get(m) if args.latency == "paper" else args.latency
+        return (str(out), m, t, s, ckpts.get(m), args.untrained and m != EXPERT, None if m == EXPERT else lat,
+                args.video > 0, step_s, args.threads)
 
     def report(rec):
         bar.update(1)

@@ -40,6 +40,14 @@ def test_the_expert_is_the_reference_row_of_the_paper_shaped_table(tmp_path):
     assert [p.name for p in (out / "videos").glob("*.mp4")] == ["rolling_doll_place_seed000.mp4"]  # failures only
 
 
+def test_paper_latencies_apply_per_method(tmp_path):
+    out = tmp_path / "eval"
+    assert evaluate.main(["--tasks", "bead_pour", "--methods", "fast", "--rollouts", "1", "--untrained", "--latency", "paper",
+                          "--out", str(out), "--no-progress"]) == 0
+    rec = json.loads((out / "rollouts" / "fast_bead_pour_seed000.json").read_text())
+    assert rec["latency_ms"] == evaluate.PAPER_LATENCY_MS["fast"] == 548.0
+
+
 def test_success_intervals_are_wilson_intervals():
     assert evaluate.wilson_interval(20, 20)[0] == pytest.approx(0.839, abs=1e-3)
     lo, hi = evaluate.wilson_interval(17, 20)
@@ -61,6 +69,7 @@ def test_denoiser_evaluations_per_cycle_follow_the_method(tmp_path):
     (["--methods", "rolling,fast", "--checkpoint", "runs/x"], "METHOD=DIR"),
     (["--methods", "warp"], "warp"),
     (["--rollouts", "0"], "--rollouts"),
+    (["--latency", "slow"], "--latency"),
     (["--checkpoint", "/no/such/run"], "config.json missing"),
 ])
 def test_bad_arguments_name_the_option(argv, needle, tmp_path, capsys):
