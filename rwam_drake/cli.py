@@ -62,6 +62,13 @@ def add_latency_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--latency", type=latency_ms, default=None, metavar="{none,measured,MS}",
                    help="latency-aware execution: a new chunk takes effect after its compute time "
                         "(measured, or fixed milliseconds; default none)")
+    add_async_arg(p)
+
+
+def add_async_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--async", dest="asynchronous", action="store_true",
+                   help="with --latency: start each cycle early so that its chunk is ready when the current one "
+                        "is used up (no pauses; the chunk is planned from an older observation)")
 
 
 def add_threads_arg(p: argparse.ArgumentParser) -> None:

@@ -30,11 +30,11 @@ import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_threads_arg, add_time_step_arg, latency_ms, positive_int, run_jobs, set_threads
+from rwam_drake.cli import add_async_arg, add_threads_arg, add_time_step_arg, latency_ms, positive_int, run_jobs, set_threads
 
 
 def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: bool, latency_ms, video: bool,
-            time_step_s: float, threads: int) -> dict:
+            time_step_s: float, threads: int, asynchronous: bool = False) -> dict:
     """One closed-loop episode; its record is written to ``out/rollouts/`` (and its video if asked)."""
     from rwam_drake.episode import run_episode
     from rwam_drake.io import atomic_write_json
@@ -42,14 +42,16 @@ def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: 
     from rwam_drake.systems.camera import write_mp4
     set_threads(threads)
     scenario = Scenario(task=task, seed=seed, commander=method,
-                        policy=PolicyConfig(checkpoint=checkpoint, untrained=untrained, latency_ms=latency_ms),
+                        policy=PolicyConfig(checkpoint=checkpoint, untrained=untrained, latency_ms=latency_ms,
+                                            asynchronous=asynchronous and latency_ms is not None),
                         world=WorldConfig(keep_frames=video, time_step_s=time_step_s))
     ep = run_episode(scenario, progress=False)
     r = ep.result
     rec = {"method": method, "task": task, "seed": seed, "success": r.success, "end_reason": r.reason,
            "sim_s": r.sim_s, "wall_s": round(r.wall_s, 2), "realtime_factor": round(r.realtime_factor, 3),
            "replan_compute_ms": ep.digests.get("replan_compute_ms", []), "checkpoint": checkpoint,
-           "untrained": untrained, "latency_ms": latency_ms, "sim_error": r.sim_error}
+           "untrained": untrained, "latency_ms": latency_ms, "asynchronous": asynchronous and latency_ms is not None,
+           "sim_error": r.sim_error}
     if video and not r.success:
         write_mp4(Path(out) / "videos" / f"{method}_{task}_seed{seed:03d}.mp4", ep.world.recorder.frames(ep.context))
     atomic_write_json(Path(out) / "rollouts" / f"{method}_{task}_seed{seed:03d}.json", rec)
@@ -226,6 +228,7 @@ def main(argv=None) -> int:
     p.add_argument("--latency", type=evaluation_latency, default=None, metavar="{none,measured,MS,paper}",
                    help="latency-aware execution: a new chunk takes effect after its compute time (measured), "
                         "a fixed time in ms, or each method's A100 latency in the paper (paper); default none")
+    add_async_arg(p)
     add_threads_arg(p)
     add_time_step_arg(p)
     args = p.parse_args(argv)
@@ -253,7 +256,7 @@ def main(argv=None) -> int:
     def job_args(m, t, s):
         lat = PAPER_LATENCY_MS.get(m) if args.latency == "paper" else args.latency
         return (str(out), m, t, s, ckpts.get(m), args.untrained and m != EXPERT, None if m == EXPERT else lat,
-                args.video > 0, step_s, args.threads)
+                args.video > 0, step_s, args.threads, args.asynchronous)
 
     def report(rec):
         bar.update(1)
@@ -273,6 +276,7 @@ def main(argv=None) -> int:
     evals = {m: denoiser_evals(ckpts.get(m)) for m in methods}
     atomic_write_json(out / "results.json", {"rollouts_per_task": args.rollouts, "seeds": seeds, "checkpoints": ckpts,
                                              "untrained": args.untrained, "latency_ms": args.latency,
+                                             "asynchronous": args.asynchronous,
                                              "denoiser_evals_per_cycle": evals, "summary": summary, "rollouts": records})
     table = markdown(summary)
     atomic_write_text(out / "results.md", table + "\n" + paper_table(summary, evals))

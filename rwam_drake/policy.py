@@ -22,6 +22,13 @@ cycle of a rolling episode). Latency (``latency_ms``: None, ``"measured"`` or mi
 computed chunk takes effect only after its compute time has passed in (simulated) time, resolved to
 the 20 ms tick at which the policy is then called; the last command is held meanwhile and the new
 chunk starts from its first action (the robot pauses, as behind a slow planner).
+
+Asynchronous execution (``asynchronous=True``, with a latency; the paper's future work): the next cycle
+starts early, while the current chunk still runs, as soon as the actions left in it last no longer than
+the expected latency (the fixed one, or the last cycle's measured compute time). Its chunk then takes
+effect when the current one is used up, so the robot does not pause unless a cycle takes longer than
+expected; the price is that each chunk was planned from an observation that much older. The cycle
+cadence stays one per K actions, as the rolling window's schedule requires.
 """
 from __future__ import annotations
 
@@ -138,7 +145,7 @@ class WamPolicy:
 
     def __init__(self, model: MoTDenoiser, vision: FrameAutoencoder, instruction: str, method: str = "rolling",
                  seed: int = 0, latency_ms=None, period_s: float = g1.CONTROL_PERIOD_S,
-                 latency_tick_s: float = g1.DECODER_PERIOD_S, normalization=None):
+                 latency_tick_s: float = g1.DECODER_PERIOD_S, normalization=None, asynchronous: bool = False):
         cfg = model.config
         check_interface(cfg, "model")
         self.normalization = normalization  # windows.Normalization of a trained model (None: raw values)
@@ -149,6 +156,7 @@ class WamPolicy:
         self.set_instruction(instruction)
         lat = parse_latency_ms(latency_ms)
         self.latency_ms = lat
+        self.asynchronous = bool(asynchronous)
         self.period_s = float(period_s)
         self.tick_s = self.period_s if lat is None else float(latency_tick_s)  # how often to call select_action
         self.K, self.A, self.W = cfg.chunk_len, cfg.action_dim, self.sampler.W
@@ -272,6 +280,15 @@ class WamPolicy:
         chunk = out.action_chunk if self.normalization is None else self.normalization.actions_back(out.action_chunk)
         return s, chunk.astype(np.float64)
 
+    def _hold_back(self, s: PolicyState, t: float, chunk: np.ndarray, not_before_s: float = 0.0) -> None:
+        """Make ``chunk`` (computed at ``t``) pending: it takes effect at the first tick at or after
+        t + latency, and not before ``not_before_s``."""
+        lat = self.latency_ms if self.latency_ms != "measured" else s.replan_compute_ms
+        ready = t + max(1, int(np.ceil(lat / 1000.0 / self.tick_s - 1e-9))) * self.tick_s
+        s.pending_ready_s = max(ready, not_before_s)
+        s.replan_latency_ms = (ready - t) * 1000.0
+        s.pending, s.has_pending = chunk, True
+
     def step(self, s: PolicyState, t: float, observe) -> PolicyState:
         """One tick at time ``t`` (every ``tick_s``): the state afterwards; its ``action`` is the command.
         ``observe()`` returns the observation (a mapping or an encoded ``Observation``); it is called
@@ -280,19 +297,21 @@ class WamPolicy:
         s = s.copy()
         if s.has_pending and t + eps >= s.pending_ready_s:
             s.chunk, s.cursor, s.next_emit_s, s.has_pending = s.pending.copy(), 0, t, False
-        if s.has_pending or t + eps < s.next_emit_s:
-            return s  # holding the last command
+        if (s.has_pending and s.cursor >= self.K) or t + eps < s.next_emit_s:
+            return s  # holding the last command (the chunk is used up and the next is not ready)
+        if self.asynchronous and self.latency_ms is not None and not s.has_pending and 0 < s.cycle and s.cursor < self.K:
+            expected_ms = self.latency_ms if self.latency_ms != "measured" else s.replan_compute_ms
+            left_s = (self.K - s.cursor) * self.period_s  # until the current chunk is used up
+            if left_s <= expected_ms / 1000.0 + eps:
+                used_up_s = t + left_s
+                s, new_chunk = self._cycle(s, t, observe)
+                self._hold_back(s, t, new_chunk, not_before_s=used_up_s)
         if s.cursor >= self.K:  # chunk used up: one sampler cycle on the current observation
             s, new_chunk = self._cycle(s, t, observe)
-            lat = self.latency_ms if self.latency_ms != "measured" else s.replan_compute_ms
-            if lat is None:
+            if self.latency_ms is None:
                 s.chunk, s.cursor = new_chunk, 0
             else:
-                # takes effect at the first tick at or after t + latency
-                lat_s = lat / 1000.0
-                s.pending_ready_s = t + max(1, int(np.ceil(lat_s / self.tick_s - 1e-9))) * self.tick_s
-                s.replan_latency_ms = (s.pending_ready_s - t) * 1000.0
-                s.pending, s.has_pending = new_chunk, True
+                self._hold_back(s, t, new_chunk)
                 return s
         s.action = s.chunk[s.cursor].copy()
         s.cursor, s.next_emit_s, s.stamp = s.cursor + 1, t + self.period_s, s.stamp + 1

@@ -38,11 +38,14 @@ class PolicyConfig:
 
     ``checkpoint``: a ``rwam_drake.wam.save_checkpoint`` directory; without one ``untrained`` must be set
     (a seeded random initialisation runs). ``latency_ms``: None (chunks take effect at once),
-    ``"measured"`` (their wall-clock compute time) or milliseconds. ``instruction`` defaults to the task's,
+    ``"measured"`` (their wall-clock compute time) or milliseconds; ``asynchronous``: with a latency, start
+    each cycle early so that its chunk is ready when the current one is used up (``WamPolicy``).
+    ``instruction`` defaults to the task's,
     ``noise_seed`` to the episode seed; ``codec_dir`` / ``vision_dir`` to the shipped ``weights/``."""
     checkpoint: str | None = None
     untrained: bool = False
     latency_ms: float | str | None = None
+    asynchronous: bool = False
     instruction: str | None = None
     noise_seed: int | None = None
     codec_dir: str | None = None
@@ -103,7 +106,9 @@ class Scenario:
                              f"valid policies: {', '.join(POLICIES)}")
         if self.commander in LEARNED_POLICIES and not self.world.camera:
             raise ValueError(f"policy {self.commander!r} needs the head camera: scenario field 'world.camera' must be true")
-        parse_latency_ms(self.policy.latency_ms)
+        if parse_latency_ms(self.policy.latency_ms) is None and self.policy.asynchronous:
+            raise ValueError("scenario field 'policy.asynchronous' needs a latency: set 'policy.latency_ms' "
+                             "(measured or milliseconds)")
         if self.commander == "replay" and not self.replay.data:
             raise ValueError("scenario field 'replay.data' must name a dataset for the replay commander")
         if self.replay.noise_std < 0:

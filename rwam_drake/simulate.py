@@ -81,7 +81,7 @@ def default_policy(checkpoint):
 def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
     if args.scenario is not None:
         changed = [f"--{k.replace('_', '-')}" for k in ("task", "policy", "seed", "meshcat", "checkpoint", "untrained",
-                                                        "latency", "instruction", "time_step_ms")
+                                                        "latency", "asynchronous", "instruction", "time_step_ms")
                    if getattr(args, k) != parser.get_default(k)]
         if changed:
             parser.error(f"--scenario {args.scenario}: it fixes the run; do not also pass {', '.join(changed)}")
@@ -100,12 +100,14 @@ def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
     if learned and args.checkpoint is None and not args.untrained:
         parser.error(f"--policy {args.policy} needs --checkpoint PATH (no trained policy is shipped yet); "
                      f"pass --untrained to run a randomly initialised policy")
+    if args.asynchronous and args.latency is None:
+        parser.error("--async needs --latency (measured or milliseconds)")
     if not learned and (args.checkpoint or args.untrained or args.latency is not None):
         parser.error("--checkpoint/--untrained/--latency apply to learned policies (rolling, joint, fast) only")
     if args.checkpoint is not None and not os.path.isdir(args.checkpoint):
         parser.error(f"--checkpoint {args.checkpoint!r}: no such directory")
     policy = PolicyConfig(checkpoint=args.checkpoint, untrained=args.untrained and args.checkpoint is None,
-                          latency_ms=args.latency, instruction=args.instruction)
+                          latency_ms=args.latency, asynchronous=args.asynchronous, instruction=args.instruction)
     world = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat, time_step_s=args.time_step_ms / 1000)
     return Scenario(task=args.task, seed=args.seed, commander=args.policy, policy=policy, world=world)
 

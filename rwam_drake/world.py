@@ -195,7 +195,7 @@ def add_wam_policy(st: Station) -> Commander:
         raise ValueError(f"{cfg.checkpoint}: config field 'vision_sha256' names another frame encoder than "
                          f"{cfg.vision_dir or 'weights/vision'}: pass the one the policy was trained with (vision_dir)")
     runtime = WamPolicy(model, load_vision(cfg.vision_dir)[0], cfg.instruction or st.task.instruction,
-                        method=sc.commander, seed=noise_seed, latency_ms=cfg.latency_ms,
+                        method=sc.commander, seed=noise_seed, latency_ms=cfg.latency_ms, asynchronous=cfg.asynchronous,
                         normalization=info.get("normalization"))
     policy = b.AddSystem(RollingWamPolicy(st.plant, st.instance, runtime))
     policy.set_name(f"{sc.commander}_wam_policy")

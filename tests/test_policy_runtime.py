@@ -76,6 +76,34 @@ def test_runtime_and_drake_adapter_emit_the_same_actions(parts):
     assert [r.latency_ms for r in policy.replans] == pytest.approx([60.0, 60.0])
 
 
+def emission_times(policy, seconds):
+    """Times (s) at which ``policy`` emitted a new action, ticking it every ``tick_s`` for ``seconds``."""
+    times, stamp = [], 0
+    for k in range(int(round(seconds / policy.tick_s))):
+        policy.select_action(observation())
+        if policy.state.stamp != stamp:
+            stamp = policy.state.stamp
+            times.append(round(k * policy.tick_s, 6))
+    return times
+
+
+def test_blocking_execution_pauses_for_the_latency_and_asynchronous_execution_does_not(parts):
+    model, vision = parts
+    blocking = WamPolicy(model, vision, "stack the plates", latency_ms=300)
+    eager = WamPolicy(model, vision, "stack the plates", latency_ms=300, asynchronous=True)
+    t_block, t_async = emission_times(blocking, 5.0), emission_times(eager, 5.0)
+    # blocking: each chunk waits out its 300 ms after the one before is used up (0.3 s + 1.6 s per cycle)
+    assert t_block[0] == pytest.approx(0.3) and t_block[16] == pytest.approx(2.2) and t_block[32] == pytest.approx(4.1)
+    # asynchronous: after the first chunk the next cycle starts 3 actions early, and actions never pause
+    assert t_async[0] == pytest.approx(0.3) and np.allclose(np.diff(t_async), 0.1)
+    assert [round(r.t, 6) for r in eager.replans] == [0.0, 1.6, 3.2, 4.8]  # 0.3 s + 13 actions, then every 16
+    assert [r.mode for r in eager.replans] == ["init", "rolling", "rolling", "rolling"]
+    assert [round(r.t, 6) for r in blocking.replans] == [0.0, 1.9, 3.8]
+    with pytest.raises(ValueError, match="asynchronous"):
+        from rwam_drake.scenario import PolicyConfig, Scenario
+        Scenario(task="plate_stack", commander="rolling", policy=PolicyConfig(untrained=True, asynchronous=True)).validate()
+
+
 def test_state_packs_into_one_vector_and_back_losslessly(parts):
     model, vision = parts
     policy = WamPolicy(model, vision, "stack the plates")

@@ -53,6 +53,7 @@ def test_smoke_episode_writes_video_and_json_and_prints_the_result_line(tmp_path
     (["--task", "plate_stack", "--json", "/no/such/folder/x.json"], "does not exist"),
     (["--task", "plate_stack", "--time-step-ms", "0"], "0 < ms <= 10"),
     (["--task", "plate_stack", "--time-step-ms", "fast"], "expected milliseconds"),
+    (["--task", "plate_stack", "--policy", "rolling", "--untrained", "--async"], "--async needs --latency"),
 ])
 def test_bad_arguments_exit_2_listing_valid_choices(argv, needle, capsys):
     with pytest.raises(SystemExit) as e:
