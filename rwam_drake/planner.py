@@ -42,6 +42,7 @@ class Waypoint:
     palms: dict[str, np.ndarray] | None  # {palm frame: 4x4 world pose}; None = the standing pose
     hands: np.ndarray | None = None      # 14 hand joint targets; None = the standing pose's (open)
     joint_space: bool = False            # reach it by joint interpolation (large reorientations)
+    contact: bool = False                # the hands touch or hold an object here (no arm noise near it)
 
 
 def min_jerk(s):
@@ -130,6 +131,19 @@ class ExpertPlanner:
         """Index of the waypoint being approached at time t (len(plan) once the plan is over)."""
         return int(np.searchsorted(self.t_knots, t, side="right")) - 1
 
+    def free_motion_gate(self, t: float, ramp_s: float = 0.5) -> float:
+        """1 in free motion, 0 on the way to, at and away from a ``contact`` waypoint, ramped linearly over
+        ``ramp_s`` in between: where noise on the arms cannot disturb a grasp. The segment towards
+        waypoint i counts as contact if waypoint i or i - 1 is a contact waypoint."""
+        spans = [(self.t_knots[i], self.t_knots[i + 1]) for i, wp in enumerate(self.plan)
+                 if wp.contact or (i > 0 and self.plan[i - 1].contact)]
+        if not spans:
+            return 1.0
+        gap = min(max(a - t, t - b, 0.0) for a, b in spans)  # distance to the nearest contact span
+        if ramp_s <= 0:
+            return 1.0 if gap > 0 else 0.0
+        return float(min(1.0, gap / ramp_s))
+
     def solve_knots(self, pelvis_xyz, pelvis_quat_wxyz) -> np.ndarray:
         """Joint configuration at every waypoint, (len(plan), 43). Each IK is warm-started from the
         previous knot (one continuous branch); where that stalls, seeded restarts near it are tried and
@@ -204,11 +218,13 @@ class ExpertPlanner:
 class MotionNoise:
     """A smooth, seeded offset on the 29 body joint targets: per joint a sum of three slow sinusoids
     (0.1-0.6 Hz, random phases) scaled to the joint's amplitude (its std over time), ramped in over
-    ``ramp_s``. A pure function of time, so a Context needs no noise state and every run repeats."""
+    ``ramp_s``. A pure function of time, so a Context needs no noise state and every run repeats.
+    ``arm_gate(t)`` (e.g. ``ExpertPlanner.free_motion_gate``) scales the arms' offsets: the grasps
+    tolerate only a few millimetres, so arm noise is kept to free motion."""
 
     TERMS = 3
 
-    def __init__(self, amplitude_rad: np.ndarray, seed: int, ramp_s: float = 1.0):
+    def __init__(self, amplitude_rad: np.ndarray, seed: int, ramp_s: float = 1.0, arm_gate=None):
         amplitude_rad = np.asarray(amplitude_rad, float)
         if amplitude_rad.shape != (g1.NUM_BODY,):
             raise ValueError(f"MotionNoise: amplitude_rad must have shape ({g1.NUM_BODY},), got {amplitude_rad.shape}")
@@ -218,13 +234,18 @@ class MotionNoise:
         weights = rng.uniform(0.5, 1.0, (self.TERMS, g1.NUM_BODY))
         self.weights = weights * amplitude_rad / np.sqrt(0.5 * (weights ** 2).sum(0))  # std = amplitude
         self.ramp_s = float(ramp_s)
+        self.arm_gate = arm_gate
 
     @classmethod
-    def from_groups(cls, arms_rad: float, waist_rad: float, legs_rad: float, seed: int, ramp_s: float = 1.0):
+    def from_groups(cls, arms_rad: float, waist_rad: float, legs_rad: float, seed: int, ramp_s: float = 1.0,
+                    arm_gate=None):
         a = np.zeros(g1.NUM_BODY)
         a[g1.ARMS], a[g1.WAIST], a[g1.LEGS] = arms_rad, waist_rad, legs_rad
-        return cls(a, seed, ramp_s)
+        return cls(a, seed, ramp_s, arm_gate)
 
     def __call__(self, t_s: float) -> np.ndarray:
         ramp = 1.0 if self.ramp_s <= 0 else min(1.0, max(0.0, t_s / self.ramp_s))
-        return ramp * (self.weights * np.sin(2 * np.pi * self.freq_hz * t_s + self.phase)).sum(0)
+        out = ramp * (self.weights * np.sin(2 * np.pi * self.freq_hz * t_s + self.phase)).sum(0)
+        if self.arm_gate is not None:
+            out[g1.ARMS] *= self.arm_gate(t_s)
+        return out

@@ -135,10 +135,12 @@ def add_expert_latent(st: Station) -> Commander:
     codec = load_codec(st.scenario.policy.codec_dir)[0]
     pt = st.scenario.perturbation
     noise = None
-    if pt.active:
+    planner = _planner(st)
+    if pt.active:  # arm noise only in free motion: the grasps tolerate a few millimetres
         noise = MotionNoise.from_groups(pt.arms_rad, pt.waist_rad, pt.legs_rad,
-                                        st.scenario.seed if pt.seed is None else pt.seed, pt.ramp_s)
-    commander = st.builder.AddSystem(ExpertLatentCommander(st.plant, st.instance, _planner(st), codec, noise=noise))
+                                        st.scenario.seed if pt.seed is None else pt.seed, pt.ramp_s,
+                                        arm_gate=planner.free_motion_gate)
+    commander = st.builder.AddSystem(ExpertLatentCommander(st.plant, st.instance, planner, codec, noise=noise))
     commander.set_name("expert_latent_commander")
     st.builder.Connect(_robot_state(st), commander.GetInputPort("robot_state"))
     decoder, action_logger, target_logger = add_decoder(st, commander, codec)

@@ -1,5 +1,6 @@
 """The scripted expert acting through the motion-latent codec (the demonstrations' action path)."""
 import numpy as np
+import pytest
 
 from rwam_drake import codec as C
 from rwam_drake import g1
@@ -39,6 +40,19 @@ def test_motion_noise_is_smooth_seeded_zero_at_the_start_and_has_the_asked_ampli
     again = MotionNoise.from_groups(arms_rad=0.04, waist_rad=0.02, legs_rad=0.0, seed=3)
     other = MotionNoise.from_groups(arms_rad=0.04, waist_rad=0.02, legs_rad=0.0, seed=4)
     assert np.array_equal(again(7.3), noise(7.3)) and not np.array_equal(other(7.3), noise(7.3))
+
+
+def test_arm_noise_is_kept_to_free_motion_away_from_contact_waypoints():
+    from rwam_drake.planner import ExpertPlanner, Waypoint
+    plan = [Waypoint(2.0, None), Waypoint(1.0, None, contact=True), Waypoint(1.0, None), Waypoint(3.0, None)]
+    planner = ExpertPlanner(plan, ik=object())  # the gate needs the timing only
+    # contact spans: the segments towards and away from waypoint 1, i.e. 2-4 s; ramps of 0.5 s around them
+    gate = [planner.free_motion_gate(t) for t in (0.0, 1.5, 1.75, 2.0, 3.0, 4.0, 4.25, 4.5, 6.0)]
+    assert gate == pytest.approx([1.0, 1.0, 0.5, 0.0, 0.0, 0.0, 0.5, 1.0, 1.0])
+    noise = MotionNoise.from_groups(arms_rad=0.04, waist_rad=0.02, legs_rad=0.0, seed=3, arm_gate=planner.free_motion_gate)
+    free = MotionNoise.from_groups(arms_rad=0.04, waist_rad=0.02, legs_rad=0.0, seed=3)
+    assert np.all(noise(3.0)[g1.ARMS] == 0.0) and np.array_equal(noise(3.0)[g1.WAIST], free(3.0)[g1.WAIST])
+    assert np.array_equal(noise(5.0), free(5.0))
 
 
 def test_a_perturbed_expert_executes_noisy_latents_but_records_the_clean_correcting_ones():

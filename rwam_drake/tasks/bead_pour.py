@@ -229,19 +229,19 @@ class BeadPour(Task):
         return [
             Waypoint(1.0, None), W(2.0, lifted, joint_space=True), W(2.0, pre, joint_space=True),
             W(1.5, above),                                              # above the bottle
-            W(1.5, P(grasp, open_w)),                                   # down beside its side walls
-            W(1.0, P(grasp, grip_w)),                                   # squeeze
-            W(0.5, P(grasp, grip_w)),
-            W(1.0, P(lift, grip_w)),                                    # lift off the stand
-            W(2.5, P(pour, grip_w)),                                    # carry behind the glass, upright
-            W(1.5, P(pour, grip_w, np.deg2rad(50.0))),                  # tilt: the lip comes level
-            W(2.5, P(pour, grip_w, POUR_TILT)),                         # tilt on: the beads roll out
-            W(1.5, P(pour, grip_w, POUR_TILT)),                         # let the last ones run out
-            W(1.2, P(pour, grip_w, np.deg2rad(40.0))),                  # upright again, through a mid tilt
-            W(1.5, P(pour, grip_w)),                                    # (so the palms stay on the walls)
-            W(3.0, P(lift, grip_w)),                                    # back over the stand
-            W(1.5, P(grasp, grip_w)),                                   # set it down
-            W(1.0, P(grasp, open_w)),                                   # release
+            W(1.5, P(grasp, open_w), contact=True),  # down beside its side walls
+            W(1.0, P(grasp, grip_w), contact=True),  # squeeze
+            W(0.5, P(grasp, grip_w), contact=True),
+            W(1.0, P(lift, grip_w), contact=True),  # lift off the stand
+            W(2.5, P(pour, grip_w), contact=True),  # carry behind the glass, upright
+            W(1.5, P(pour, grip_w, np.deg2rad(50.0)), contact=True),  # tilt: the lip comes level
+            W(2.5, P(pour, grip_w, POUR_TILT), contact=True),  # tilt on: the beads roll out
+            W(1.5, P(pour, grip_w, POUR_TILT), contact=True),  # let the last ones run out
+            W(1.2, P(pour, grip_w, np.deg2rad(40.0)), contact=True),  # upright again, through a mid tilt
+            W(1.5, P(pour, grip_w), contact=True),  # (so the palms stay on the walls)
+            W(3.0, P(lift, grip_w), contact=True),  # back over the stand
+            W(1.5, P(grasp, grip_w), contact=True),  # set it down
+            W(1.0, P(grasp, open_w), contact=True),  # release
             W(1.0, above),                                              # withdraw up
             W(1.0, pre), W(1.2, lifted, joint_space=True), Waypoint(1.8, None, joint_space=True),
         ]

@@ -144,13 +144,13 @@ class DollPlace(Task):
         return [
             Waypoint(1.0, None), W(2.0, lifted, joint_space=True), W(1.5, ready),
             W(2.0, squeeze_palms(d + [0, 0, 0.07], open_w)),          # above the doll, hands open
-            W(1.5, squeeze_palms(d, open_w)),                         # down beside it
-            W(1.0, squeeze_palms(d, grip_w)),                         # squeeze
-            W(0.5, squeeze_palms(d, grip_w)),
-            W(1.2, squeeze_palms([d[0], d[1], carry_z], grip_w)),     # lift
-            W(2.0, squeeze_palms([tx, ty, carry_z], grip_w)),         # carry over the box
-            W(1.2, squeeze_palms([tx, ty, place_z], grip_w)),         # lower onto the floor
-            W(0.8, squeeze_palms([tx, ty, place_z], open_w)),         # release
+            W(1.5, squeeze_palms(d, open_w), contact=True),  # down beside it
+            W(1.0, squeeze_palms(d, grip_w), contact=True),  # squeeze
+            W(0.5, squeeze_palms(d, grip_w), contact=True),
+            W(1.2, squeeze_palms([d[0], d[1], carry_z], grip_w), contact=True),  # lift
+            W(2.0, squeeze_palms([tx, ty, carry_z], grip_w), contact=True),  # carry over the box
+            W(1.2, squeeze_palms([tx, ty, place_z], grip_w), contact=True),  # lower onto the floor
+            W(0.8, squeeze_palms([tx, ty, place_z], open_w), contact=True),  # release
             W(1.0, squeeze_palms([tx, ty, carry_z + 0.05], open_w)),  # withdraw up
             W(1.5, ready), W(1.5, lifted), Waypoint(2.0, None, joint_space=True),
         ]

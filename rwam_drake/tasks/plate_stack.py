@@ -127,14 +127,14 @@ class PlateStack(Task):
             above = [base[0], base[1], carry_z]
             plan += [
                 W(2.0, squeeze_palms(p + [0, 0, 0.07], open_w)),   # above the plate, hands open
-                W(1.5, squeeze_palms(p, open_w)),                  # down beside its rim
-                W(1.0, squeeze_palms(p, grip_w)),                  # squeeze
-                W(0.5, squeeze_palms(p, grip_w)),
-                W(1.0, squeeze_palms([p[0], p[1], carry_z], grip_w)),  # lift off the stand
-                W(2.5, squeeze_palms(above, grip_w)),              # carry over the stack
-                W(1.5, squeeze_palms([base[0], base[1], place_z], grip_w)),  # lower onto it
-                W(0.5, squeeze_palms([base[0], base[1], place_z], grip_w)),
-                W(1.0, squeeze_palms([base[0], base[1], place_z], open_w)),  # release
+                W(1.5, squeeze_palms(p, open_w), contact=True),  # down beside its rim
+                W(1.0, squeeze_palms(p, grip_w), contact=True),  # squeeze
+                W(0.5, squeeze_palms(p, grip_w), contact=True),
+                W(1.0, squeeze_palms([p[0], p[1], carry_z], grip_w), contact=True),  # lift off the stand
+                W(2.5, squeeze_palms(above, grip_w), contact=True),  # carry over the stack
+                W(1.5, squeeze_palms([base[0], base[1], place_z], grip_w), contact=True),  # lower onto it
+                W(0.5, squeeze_palms([base[0], base[1], place_z], grip_w), contact=True),
+                W(1.0, squeeze_palms([base[0], base[1], place_z], open_w), contact=True),  # release
                 W(1.0, squeeze_palms([base[0], base[1], place_z + 0.08], open_w)),  # withdraw up
             ]
         plan += [W(1.5, ready), W(1.5, lifted), Waypoint(2.0, None, joint_space=True)]  # back to standing
