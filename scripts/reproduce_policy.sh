@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Rebuild the shipped Rolling-WAM from nothing: demonstrations, recovery demonstrations, training,
-# the 20-rollout evaluation, then copy the weights into weights/policy. About 2.5 h on 2 CPU cores
-# (collection 55 + 14 min, training about 1 h, evaluation 20 min). Every step resumes if rerun.
+# Rebuild the best Rolling-WAM trained so far (rolling_v4, docs/results.md) from nothing: demonstrations,
+# recovery demonstrations, training, the 20-rollout evaluation. About 2.5 h on 2 CPU cores (collection
+# 55 + 14 min, training about 1 h, evaluation 20 min). Every step resumes if rerun. It does not ship the
+# result: weights/policy takes a policy only once it meets the success target (issue 11).
 # Usage: bash scripts/reproduce_policy.sh [RUN_DIR]   (default runs/rolling)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,6 +16,4 @@ $PY -m rwam_drake.train --data datasets/g1_demos datasets/g1_demos_dart --method
     --lr 1e-3 --smooth-actions 5 --action-width 128 --ema 0.999 --steps 9000 --threads 2
 $PY -m rwam_drake.evaluate --tasks all --methods rolling --rollouts 20 --workers 2 --checkpoint "$RUN" \
     --out "$RUN/eval" --video 3
-mkdir -p weights/policy
-cp "$RUN/model.safetensors" "$RUN/config.json" weights/policy/
-echo "shipped $RUN -> weights/policy ($(du -sh weights/policy | cut -f1)); results: $RUN/eval/results.md"
+echo "trained $RUN; results: $RUN/eval/results.md"
