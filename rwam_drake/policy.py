@@ -280,10 +280,14 @@ class WamPolicy:
         chunk = out.action_chunk if self.normalization is None else self.normalization.actions_back(out.action_chunk)
         return s, chunk.astype(np.float64)
 
+    def _latency_ms(self, s: PolicyState) -> float:
+        """The latency of the last cycle of ``s``: the fixed one, or its measured compute time."""
+        return self.latency_ms if self.latency_ms != "measured" else s.replan_compute_ms
+
     def _hold_back(self, s: PolicyState, t: float, chunk: np.ndarray, not_before_s: float = 0.0) -> None:
         """Make ``chunk`` (computed at ``t``) pending: it takes effect at the first tick at or after
         t + latency, and not before ``not_before_s``."""
-        lat = self.latency_ms if self.latency_ms != "measured" else s.replan_compute_ms
+        lat = self._latency_ms(s)
         ready = t + max(1, int(np.ceil(lat / 1000.0 / self.tick_s - 1e-9))) * self.tick_s
         s.pending_ready_s = max(ready, not_before_s)
         s.replan_latency_ms = (ready - t) * 1000.0
@@ -300,7 +304,7 @@ class WamPolicy:
         if (s.has_pending and s.cursor >= self.K) or t + eps < s.next_emit_s:
             return s  # holding the last command (the chunk is used up and the next is not ready)
         if self.asynchronous and self.latency_ms is not None and not s.has_pending and 0 < s.cycle and s.cursor < self.K:
-            expected_ms = self.latency_ms if self.latency_ms != "measured" else s.replan_compute_ms
+            expected_ms = self._latency_ms(s)  # the next cycle's latency, expected as the last one's
             left_s = (self.K - s.cursor) * self.period_s  # until the current chunk is used up
             if left_s <= expected_ms / 1000.0 + eps:
                 used_up_s = t + left_s

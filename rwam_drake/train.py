@@ -211,6 +211,7 @@ def main(argv=None) -> int:
     if args.ema > 0:
         import copy
         ema = copy.deepcopy(model).requires_grad_(False)
+    published = ema if ema is not None else model  # what snapshots and the final checkpoint hold
     start = 0
     if (run / "trainer_state.pt").exists():
         state = torch.load(run / "trainer_state.pt", map_location=device, weights_only=False)
@@ -272,7 +273,7 @@ def main(argv=None) -> int:
             if done % args.ckpt_every == 0 or done == end:
                 save_trainer_state(run, model, opt, done, ema)
             if args.snapshot_every and done % args.snapshot_every == 0 and done < args.steps:
-                save_checkpoint(run / "snapshots" / f"step_{done:06d}", (ema if ema is not None else model), cfg, {**extra, "trained_steps": done})
+                save_checkpoint(run / "snapshots" / f"step_{done:06d}", published, cfg, {**extra, "trained_steps": done})
     bar.close()
     if world > 1:
         import torch.distributed as dist
@@ -281,7 +282,7 @@ def main(argv=None) -> int:
         atomic_write_text(run / f"replica_{rank}.sha256", digest + "\n")
         dist.destroy_process_group()
     if rank == 0 and end == args.steps:
-        save_checkpoint(run, (ema if ema is not None else model).cpu(), cfg, {**extra, "trained_steps": args.steps})
+        save_checkpoint(run, published.cpu(), cfg, {**extra, "trained_steps": args.steps})
         plotted = plot_losses(log, run / "loss.png") if log.exists() else False
         print(f"[train] wrote {run}/model.safetensors, config.json{', loss.png' if plotted else ''} "
               f"({args.steps} steps, {time.perf_counter() - t0:.0f} s)", flush=True)
