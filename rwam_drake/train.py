@@ -147,6 +147,11 @@ def main(argv=None) -> int:
     add_smooth_actions_arg(p, "train on the centred N-frame moving average of the motion-latent labels (odd; 1 = as recorded)")
     p.add_argument("--state-adaln", action="store_true",
                    help="also condition every token's adaLN on a state embedding (WamConfig.state_adaln)")
+    p.add_argument("--a2a", action="store_true",
+                   help="ablation: action tokens attend across chunks (WamConfig.a2a_bidirectional)")
+    p.add_argument("--noise-mix", default="none", choices=("none", "constant", "random"),
+                   help="ablation: replace a share of rolling-mode noise profiles (WamConfig.noise_mix)")
+    p.add_argument("--noise-mix-p", type=float, default=0.0, help="that share, e.g. 0.2 or 0.5 (WamConfig.noise_mix_p)")
     p.add_argument("--ema", type=float, default=0.0, metavar="DECAY",
                    help="write the exponential moving average of the weights with this decay, e.g. 0.999 (0 = off)")
     p.add_argument("--seed", type=int, default=0)
@@ -191,7 +196,8 @@ def main(argv=None) -> int:
         latents += frame_latents(root, eps, vision, vision_key, progress=rank == 0 and not args.no_progress)
         sources.append({"path": str(root), "sha256": dataset_digest(root), "episodes": len(eps)})
     Tv, Dv = latents[0].shape[1:]
-    shape = dict(video_tokens=int(Tv), video_dim=int(Dv), state_adaln=args.state_adaln)
+    shape = dict(video_tokens=int(Tv), video_dim=int(Dv), state_adaln=args.state_adaln, a2a_bidirectional=args.a2a,
+                 noise_mix=args.noise_mix, noise_mix_p=args.noise_mix_p)
     if args.action_width is not None:
         shape["action_width"] = args.action_width
     try:

@@ -79,6 +79,16 @@ def test_ema_writes_the_averaged_weights_resumes_exactly_and_snapshots_the_run(d
         train.main(["--data", str(demos), "--out", str(halves), "--action-width", "8"] + TRAIN)
 
 
+def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path):
+    run = tmp_path / "ablation"
+    assert train.main(["--data", str(demos), "--out", str(run), "--a2a", "--noise-mix", "constant", "--noise-mix-p", "0.5",
+                       "--steps", "2"] + TRAIN[:4] + TRAIN[6:]) == 0
+    cfg = json.loads((run / "config.json").read_text())["config"]
+    assert (cfg["a2a_bidirectional"], cfg["noise_mix"], cfg["noise_mix_p"]) == (True, "constant", 0.5)
+    with pytest.raises(SystemExit):  # WamConfig's own check, reported as a usage error
+        train.main(["--data", str(demos), "--out", str(tmp_path / "bad"), "--noise-mix-p", "1.5"] + TRAIN)
+
+
 def test_the_ema_decay_starts_short_and_reaches_the_requested_value():
     assert train.ema_decay_at(0, 0.999) == pytest.approx(0.1) and train.ema_decay_at(10_000, 0.999) == 0.999
 
