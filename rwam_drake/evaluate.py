@@ -69,6 +69,12 @@ def evaluation_latency(text: str):
     return latency_ms(text)
 
 
+def replan_latencies(records: list[dict], method: str) -> tuple[list[float], list[float]]:
+    """A method's replanning compute times [ms]: (first cycle of each rollout, every later cycle)."""
+    rs = [r["replan_compute_ms"] for r in records if r["method"] == method and r["replan_compute_ms"]]
+    return [x[0] for x in rs], [v for x in rs for v in x[1:]]
+
+
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     """The Wilson score interval of a success rate (95% by default): sound at 0/n and n/n too."""
     if n == 0:
@@ -108,8 +114,7 @@ def summarize(records: list[dict], methods, tasks) -> dict:
                            "median_sim_s": float(np.median([r["sim_s"] for r in rs])),
                            "median_replan_ms": float(np.median(lat)) if lat else None}
         rates = [v["success_rate"] for v in per_task.values()]
-        steady = [x for r in records if r["method"] == m for x in r["replan_compute_ms"][1:]]
-        first = [r["replan_compute_ms"][0] for r in records if r["method"] == m and r["replan_compute_ms"]]
+        first, steady = replan_latencies(records, m)
         n_all = sum(v["rollouts"] for v in per_task.values())
         out[m] = {"tasks": per_task, "average_success_rate": float(np.mean(rates)) if rates else None,
                   # pooled over tasks (equal rollouts per task, so it brackets the average)
@@ -165,14 +170,14 @@ def plot_latency(records: list[dict], methods, out: Path) -> bool:
     except ImportError:
         return False
     from rwam_drake.io import atomic_write
-    learned = [m for m in methods if any(r["replan_compute_ms"] for r in records if r["method"] == m)]
+    lat = {m: replan_latencies(records, m) for m in methods}
+    learned = [m for m in methods if lat[m][0]]
     if not learned:
         return False
     fig, ax = plt.subplots(figsize=(1.6 + 1.4 * len(learned), 3.4))
-    steady = [[x for r in records if r["method"] == m for x in r["replan_compute_ms"][1:]] or [float("nan")] for m in learned]
-    ax.boxplot(steady, showfliers=False)
+    ax.boxplot([lat[m][1] or [float("nan")] for m in learned], showfliers=False)
     for i, m in enumerate(learned, 1):
-        first = [r["replan_compute_ms"][0] for r in records if r["method"] == m and r["replan_compute_ms"]]
+        first = lat[m][0]
         ax.plot([i + 0.25] * len(first), first, "o", ms=3, alpha=0.5, color="C3", label="init cycle" if i == 1 else None)
     ax.set_xticks(range(1, len(learned) + 1), learned)
     ax.set_ylabel("replanning compute [ms]")
@@ -213,10 +218,11 @@ def main(argv=None) -> int:
     from rwam_drake.io import atomic_write_json, atomic_write_text, progress_bar
     from rwam_drake.tasks import TASKS
     from rwam_drake.wam.config import METHODS
+    methods_ok = METHODS + (EXPERT,)
     p = argparse.ArgumentParser(prog="python -m rwam_drake.evaluate", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma-separated tasks or 'all' ({', '.join(TASKS)})")
-    p.add_argument("--methods", default="rolling", help=f"comma-separated, from {', '.join(METHODS + (EXPERT,))}")
+    p.add_argument("--methods", default="rolling", help=f"comma-separated, from {', '.join(methods_ok)}")
     p.add_argument("--rollouts", type=int, default=20, help="rollouts per task: evaluation seeds 0..N-1 (default 20)")
     p.add_argument("--checkpoint", action="append", default=[], help="DIR, or METHOD=DIR (repeatable)")
     p.add_argument("--untrained", action="store_true", help="randomly initialised policies (a pipeline baseline)")
@@ -234,9 +240,9 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     tasks = list(TASKS) if args.tasks == "all" else [t.strip() for t in args.tasks.split(",") if t.strip()]
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    bad = [t for t in tasks if t not in TASKS] + [m for m in methods if m not in METHODS + (EXPERT,)]
+    bad = [t for t in tasks if t not in TASKS] + [m for m in methods if m not in methods_ok]
     if bad:
-        p.error(f"unknown task(s)/method(s) {bad}; tasks: {', '.join(TASKS)}; methods: {', '.join(METHODS + (EXPERT,))}")
+        p.error(f"unknown task(s)/method(s) {bad}; tasks: {', '.join(TASKS)}; methods: {', '.join(methods_ok)}")
     if args.video_failures:
         args.video = args.rollouts
     if not 1 <= args.rollouts <= len(dataset.EVAL_SEEDS):
