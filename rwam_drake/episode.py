@@ -126,6 +126,7 @@ class Demonstration:
     times_s: np.ndarray  # (N,)
     object_names: list[str]       # the task's free objects
     object_positions: np.ndarray  # (N, objects, 3) float32 world positions [m] (privileged: for probes, not policies)
+    on_plan_actions: np.ndarray | None = None  # (N, 78) perturbed expert: the actions had it followed the plan
 
 
 def demonstration(ep: Episode) -> Demonstration:
@@ -154,5 +155,8 @@ def demonstration(ep: Episode) -> Demonstration:
         poses = world.task.object_poses(plant, scratch)
         names = names or sorted(poses)
         positions.append([poses[k][:3, 3] for k in names])
+    on_plan = None
+    if world.on_plan_logger is not None:
+        on_plan = world.on_plan_logger.FindLog(ctx).data().T[1:n + 1].astype(np.float32)
     return Demonstration(frames, np.ascontiguousarray(q.T, np.float32), actions[1:n + 1].astype(np.float32), times,
-                         names, np.asarray(positions, np.float32))
+                         names, np.asarray(positions, np.float32), on_plan)

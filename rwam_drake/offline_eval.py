@@ -35,16 +35,17 @@ def episode_errors(sampler, norm, latents: np.ndarray, episode, seed: int, smoot
     labels the model was trained on (``smooth_actions``: see ``windows.smooth_latents``)."""
     from rwam_drake import g1
     from rwam_drake.wam.sampler import Observation
-    from rwam_drake.windows import smooth_latents
+    from rwam_drake.windows import chunk_labels, smooth_latents
     K = sampler.config.chunk_len
     actions = smooth_latents(norm.actions(episode.actions), smooth_actions)
+    on_plan = None if episode.on_plan_actions is None else smooth_latents(norm.actions(episode.on_plan_actions), smooth_actions)
     states = norm.state(episode.states)
     n = len(actions)
     sampler.reset(seed)
     rows = []
     for c, k in enumerate(range(0, n, K)):
         chunk = sampler.next_chunk(Observation(latents[k], states[k], episode.instruction))
-        want = actions[np.minimum(np.arange(k, k + K), n - 1)]
+        want = chunk_labels(actions, on_plan, k, K)
         err = (chunk - want) ** 2
         rows.append({"cycle": c, "frame": k, "latent_mse": float(err[:, g1.ACTION_LATENT].mean()),
                      "hands_mse": float(err[:, g1.ACTION_HANDS].mean())})

@@ -147,6 +147,9 @@ def main(argv=None) -> int:
     add_smooth_actions_arg(p, "train on the centred N-frame moving average of the motion-latent labels (odd; 1 = as recorded)")
     p.add_argument("--state-adaln", action="store_true",
                    help="also condition every token's adaLN on a state embedding (WamConfig.state_adaln)")
+    p.add_argument("--recorded-labels", action="store_true",
+                   help="in perturbed (DART) episodes train every step on the recorded corrective label, not the "
+                        "correction then the expert's on-plan actions (windows.chunk_labels)")
     p.add_argument("--a2a", action="store_true",
                    help="ablation: action tokens attend across chunks (WamConfig.a2a_bidirectional)")
     p.add_argument("--noise-mix", default="none", choices=("none", "constant", "random"),
@@ -206,7 +209,7 @@ def main(argv=None) -> int:
         p.error(str(e))
     W = cfg.window if args.method == "rolling" else 1  # the baselines denoise one chunk
     data = WindowData(episodes, latents, cfg.chunk_len, W, cfg.text_vocab, cfg.text_len,
-                      smooth_actions=args.smooth_actions)
+                      smooth_actions=args.smooth_actions, on_plan_labels=not args.recorded_labels)
 
     with torch.random.fork_rng():
         torch.manual_seed(args.seed)
@@ -243,6 +246,7 @@ def main(argv=None) -> int:
                          hashlib.sha256("".join(s["sha256"] for s in sources).encode()).hexdigest(),
                          **({"sources": sources} if len(sources) > 1 else {})},
              "vision_sha256": vision_key, "seed": args.seed, "smooth_actions": args.smooth_actions, "ema": args.ema,
+             "on_plan_labels": not args.recorded_labels and any(e.on_plan_actions is not None for e in episodes),
              "code_version": code_version(),
              "recipe": {"optimizer": "AdamW", "lr": args.lr, "weight_decay": args.weight_decay, "warmup": 0.05,
                         "schedule": "cosine", "steps": args.steps, "batch_per_rank": args.batch, "ranks": world,

@@ -9,7 +9,10 @@ weights, applied again by the policy at run time). ``smooth_actions = n > 1`` re
 part of the action labels by its centred n-frame moving average within each episode: the codec's
 quantized latents dither between neighbouring levels from one decision to the next (a quarter of their
 variance), which no observation predicts; their local average drives the decoder as well (replays of
-3- and 5-frame averages succeed) and is what a policy can learn. Frame latents are computed once per dataset and
+3- and 5-frame averages succeed) and is what a policy can learn. In a perturbed (DART) episode the
+recorded labels are corrections back onto the plan at every step; a chunk is executed open loop, so its
+labels are the correction at its first step followed by the expert's on-plan actions (``chunk_labels``).
+Frame latents are computed once per dataset and
 frame encoder and cached (``.cache/latents``).
 """
 from __future__ import annotations
@@ -80,6 +83,18 @@ def smooth_latents(actions: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
+def chunk_labels(labels: np.ndarray, on_plan: np.ndarray | None, start: int, length: int) -> np.ndarray:
+    """The (length, A) action labels from frame ``start``: the expert's action there, then its on-plan
+    actions (``on_plan`` None, as in unperturbed episodes: the recorded labels throughout). Past the
+    episode's end the last frame's action repeats (the robot holds still)."""
+    steps = np.minimum(start + np.arange(length), len(labels) - 1)
+    if on_plan is None:
+        return labels[steps]
+    out = on_plan[steps]  # a copy (fancy indexing)
+    out[0] = labels[steps[0]]
+    return out
+
+
 def dataset_digest(root) -> str:
     """SHA-256 over the dataset's data, videos and LeRobot tables (not this project's collection log)."""
     root, h = Path(root), hashlib.sha256()
@@ -111,13 +126,16 @@ class WindowData:
     """All training samples of a dataset; ``batch(indices)`` assembles them as the loss expects."""
 
     def __init__(self, episodes: list[dataset.EpisodeData], latents: list[np.ndarray], chunk_len: int, window: int,
-                 text_vocab: int, text_len: int, norm: Normalization | None = None, smooth_actions: int = 1):
+                 text_vocab: int, text_len: int, norm: Normalization | None = None, smooth_actions: int = 1,
+                 on_plan_labels: bool = True):
         if not episodes:
             raise ValueError("the dataset holds no episodes")
         self.K, self.W = int(chunk_len), int(window)
         self.norm = norm or Normalization.fit(np.concatenate([e.actions for e in episodes]),
                                               np.concatenate([e.states for e in episodes]))
         self.actions = [smooth_latents(self.norm.actions(e.actions), smooth_actions) for e in episodes]
+        self.on_plan = [smooth_latents(self.norm.actions(e.on_plan_actions), smooth_actions)
+                        if on_plan_labels and e.on_plan_actions is not None else None for e in episodes]
         self.states = [self.norm.state(e.states) for e in episodes]
         self.latents = latents
         self.text = [tokenize(e.instruction, text_vocab, text_len) for e in episodes]
@@ -132,10 +150,10 @@ class WindowData:
         e, k = int(self.episode_of[i]), int(self.frame_of[i])
         acts, lat = self.actions[e], self.latents[e]
         n = len(acts)
-        steps = np.minimum(k + np.arange(self.W * self.K), n - 1)
         ends = np.minimum(k + (np.arange(self.W) + 1) * self.K, n - 1)
+        actions = chunk_labels(acts, self.on_plan[e], k, self.W * self.K)
         return {"obs_latent": lat[k], "text_ids": self.text[e], "state": self.states[e][k],
-                "video": lat[ends], "actions": acts[steps].reshape(self.W, self.K, -1)}
+                "video": lat[ends], "actions": actions.reshape(self.W, self.K, -1)}
 
     def batch(self, indices) -> dict[str, torch.Tensor]:
         items = [self.sample(int(i)) for i in indices]

@@ -56,6 +56,7 @@ class World:
     label_logger: VectorLogSink | None = None   # expert_latent: the clean expert actions (every 0.1 s)
     meshcat: Meshcat | None = None
     policy_info: dict | None = None          # where the learned model came from ({"untrained": ...})
+    on_plan_logger: VectorLogSink | None = None  # expert_latent, perturbed: the on-plan actions (every 0.1 s)
 
     def robot_summary(self, root_context) -> RobotSummary:
         pc = self.plant.GetMyContextFromRoot(root_context)
@@ -92,6 +93,7 @@ class Commander:
     replan_logger: VectorLogSink | None = None
     policy_info: dict | None = None
     label_logger: VectorLogSink | None = None
+    on_plan_logger: VectorLogSink | None = None
 
 
 def _robot_state(st: Station):
@@ -147,8 +149,12 @@ def add_expert_latent(st: Station) -> Commander:
     st.builder.Connect(decoder.GetOutputPort("body_targets_rad"), commander.GetInputPort("current_command_rad"))
     label_logger = LogVectorOutput(commander.GetOutputPort("expert_action"), st.builder, g1.CONTROL_PERIOD_S)
     label_logger.set_name("expert_action_logger")
+    on_plan_logger = None
+    if noise is not None:
+        on_plan_logger = LogVectorOutput(commander.GetOutputPort("on_plan_action"), st.builder, g1.CONTROL_PERIOD_S)
+        on_plan_logger.set_name("on_plan_action_logger")
     return Commander(commander, decoder, decoder, action_logger=action_logger, target_logger=target_logger,
-                     label_logger=label_logger)
+                     label_logger=label_logger, on_plan_logger=on_plan_logger)
 
 
 def replay_actions(cfg, task: str, seed: int) -> np.ndarray:
@@ -263,7 +269,7 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
     diagram.set_name(f"g1_{task.name}")
     return World(scenario, task, diagram, plant, scene_graph, instance, layer, cmd.system, camera, recorder,
                  state_logger, plant_state_logger, cmd.decoder, cmd.policy, cmd.action_logger, cmd.target_logger, cmd.replan_logger,
-                 cmd.label_logger, meshcat, cmd.policy_info)
+                 cmd.label_logger, meshcat, cmd.policy_info, cmd.on_plan_logger)
 
 
 def initialize(world: World, root_context) -> None:

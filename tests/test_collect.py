@@ -64,6 +64,21 @@ def test_the_dataset_has_the_lerobot_v3_layout_and_the_recorded_frames(collected
     np.testing.assert_allclose(positions[0], [start[n][:3, 3] for n in names], atol=1e-3)
     stats = json.loads((collected / "meta/stats.json").read_text())
     assert len(stats["action"]["mean"]) == 78 and np.asarray(stats["observation.images.head"]["mean"]).shape == (3, 1, 1)
+    assert dataset.ON_PLAN_KEY not in info["features"] and episodes[0].on_plan_actions is None  # unperturbed
+
+
+def test_a_perturbed_collection_records_the_on_plan_actions_beside_the_corrective_labels(tmp_path):
+    root = tmp_path / "dart"
+    argv = ["--tasks", "doll_place", "--episodes", "1", "--duration", "1.0", "--keep-failed", "--no-progress",
+            "--perturb", "0.06,0.015,0.005", "--out", str(root)]
+    assert collect.main(argv) == 0
+    info = json.loads((root / "meta/info.json").read_text())
+    assert info["features"][dataset.ON_PLAN_KEY]["shape"] == [78]
+    (ep,) = dataset.load_episodes(root)
+    assert ep.on_plan_actions.shape == ep.actions.shape == (10, 78)
+    assert np.abs(ep.on_plan_actions[5:, :64] - ep.actions[5:, :64]).max() > 0.05  # the corrections differ
+    np.testing.assert_array_equal(ep.on_plan_actions[:, 64:], ep.actions[:, 64:])  # hands are not perturbed
+    assert dataset.ON_PLAN_KEY in json.loads((root / "meta/stats.json").read_text())
 
 
 def test_an_interrupted_collection_resumes_to_the_same_dataset(collected, tmp_path, monkeypatch):

@@ -59,11 +59,13 @@ def test_a_perturbed_expert_executes_noisy_latents_but_records_the_clean_correct
     plain = scenario(commander="expert_latent")
     noisy = scenario(commander="expert_latent")
     noisy.perturbation = MotionPerturbation(arms_rad=0.05, waist_rad=0.02, legs_rad=0.01, ramp_s=0.3)
-    logs = {}
+    logs, on_plan = {}, {}
     for name, sc in (("plain", plain), ("noisy", noisy)):
         ep = run_episode(sc, 1.5, progress=False)
         w, c = ep.world, ep.context
         logs[name] = (action_log(w, c), np.asarray(w.label_logger.FindLog(c).data().T))
+        on_plan[name] = None if w.on_plan_logger is None else np.asarray(w.on_plan_logger.FindLog(c).data().T)
+    assert on_plan["plain"] is None  # an unperturbed run records no on-plan actions: its labels are on the plan
     executed, label = logs["plain"]
     assert np.array_equal(executed, label)  # no noise: the label is what ran
     executed, label = logs["noisy"]
@@ -72,3 +74,8 @@ def test_a_perturbed_expert_executes_noisy_latents_but_records_the_clean_correct
     np.testing.assert_array_equal(executed[:, g1.LATENT_SIZE:], label[:, g1.LATENT_SIZE:])  # hands untouched
     # the clean expert's labels differ from the unperturbed run's: they correct the drift
     assert np.abs(label[8:, latent] - logs["plain"][1][8:, latent]).max() > 0.05
+    # the on-plan actions are what the unperturbed expert emits: the plan's motion without the corrections
+    off_label = np.abs(label[8:, latent] - logs["plain"][1][8:, latent]).mean()
+    off_on_plan = np.abs(on_plan["noisy"][8:, latent] - logs["plain"][1][8:, latent]).mean()
+    assert off_on_plan < 0.5 * off_label, (off_on_plan, off_label)
+    np.testing.assert_array_equal(on_plan["noisy"][:, g1.LATENT_SIZE:], label[:, g1.LATENT_SIZE:])

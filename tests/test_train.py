@@ -118,6 +118,15 @@ def test_windows_hold_w_chunks_of_k_actions_and_the_frame_at_each_chunks_end(dem
     np.testing.assert_array_equal(end["video"][:, 0, 0], [7, 7, 7])
 
 
+def test_a_perturbed_episodes_chunk_is_one_correction_then_the_on_plan_actions():
+    from rwam_drake.windows import chunk_labels
+    labels = np.arange(6, dtype=np.float32)[:, None] * np.ones((1, 2), np.float32)
+    on_plan = labels + 100
+    np.testing.assert_array_equal(chunk_labels(labels, on_plan, 2, 5)[:, 0], [2, 103, 104, 105, 105])
+    np.testing.assert_array_equal(chunk_labels(labels, None, 2, 5)[:, 0], [2, 3, 4, 5, 5])  # unperturbed
+    assert on_plan[3, 0] == 103  # the label array is not written into
+
+
 def test_a_trained_checkpoint_drives_the_diagram_and_refuses_another_method(trained, capsys):
     assert simulate.main(["--task", "plate_stack", "--policy", "rolling", "--checkpoint", str(trained),
                           "--duration", "0.5", "--no-progress"]) == 0

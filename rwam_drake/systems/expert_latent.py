@@ -11,12 +11,21 @@ With a ``MotionNoise`` (DART-style recovery data) it executes the plan plus the 
 its ``expert_action`` output is still the clean expert's: the latent that takes the decoder from where
 the noise left it back onto the plan. Without one, ``expert_action`` equals ``action``.
 
+``on_plan_action`` is the latent of the same planned motion from where the plan itself is now (the plan's
+current targets as the decoder's command): what the expert emits at this step if every earlier step had
+followed the plan. A policy executes a chunk of 16 actions open loop, so its label for a chunk that
+starts off the plan is one correction (``expert_action``) followed by on-plan actions; the corrections
+recorded at the later steps answer noise that, executed open loop, never happened. Without noise it
+equals ``expert_action``.
+
 Input ports
   ``robot_state`` (G1 instance state), ``current_command_rad`` (29: the decoder's body targets now).
 Output ports
-  ``action`` (78, executed), ``action_stamp`` (1), ``expert_action`` (78, the clean label).
+  ``action`` (78, executed), ``action_stamp`` (1), ``expert_action`` (78, the clean label),
+  ``on_plan_action`` (78, the label had the motion followed the plan).
 Discrete state
-  ``action`` ([stamp, action, expert_action]: 1 + 78 + 78); ``knots`` (see ``systems.expert.PlanKnots``).
+  ``action`` ([stamp, action, expert_action, on_plan_action]: 1 + 3 x 78); ``knots`` (see
+  ``systems.expert.PlanKnots``).
 """
 from __future__ import annotations
 
@@ -38,7 +47,7 @@ class ExpertLatentCommander(LeafSystem):
         self.tick_s = period_s / g1.DECODER_TICKS_PER_ACTION
         self.DeclareVectorInputPort("robot_state", self.layout.nq + self.layout.nv)
         self.DeclareVectorInputPort("current_command_rad", g1.NUM_BODY)
-        self._x = self.DeclareDiscreteState(np.zeros(1 + 2 * g1.ACTION_SIZE))
+        self._x = self.DeclareDiscreteState(np.zeros(1 + 3 * g1.ACTION_SIZE))
         self._knots = PlanKnots(self, planner)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         n = g1.ACTION_SIZE
@@ -49,7 +58,10 @@ class ExpertLatentCommander(LeafSystem):
                                      lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[:1]),
                                      {self.xd_ticket()})
         self.DeclareVectorOutputPort("expert_action", n,
-                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[1 + n:]),
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[1 + n:1 + 2 * n]),
+                                     {self.xd_ticket()})
+        self.DeclareVectorOutputPort("on_plan_action", n,
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[1 + 2 * n:]),
                                      {self.xd_ticket()})
 
     def _update(self, context, discrete_state):
@@ -63,8 +75,11 @@ class ExpertLatentCommander(LeafSystem):
         current = self.get_input_port(1).Eval(context)
         latent = self.codec.encode(future[:, g1.BODY], current)
         label = np.r_[latent, future[0, g1.HANDS]]
-        executed = label
+        executed = on_plan = label
         if self.noise is not None:
             offsets = np.array([self.noise(t + k * self.tick_s) for k in range(g1.DECODER_TICKS_PER_ACTION)])
             executed = np.r_[self.codec.encode(future[:, g1.BODY] + offsets, current), future[0, g1.HANDS]]
-        discrete_state.get_mutable_vector(self._x).set_value(np.r_[stamp + 1.0, executed, label])
+            # the plan's targets now stand in for the decoder's command (the last tick of the previous latent)
+            plan_now = self.planner.targets_at(t, xyz, quat, knots)[g1.BODY]
+            on_plan = np.r_[self.codec.encode(future[:, g1.BODY], plan_now), future[0, g1.HANDS]]
+        discrete_state.get_mutable_vector(self._x).set_value(np.r_[stamp + 1.0, executed, label, on_plan])
