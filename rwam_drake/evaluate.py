@@ -51,7 +51,7 @@ def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: 
            "sim_s": r.sim_s, "wall_s": round(r.wall_s, 2), "realtime_factor": round(r.realtime_factor, 3),
            "replan_compute_ms": ep.digests.get("replan_compute_ms", []), "checkpoint": checkpoint,
            "untrained": untrained, "latency_ms": latency_ms, "asynchronous": asynchronous and latency_ms is not None,
-           "sim_error": r.sim_error}
+           "sim_error": r.sim_error, "progress": ep.world.task.progress(r.final_object_poses)}
     if video and not r.success:
         write_mp4(Path(out) / "videos" / f"{method}_{task}_seed{seed:03d}.mp4", ep.world.recorder.frames(ep.context))
     atomic_write_json(Path(out) / "rollouts" / f"{method}_{task}_seed{seed:03d}.json", rec)
@@ -97,6 +97,21 @@ def denoiser_evals(checkpoint) -> dict | None:
     return {"init": N, "steady": N}
 
 
+def failure_progress(records: list[dict]) -> dict:
+    """How far the failed rollouts got (``Task.progress``): per key, counts of each value for whole
+    numbers and flags, the median for measurements. Records from before progress was kept count as none."""
+    import numpy as np
+    failed = [r.get("progress") or {} for r in records if not r["success"]]
+    out = {}
+    for key in sorted({k for p in failed for k in p}):
+        vals = [p[key] for p in failed if key in p]
+        if all(isinstance(v, (bool, int)) for v in vals):
+            out[key] = {str(v): vals.count(v) for v in sorted(set(vals))}
+        else:
+            out[key] = {"median": float(np.median(vals))}
+    return out
+
+
 def summarize(records: list[dict], methods, tasks) -> dict:
     import numpy as np
     out = {}
@@ -111,6 +126,7 @@ def summarize(records: list[dict], methods, tasks) -> dict:
                            "success_rate": sum(r["success"] for r in rs) / len(rs),
                            "success_ci95": wilson_interval(sum(r["success"] for r in rs), len(rs)),
                            "end_reasons": {k: sum(r["end_reason"] == k for r in rs) for k in sorted({r["end_reason"] for r in rs})},
+                           "failure_progress": failure_progress(rs),
                            "median_sim_s": float(np.median([r["sim_s"] for r in rs])),
                            "median_replan_ms": float(np.median(lat)) if lat else None}
         rates = [v["success_rate"] for v in per_task.values()]
@@ -142,6 +158,14 @@ def markdown(summary: dict) -> str:
                          f"| {reasons} | {lat} |")
         if s["average_success_rate"] is not None:
             lines.append(f"| {m} | **average** | | **{_pct(s['average_success_rate'])}** {_ci(s['average_success_ci95'])} | | |")
+    got = [(m, t, v["failure_progress"]) for m, s in summary.items() for t, v in s["tasks"].items() if v.get("failure_progress")]
+    if got:
+        lines += ["", "How far the failed rollouts got (`Task.progress` at the end):", "",
+                  "| method | task | progress of the failures |", "|---|---|---|"]
+        def counts(c: dict) -> str:
+            return f"median {c['median']:g}" if "median" in c else ", ".join(f"{v} x{n}" for v, n in c.items())
+        for m, t, fp in got:
+            lines.append(f"| {m} | {t} | " + "; ".join(f"{k}: {counts(c)}" for k, c in fp.items()) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -16,6 +16,7 @@ def test_evaluation_writes_records_resumes_and_summarizes(tmp_path, capsys):
     rec = json.loads(recs[0].read_text())
     assert {"seed", "success", "end_reason", "sim_s", "wall_s", "replan_compute_ms"} <= set(rec)
     assert rec["seed"] == 0 and rec["untrained"] and rec["replan_compute_ms"]
+    assert set(rec["progress"]) == {"plates_on_middle"}  # how far it got, beside the end reason
     res = json.loads((out / "results.json").read_text())
     s = res["summary"]["rolling"]["tasks"]["plate_stack"]
     assert s["rollouts"] == 2 and sum(s["end_reasons"].values()) == 2 and res["seeds"] == [0, 1]

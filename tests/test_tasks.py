@@ -49,6 +49,15 @@ def test_two_plates_stacked_and_one_left_on_its_stand_is_not_success():
     assert not plates_stacked(poses)
 
 
+def test_progress_counts_the_plates_resting_on_the_middle_one():
+    task = make_task("plate_stack", 3)
+    assert task.progress(task.initial_object_poses()) == {"plates_on_middle": 0}
+    assert task.progress(stack()) == {"plates_on_middle": 2}
+    poses = stack()
+    poses["plate_right"] = pose(0.32, -0.21, TABLE_TOP_Z + 0.0625)  # still on its stand
+    assert task.progress(poses) == {"plates_on_middle": 1}
+
+
 def test_judge_reports_each_end_reason():
     task = make_task("plate_stack", 0)
     start = task.initial_object_poses()

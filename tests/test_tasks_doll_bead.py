@@ -51,6 +51,8 @@ def test_doll_initial_layout_is_not_success_and_judge_reports_end_reasons():
     task = make_task("doll_place", 4)
     start = task.initial_object_poses()
     assert not task.is_success(start)
+    p = task.progress(start)
+    assert p["doll_in_box"] is False and p["doll_to_box_m"] > 0.05
     assert task.judge(1.0, STANDING, start, None).done is False
     assert task.judge(task.time_limit_s, STANDING, start, None).reason == "timeout"
     lost = dict(start); lost["doll"] = pose(0.3, 0.2, 0.05)
@@ -85,6 +87,7 @@ def test_beads_start_inside_the_bottle_and_the_start_is_not_success():
     task = make_task("bead_pour", 2)
     poses = task.initial_object_poses()
     assert bp.beads_in_glass(poses) == 0 and not task.is_success(poses)
+    assert task.progress(poses) == {"beads_in_glass": 0, "bottle_tilt_deg": 0.0}
     B = poses["bottle"]
     half = bp.BOTTLE_OUTER / 2 - bp.BOTTLE_WALL_T - bp.BEAD_RADIUS
     for name in bp.BEADS:

@@ -140,6 +140,11 @@ class Task(ABC):
     def make_expert_plan(self, poses: dict[str, np.ndarray]):
         """The scripted expert's plan (see rwam_drake.systems.expert) from the initial poses."""
 
+    def progress(self, poses: dict[str, np.ndarray]) -> dict:
+        """How far a rollout got, from the object poses (JSON-ready): what a failure table reports beside
+        the end reason. Tasks override it; the default knows nothing."""
+        return {}
+
     def lost_objects(self, poses: dict[str, np.ndarray]) -> list[str]:
         return [n for n, T in poses.items() if off_table(T[:3, 3])]
 

@@ -203,6 +203,11 @@ class BeadPour(Task):
     def is_success(self, poses) -> bool:
         return beads_in_glass(poses) >= int(np.ceil(SUCCESS_FRACTION * N_BEADS))
 
+    def progress(self, poses) -> dict:
+        """``beads_in_glass`` (of N_BEADS) and the bottle's tilt from upright [deg] (about 90: it fell over)."""
+        tilt = np.degrees(np.arccos(np.clip(poses["bottle"][2, 2], -1.0, 1.0)))
+        return {"beads_in_glass": int(beads_in_glass(poses)), "bottle_tilt_deg": round(float(tilt), 1)}
+
     def lost_objects(self, poses) -> list[str]:
         """Spilled beads are a failure of the pour, not a lost object: only the bottle or glass counts."""
         return [n for n in ("bottle", "glass") if off_table(poses[n][:3, 3])]

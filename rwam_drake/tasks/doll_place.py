@@ -120,6 +120,11 @@ class DollPlace(Task):
     def is_success(self, poses) -> bool:
         return doll_in_box(poses["doll"], poses["box"])
 
+    def progress(self, poses) -> dict:
+        """``doll_in_box``, and the doll's distance to the box centre in the table plane [m]."""
+        gap = float(np.linalg.norm(poses["doll"][:2, 3] - poses["box"][:2, 3]))
+        return {"doll_in_box": bool(self.is_success(poses)), "doll_to_box_m": round(gap, 3)}
+
     # ------------------------------------------------------------------ expert
     def make_expert_plan(self, poses):
         from rwam_drake.planner import Waypoint, grip_hands

@@ -104,6 +104,13 @@ class PlateStack(Task):
     def is_success(self, poses) -> bool:
         return plates_stacked(poses)
 
+    def progress(self, poses) -> dict:
+        """``plates_on_middle``: outer plates resting on the middle one (within 3 cm of its axis, above it)."""
+        base = poses["plate_middle"][:3, 3]
+        on = [n for n in ("plate_left", "plate_right")
+              if np.linalg.norm(poses[n][:2, 3] - base[:2]) <= 0.03 and poses[n][2, 3] - base[2] >= 0.6 * PLATE_THICKNESS]
+        return {"plates_on_middle": len(on)}
+
     # ------------------------------------------------------------------ expert
     def make_expert_plan(self, poses):
         from rwam_drake.planner import Waypoint, paddle_hands
