@@ -71,6 +71,16 @@ def add_async_arg(p: argparse.ArgumentParser) -> None:
                         "is used up (no pauses; the chunk is planned from an older observation)")
 
 
+def add_window_args(p: argparse.ArgumentParser) -> None:
+    """``--window W`` / ``--num-steps N``: sample a learned policy with another window or step count than
+    its checkpoint's (the window-size ablation; ``PolicyConfig.window``)."""
+    p.add_argument("--window", type=positive_int, default=None, metavar="W",
+                   help="rolling window size at run time (default: the checkpoint's); alone it takes "
+                        "N = W floor(N_checkpoint / W) denoising steps, the paper's rule")
+    p.add_argument("--num-steps", type=positive_int, default=None, metavar="N",
+                   help="total denoising steps per chunk at run time (a multiple of W for rolling)")
+
+
 def add_threads_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1: bitwise reproducible)")
 

@@ -30,11 +30,12 @@ import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_async_arg, add_threads_arg, add_time_step_arg, latency_ms, positive_int, run_jobs, set_threads
+from rwam_drake.cli import add_async_arg, add_threads_arg, add_window_args, add_time_step_arg, latency_ms, positive_int, run_jobs, set_threads
 
 
 def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: bool, latency_ms, video: bool,
-            time_step_s: float, threads: int, asynchronous: bool = False) -> dict:
+            time_step_s: float, threads: int, asynchronous: bool = False, window: int | None = None,
+            num_steps: int | None = None) -> dict:
     """One closed-loop episode; its record is written to ``out/rollouts/`` (and its video if asked)."""
     from rwam_drake.episode import run_episode
     from rwam_drake.io import atomic_write_json
@@ -43,7 +44,8 @@ def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: 
     set_threads(threads)
     scenario = Scenario(task=task, seed=seed, commander=method,
                         policy=PolicyConfig(checkpoint=checkpoint, untrained=untrained, latency_ms=latency_ms,
-                                            asynchronous=asynchronous and latency_ms is not None),
+                                            asynchronous=asynchronous and latency_ms is not None,
+                                            window=window, num_steps=num_steps),
                         world=WorldConfig(keep_frames=video, time_step_s=time_step_s))
     ep = run_episode(scenario, progress=False)
     r = ep.result
@@ -52,6 +54,9 @@ def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: 
            "replan_compute_ms": ep.digests.get("replan_compute_ms", []), "checkpoint": checkpoint,
            "untrained": untrained, "latency_ms": latency_ms, "asynchronous": asynchronous and latency_ms is not None,
            "sim_error": r.sim_error, "progress": ep.world.task.progress(r.final_object_poses)}
+    if ep.world.policy is not None:  # the window and steps it sampled with (the checkpoint's or overridden)
+        sampler = ep.world.policy.runtime.sampler
+        rec.update(window=sampler.W, num_steps=sampler.N)
     if video and not r.success:
         write_mp4(Path(out) / "videos" / f"{method}_{task}_seed{seed:03d}.mp4", ep.world.recorder.frames(ep.context))
     atomic_write_json(Path(out) / "rollouts" / f"{method}_{task}_seed{seed:03d}.json", rec)
@@ -85,13 +90,18 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
-def denoiser_evals(checkpoint) -> dict | None:
-    """Denoiser evaluations per cycle of a checkpoint's method: {"init", "steady"} (None: no checkpoint)."""
+def denoiser_evals(checkpoint, window: int | None = None, num_steps: int | None = None) -> dict | None:
+    """Denoiser evaluations per cycle of a checkpoint's method: {"init", "steady"} (None: no checkpoint),
+    at its own W and N or at those given (``--window``, ``--num-steps``: ``WamPolicy``'s rule)."""
     if checkpoint is None:
         return None
-    from rwam_drake.wam.schedule import steps_per_cycle
+    from rwam_drake.wam.schedule import steps_for_window, steps_per_cycle
     cfg = json.loads((Path(checkpoint) / "config.json").read_text())["config"]
     N, W = int(cfg["num_steps"]), int(cfg["window"])
+    if window is not None:
+        W, N = window, steps_for_window(window, N) if num_steps is None else num_steps
+    elif num_steps is not None:
+        N = num_steps
     if cfg["method"] == "rolling":
         return {"init": steps_per_cycle(N, W, "init"), "steady": steps_per_cycle(N, W, "rolling")}
     return {"init": N, "steady": N}
@@ -259,6 +269,7 @@ def main(argv=None) -> int:
                    help="latency-aware execution: a new chunk takes effect after its compute time (measured), "
                         "a fixed time in ms, or each method's A100 latency in the paper (paper); default none")
     add_async_arg(p)
+    add_window_args(p)
     add_threads_arg(p)
     add_time_step_arg(p)
     args = p.parse_args(argv)
@@ -286,7 +297,7 @@ def main(argv=None) -> int:
     def job_args(m, t, s):
         lat = PAPER_LATENCY_MS.get(m) if args.latency == "paper" else args.latency
         return (str(out), m, t, s, ckpts.get(m), args.untrained and m != EXPERT, None if m == EXPERT else lat,
-                args.video > 0, step_s, args.threads, args.asynchronous)
+                args.video > 0, step_s, args.threads, args.asynchronous, args.window, args.num_steps)
 
     def report(rec):
         bar.update(1)
@@ -303,10 +314,11 @@ def main(argv=None) -> int:
             for s in failed[args.video:]:
                 (out / "videos" / f"{m}_{t}_seed{s:03d}.mp4").unlink(missing_ok=True)
     summary = summarize(records, methods, tasks)
-    evals = {m: denoiser_evals(ckpts.get(m)) for m in methods}
+    evals = {m: denoiser_evals(ckpts.get(m), args.window, args.num_steps) for m in methods}
     atomic_write_json(out / "results.json", {"rollouts_per_task": args.rollouts, "seeds": seeds, "checkpoints": ckpts,
                                              "untrained": args.untrained, "latency_ms": args.latency,
-                                             "asynchronous": args.asynchronous,
+                                             "asynchronous": args.asynchronous, "window": args.window,
+                                             "num_steps": args.num_steps,
                                              "denoiser_evals_per_cycle": evals, "summary": summary, "rollouts": records})
     table = markdown(summary)
     atomic_write_text(out / "results.md", table + "\n" + paper_table(summary, evals))

@@ -145,13 +145,18 @@ class WamPolicy:
 
     def __init__(self, model: MoTDenoiser, vision: FrameAutoencoder, instruction: str, method: str = "rolling",
                  seed: int = 0, latency_ms=None, period_s: float = g1.CONTROL_PERIOD_S,
-                 latency_tick_s: float = g1.DECODER_PERIOD_S, normalization=None, asynchronous: bool = False):
+                 latency_tick_s: float = g1.DECODER_PERIOD_S, normalization=None, asynchronous: bool = False,
+                 window: int | None = None, num_steps: int | None = None):
         cfg = model.config
         check_interface(cfg, "model")
+        if window is not None and num_steps is None:  # the baselines take the same budget (the paper's sweep)
+            from rwam_drake.wam.schedule import steps_for_window
+            num_steps = steps_for_window(window, cfg.num_steps)
         self.normalization = normalization  # windows.Normalization of a trained model (None: raw values)
         self.model = model.eval()
         self.vision = vision.eval()
-        self.sampler = WindowSampler(self.model, method=method, seed=int(seed))
+        self.sampler = WindowSampler(self.model, method=method, seed=int(seed),
+                                     window=window if method == "rolling" else None, num_steps=num_steps)
         self.method, self.seed = method, int(seed)
         self.set_instruction(instruction)
         lat = parse_latency_ms(latency_ms)

@@ -40,6 +40,8 @@ class PolicyConfig:
     (a seeded random initialisation runs). ``latency_ms``: None (chunks take effect at once),
     ``"measured"`` (their wall-clock compute time) or milliseconds; ``asynchronous``: with a latency, start
     each cycle early so that its chunk is ready when the current one is used up (``WamPolicy``).
+    ``window`` (W) and ``num_steps`` (N) override the checkpoint's at run time (the window-size ablation):
+    ``window`` alone takes N = W floor(N_model / W), the paper's rule (``schedule.steps_for_window``).
     ``instruction`` defaults to the task's,
     ``noise_seed`` to the episode seed; ``codec_dir`` / ``vision_dir`` to the shipped ``weights/``."""
     checkpoint: str | None = None
@@ -50,6 +52,8 @@ class PolicyConfig:
     noise_seed: int | None = None
     codec_dir: str | None = None
     vision_dir: str | None = None
+    window: int | None = None
+    num_steps: int | None = None
 
 
 @dataclass
@@ -109,6 +113,10 @@ class Scenario:
         if parse_latency_ms(self.policy.latency_ms) is None and self.policy.asynchronous:
             raise ValueError("scenario field 'policy.asynchronous' needs a latency: set 'policy.latency_ms' "
                              "(measured or milliseconds)")
+        for name in ("window", "num_steps"):
+            v = getattr(self.policy, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+                raise ValueError(f"scenario field 'policy.{name}' must be an integer >= 1 or unset, got {v!r}")
         if self.commander == "replay" and not self.replay.data:
             raise ValueError("scenario field 'replay.data' must name a dataset for the replay commander")
         if self.replay.noise_std < 0:

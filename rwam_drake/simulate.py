@@ -21,7 +21,7 @@ import os
 import sys
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
-from rwam_drake.cli import add_latency_arg, add_threads_arg, add_time_step_arg, positive_seconds, set_threads
+from rwam_drake.cli import add_latency_arg, add_threads_arg, add_window_args, add_time_step_arg, positive_seconds, set_threads
 from rwam_drake.scenario import LEARNED_POLICIES, POLICIES, PolicyConfig, Scenario, WorldConfig
 
 
@@ -53,6 +53,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--untrained", action="store_true", help="allow a learned policy without --checkpoint: "
                    "a randomly initialised (seeded) denoiser")
     add_latency_arg(p)
+    add_window_args(p)
     p.add_argument("--instruction", default=None, help="instruction for a learned policy (default: the task's)")
     add_threads_arg(p)
     add_time_step_arg(p)
@@ -81,7 +82,7 @@ def default_policy(checkpoint):
 def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
     if args.scenario is not None:
         changed = [f"--{k.replace('_', '-')}" for k in ("task", "policy", "seed", "meshcat", "checkpoint", "untrained",
-                                                        "latency", "asynchronous", "instruction", "time_step_ms")
+                                                        "latency", "asynchronous", "instruction", "time_step_ms", "window", "num_steps")
                    if getattr(args, k) != parser.get_default(k)]
         if changed:
             parser.error(f"--scenario {args.scenario}: it fixes the run; do not also pass {', '.join(changed)}")
@@ -102,12 +103,15 @@ def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
                      f"pass --untrained to run a randomly initialised policy")
     if args.asynchronous and args.latency is None:
         parser.error("--async needs --latency (measured or milliseconds)")
-    if not learned and (args.checkpoint or args.untrained or args.latency is not None):
-        parser.error("--checkpoint/--untrained/--latency apply to learned policies (rolling, joint, fast) only")
+    if not learned and (args.checkpoint or args.untrained or args.latency is not None
+                        or args.window is not None or args.num_steps is not None):
+        parser.error("--checkpoint/--untrained/--latency/--window/--num-steps apply to learned policies "
+                     "(rolling, joint, fast) only")
     if args.checkpoint is not None and not os.path.isdir(args.checkpoint):
         parser.error(f"--checkpoint {args.checkpoint!r}: no such directory")
     policy = PolicyConfig(checkpoint=args.checkpoint, untrained=args.untrained and args.checkpoint is None,
-                          latency_ms=args.latency, asynchronous=args.asynchronous, instruction=args.instruction)
+                          latency_ms=args.latency, asynchronous=args.asynchronous, instruction=args.instruction,
+                          window=args.window, num_steps=args.num_steps)
     world = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat, time_step_s=args.time_step_ms / 1000)
     return Scenario(task=args.task, seed=args.seed, commander=args.policy, policy=policy, world=world)
 

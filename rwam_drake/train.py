@@ -65,6 +65,30 @@ def step_generator(seed: int, rank: int, step: int):
     return cycle_generator(seed * 1009 + rank, step)  # a stateless, well-mixed stream per (seed, rank, step)
 
 
+def window_set(text: str) -> tuple[int, ...]:
+    """``--windows``: "1-8" or "3,5,7" -> sorted distinct window sizes >= 1 (argparse ``type=``)."""
+    try:
+        if "-" in text:
+            lo, hi = (int(x) for x in text.split("-"))
+            ws = tuple(range(lo, hi + 1))
+        else:
+            ws = tuple(sorted({int(x) for x in text.split(",") if x.strip()}))
+    except ValueError:
+        ws = ()
+    if not ws or min(ws) < 1:
+        raise argparse.ArgumentTypeError(f"--windows {text!r}: expected W1-W2 or W,W,... with every W >= 1")
+    return ws
+
+
+def window_for_step(windows: tuple[int, ...], seed: int, step: int) -> int:
+    """The window size of one training step: the same on every rank (DDP replicas stay in step) and a
+    pure function of (seed, step), so a resumed run draws what an uninterrupted one did."""
+    from rwam_drake.wam.sampler import cycle_generator
+    import torch
+    g = cycle_generator(seed * 1009 + 104729, step)  # apart from every rank's batch stream
+    return windows[int(torch.randint(len(windows), (1,), generator=g))]
+
+
 def model_config(method: str, size: str, data_cfg: dict):
     from rwam_drake.wam import WamConfig
     base = WamConfig.tiny(**data_cfg) if SIZES[size] is None else WamConfig(**{**SIZES[size], **data_cfg})
@@ -147,6 +171,9 @@ def main(argv=None) -> int:
     add_smooth_actions_arg(p, "train on the centred N-frame moving average of the motion-latent labels (odd; 1 = as recorded)")
     p.add_argument("--state-adaln", action="store_true",
                    help="also condition every token's adaLN on a state embedding (WamConfig.state_adaln)")
+    p.add_argument("--windows", type=window_set, default=None, metavar="W1-W2|W,W,...",
+                   help="rolling only: draw the window size W per step from these (e.g. 1-8), one model for every W "
+                        "chosen at run time (evaluate --window); the checkpoint's default W stays the config's")
     p.add_argument("--recorded-labels", action="store_true",
                    help="in perturbed (DART) episodes train every step on the recorded corrective label, not the "
                         "correction then the expert's on-plan actions (windows.chunk_labels)")
@@ -208,7 +235,10 @@ def main(argv=None) -> int:
     except ValueError as e:
         p.error(str(e))
     W = cfg.window if args.method == "rolling" else 1  # the baselines denoise one chunk
-    data = WindowData(episodes, latents, cfg.chunk_len, W, cfg.text_vocab, cfg.text_len,
+    if args.windows is not None and args.method != "rolling":
+        p.error("--windows applies to --method rolling only (the baselines denoise one chunk)")
+    data = WindowData(episodes, latents, cfg.chunk_len, W if args.windows is None else max(args.windows),
+                      cfg.text_vocab, cfg.text_len,
                       smooth_actions=args.smooth_actions, on_plan_labels=not args.recorded_labels)
 
     with torch.random.fork_rng():
@@ -246,6 +276,7 @@ def main(argv=None) -> int:
                          hashlib.sha256("".join(s["sha256"] for s in sources).encode()).hexdigest(),
                          **({"sources": sources} if len(sources) > 1 else {})},
              "vision_sha256": vision_key, "seed": args.seed, "smooth_actions": args.smooth_actions, "ema": args.ema,
+             "train_windows": None if args.windows is None else list(args.windows),
              "on_plan_labels": not args.recorded_labels and any(e.on_plan_actions is not None for e in episodes),
              "code_version": code_version(),
              "recipe": {"optimizer": "AdamW", "lr": args.lr, "weight_decay": args.weight_decay, "warmup": 0.05,
@@ -264,7 +295,8 @@ def main(argv=None) -> int:
             group["lr"] = lr_at(step, args.steps, args.lr)
         gen = step_generator(args.seed, rank, step)
         idx = torch.randint(len(data), (args.batch,), generator=gen)
-        batch = {k: v.to(device) for k, v in data.batch(idx.tolist()).items()}
+        w_step = None if args.windows is None else window_for_step(args.windows, args.seed, step)
+        batch = {k: v.to(device) for k, v in data.batch(idx.tolist(), w_step).items()}
         loss, stats = flow_matching_loss(net, batch, gen, cfg)
         opt.zero_grad(set_to_none=True)
         loss.backward()

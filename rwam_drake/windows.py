@@ -155,6 +155,13 @@ class WindowData:
         return {"obs_latent": lat[k], "text_ids": self.text[e], "state": self.states[e][k],
                 "video": lat[ends], "actions": actions.reshape(self.W, self.K, -1)}
 
-    def batch(self, indices) -> dict[str, torch.Tensor]:
+    def batch(self, indices, window: int | None = None) -> dict[str, torch.Tensor]:
+        """The samples at ``indices``; ``window`` keeps their first W chunks (a W-chunk sample, for
+        training with W drawn per batch; at most the data's W)."""
+        if window is not None and not 1 <= window <= self.W:
+            raise ValueError(f"batch: window must lie in 1..{self.W} (the data's W), got {window}")
         items = [self.sample(int(i)) for i in indices]
-        return {k: torch.from_numpy(np.stack([it[k] for it in items])) for k in items[0]}
+        out = {k: torch.from_numpy(np.stack([it[k] for it in items])) for k in items[0]}
+        if window is not None:
+            out["video"], out["actions"] = out["video"][:, :window], out["actions"][:, :window]
+        return out

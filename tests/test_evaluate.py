@@ -41,6 +41,20 @@ def test_the_expert_is_the_reference_row_of_the_paper_shaped_table(tmp_path):
     assert [p.name for p in (out / "videos").glob("*.mp4")] == ["rolling_doll_place_seed000.mp4"]  # failures only
 
 
+def test_a_policy_samples_with_the_window_given_at_run_time(tmp_path):
+    out = tmp_path / "eval"
+    assert evaluate.main(["--tasks", "plate_stack", "--rollouts", "1", "--untrained", "--window", "2",
+                          "--out", str(out), "--no-progress"]) == 0
+    rec = json.loads((out / "rollouts" / "rolling_plate_stack_seed000.json").read_text())
+    assert (rec["window"], rec["num_steps"]) == (2, 10)
+    import dataclasses
+    from rwam_drake.wam import WamConfig
+    (tmp_path / "ck").mkdir()
+    (tmp_path / "ck" / "config.json").write_text(json.dumps({"config": dataclasses.asdict(WamConfig())}))
+    assert evaluate.denoiser_evals(tmp_path / "ck", window=3) == {"init": 9, "steady": 3}
+    assert evaluate.denoiser_evals(tmp_path / "ck", window=8, num_steps=16) == {"init": 16, "steady": 2}
+
+
 def test_paper_latencies_apply_per_method(tmp_path):
     out = tmp_path / "eval"
     assert evaluate.main(["--tasks", "bead_pour", "--methods", "fast", "--rollouts", "1", "--untrained", "--latency", "paper",

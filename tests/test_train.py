@@ -118,6 +118,39 @@ def test_windows_hold_w_chunks_of_k_actions_and_the_frame_at_each_chunks_end(dem
     np.testing.assert_array_equal(end["video"][:, 0, 0], [7, 7, 7])
 
 
+def test_training_with_the_window_drawn_per_step_covers_the_set_and_runs_at_any_window(demos, tmp_path):
+    draws = [train.window_for_step((1, 2, 3, 4, 5, 6, 7, 8), 0, s) for s in range(200)]
+    assert set(draws) == set(range(1, 9)) and draws == [train.window_for_step(tuple(range(1, 9)), 0, s) for s in range(200)]
+    run = tmp_path / "anyw"
+    assert train.main(["--data", str(demos), "--out", str(run), "--windows", "1-3"] + TRAIN) == 0
+    meta = json.loads((run / "config.json").read_text())
+    assert meta["extra"]["train_windows"] == [1, 2, 3] and meta["config"]["window"] == 5  # run-time default unchanged
+    from rwam_drake.policy import WamPolicy, load_policy_model
+    from rwam_drake.vision import load_vision
+    from rwam_drake.wam.sampler import Observation
+    model, _ = load_policy_model(str(run))
+    for W, N in ((3, 9), (1, 10)):  # N = W floor(10 / W)
+        pol = WamPolicy(model, load_vision()[0], "stack the plates", window=W)
+        assert (pol.sampler.W, pol.sampler.N) == (W, N)
+        chunk = pol.sampler.next_chunk(Observation(np.zeros((model.config.video_tokens, model.config.video_dim), np.float32),
+                                                   np.zeros(43, np.float32), "stack the plates"))
+        assert chunk.shape == (model.config.chunk_len, 78) and np.isfinite(chunk).all()
+    with pytest.raises(SystemExit):
+        train.main(["--data", str(demos), "--out", str(tmp_path / "x"), "--windows", "0-3"] + TRAIN)
+
+
+def test_a_batch_keeps_the_first_w_chunks_of_each_sample(demos):
+    from rwam_drake import dataset
+    eps = dataset.load_episodes(demos)
+    lat = [np.zeros((len(e.states), 2, 2), np.float32) for e in eps]
+    data = WindowData(eps, lat, chunk_len=2, window=4, text_vocab=64, text_len=6)
+    full, two = data.batch([1, 3]), data.batch([1, 3], window=2)
+    assert two["actions"].shape[1] == two["video"].shape[1] == 2
+    assert torch.equal(two["actions"], full["actions"][:, :2]) and torch.equal(two["state"], full["state"])
+    with pytest.raises(ValueError, match="window"):
+        data.batch([1], window=5)
+
+
 def test_a_perturbed_episodes_chunk_is_one_correction_then_the_on_plan_actions():
     from rwam_drake.windows import chunk_labels
     labels = np.arange(6, dtype=np.float32)[:, None] * np.ones((1, 2), np.float32)

@@ -80,6 +80,12 @@ def test_cycle_tau_grid_has_n_steps_at_init_and_n_over_w_when_rolling():
     np.testing.assert_allclose(np.diff(roll), -5 / 10)
     assert init[0] == roll[0] == 1.0 and init[-1] == roll[-1] == 0.0
     assert steps_per_cycle(10, 5, "rolling") == 2 and steps_per_cycle(10, 5, "init") == 10
+
+
+def test_the_window_sweep_takes_w_floor_budget_over_w_steps_as_in_the_paper():
+    from rwam_drake.wam.schedule import steps_for_window
+    assert [steps_for_window(W, 16) for W in range(1, 9)] == [16, 16, 15, 16, 15, 12, 14, 16]
+    assert [steps_for_window(W, 10) for W in range(1, 9)] == [10, 10, 9, 8, 10, 6, 7, 8]
     with pytest.raises(ValueError, match="multiple"):
         cycle_taus(10, 3, "rolling")
 

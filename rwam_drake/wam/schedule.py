@@ -26,6 +26,7 @@ __all__ = [
     "init_levels",
     "cycle_taus",
     "steps_per_cycle",
+    "steps_for_window",
     "shifted_sigma_torch",
     "rolling_levels_torch",
     "init_levels_torch",
@@ -85,6 +86,13 @@ def init_levels(tau: float, W: int, rho: float = 5.0) -> np.ndarray:
     W = _check_window(W)
     j = np.arange(1, W + 1, dtype=np.float64)
     return shifted_sigma(np.minimum(1.0, tau + (j - 1.0) / W), rho)
+
+
+def steps_for_window(W: int, budget: int) -> int:
+    """The paper's total denoising steps at window W for a step budget: N = W floor(budget / W) (at least W),
+    so that every rolling cycle runs N / W = floor(budget / W) steps (Sec. IV, window-size scaling)."""
+    W = _check_window(W)
+    return W * max(1, int(budget) // W)
 
 
 def steps_per_cycle(num_steps: int, W: int, mode: str) -> int:
