@@ -1,12 +1,14 @@
 """Steady-state replanning latency of Rolling-WAM vs Joint-WAM vs Fast-WAM (paper Sec. IV "Inference Efficiency").
 
-    python -m rwam_drake.bench [--json out.json] [--cycles 20] [--threads N] [--tiny] [--sweep-windows 1-8]
+    python -m rwam_drake.bench [--json out.json] [--cycles 20] [--threads N] [--tiny | --checkpoint RUN]
+                               [--sweep-windows 1-8] [--plot latency_vs_window.png]
 
 A cycle is one ``WindowSampler.next_chunk`` call: observation/text/state encoding (once per cycle, cached
 K/V) plus the cycle's denoising steps. Initialization cycles and warm-up cycles are excluded. The methods
 are interleaved cycle by cycle (in a rotating order) so machine noise hits all of them alike. The window
 sweep follows the paper: W = 1..8 with N = W * floor(16 / W) for every method; Rolling-WAM predicts
-H = 16 W actions, the baselines H = 16.
+H = 16 W actions, the baselines H = 16. ``--checkpoint`` times a trained model's size (its config and
+weights); the default is ``WamConfig()`` with generic random weights (timing does not depend on them).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from .io import progress_bar
 from .wam.config import METHODS, WamConfig
 from .wam.model import MoTDenoiser, context_flops, denoiser_flops, set_torch_threads
 from .wam.sampler import Observation, WindowSampler
+from .wam.schedule import steps_for_window
 
 __all__ = ["flops_per_cycle", "run_benchmark", "main"]
 
@@ -111,16 +114,19 @@ def _ratios(res: dict) -> dict:
 
 
 def run_benchmark(cfg: WamConfig, cycles: int = 20, warmup: int = 3, threads: int = 2, seed: int = 0,
-                  sweep_windows=range(1, 9), sweep_cycles: int | None = None, quiet: bool = False) -> dict:
+                  sweep_windows=range(1, 9), sweep_cycles: int | None = None, quiet: bool = False,
+                  model: MoTDenoiser | None = None) -> dict:
     if cycles < 1:
         raise ValueError(f"cycles must be >= 1, got {cycles}")
     set_torch_threads(threads)
-    torch.manual_seed(seed)  # model init only; sampling noise uses the samplers' own generators
-    model = MoTDenoiser(cfg).eval()
-    with torch.no_grad():  # leave adaLN-Zero init: give every weight a generic value (timing-neutral)
-        g = torch.Generator().manual_seed(seed)
-        for p in model.parameters():
-            p.add_(0.02 * torch.randn(p.shape, generator=g))
+    if model is None:
+        torch.manual_seed(seed)  # model init only; sampling noise uses the samplers' own generators
+        model = MoTDenoiser(cfg).eval()
+        with torch.no_grad():  # leave adaLN-Zero init: give every weight a generic value (timing-neutral)
+            g = torch.Generator().manual_seed(seed)
+            for p in model.parameters():
+                p.add_(0.02 * torch.randn(p.shape, generator=g))
+    model = model.eval()
     load_before = os.getloadavg() if hasattr(os, "getloadavg") else None
     cpu_before = _cpu_times()
     t_start = time.time()
@@ -136,7 +142,7 @@ def run_benchmark(cfg: WamConfig, cycles: int = 20, warmup: int = 3, threads: in
     }
     sweep = []
     for W in progress_bar(not quiet, list(sweep_windows), desc="window sweep"):
-        N = W * (16 // W)
+        N = steps_for_window(W, 16)
         res = _time_methods(model, cfg, W, N, sweep_cycles or cycles, warmup, seed, f"W={W}", quiet)
         sweep.append({"W": W, "N": N, "methods": res, "ratios": _ratios(res)})
     result["window_sweep"] = sweep
@@ -177,6 +183,32 @@ def format_table(result: dict) -> str:
     return "\n".join(lines)
 
 
+def plot_window_sweep(result: dict, out) -> bool:
+    """Median steady replanning latency against W, per method (the paper's Fig. "Replanning latency
+    across window sizes"). False when matplotlib is missing or there is no sweep."""
+    sweep = result.get("window_sweep") or []
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    if not sweep:
+        return False
+    from rwam_drake.io import atomic_write
+    fig, ax = plt.subplots(figsize=(5.5, 3.4))
+    Ws = [s["W"] for s in sweep]
+    for m in METHODS:
+        ax.plot(Ws, [s["methods"][m]["median_ms"] for s in sweep], marker="o", label=m)
+    ax.set_xlabel("window size W (N = W floor(16/W))"); ax.set_ylabel("median replanning latency [ms]")
+    ax.set_xticks(Ws); ax.legend(); ax.grid(alpha=0.3)
+    ax.set_title(f"replanning latency, {result['machine']['cpu_count']}-core CPU", fontsize=9)
+    fig.tight_layout()
+    atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=110), suffix=".png")
+    plt.close(fig)
+    return True
+
+
 def _fmt_load(load) -> str:
     return "n/a" if load is None else "/".join(f"{x:.2f}" for x in load)
 
@@ -194,14 +226,27 @@ def main(argv=None) -> dict:
     ap.add_argument("--threads", type=int, default=2, help="torch intra-op threads (default 2)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--tiny", action="store_true", help="use WamConfig.tiny() (smoke test)")
+    ap.add_argument("--checkpoint", default=None, help="time this trained model (its size and weights)")
+    ap.add_argument("--plot", default=None, help="write the window sweep's latency figure (PNG) here")
     ap.add_argument("--sweep-windows", default="1-8", help="window sweep, e.g. '1-8', '1,5' or 'none'")
     ap.add_argument("--sweep-cycles", type=int, default=None, help="cycles per sweep point (default --cycles)")
     ap.add_argument("--quiet", action="store_true", help="no progress bars")
     args = ap.parse_args(argv)
-    cfg = WamConfig.tiny() if args.tiny else WamConfig()
+    if args.tiny and args.checkpoint:
+        ap.error("--tiny and --checkpoint exclude each other")
+    model = None
+    if args.checkpoint is not None:
+        from .wam.checkpoint import load_checkpoint
+        try:
+            model, cfg, _ = load_checkpoint(args.checkpoint)
+        except (FileNotFoundError, ValueError) as e:
+            ap.error(f"--checkpoint {args.checkpoint}: {e}")
+    else:
+        cfg = WamConfig.tiny() if args.tiny else WamConfig()
     result = run_benchmark(cfg, cycles=args.cycles, warmup=args.warmup, threads=args.threads, seed=args.seed,
                            sweep_windows=_parse_windows(args.sweep_windows), sweep_cycles=args.sweep_cycles,
-                           quiet=args.quiet)
+                           quiet=args.quiet, model=model)
+    result["checkpoint"] = args.checkpoint
     m = result["machine"]
     print(f"# {m['cpu']} ({m['cpu_count']} cores), torch {m['torch']}, {m['torch_threads']} threads, "
           f"loadavg before/after {_fmt_load(m['loadavg_before'])} / {_fmt_load(m['loadavg_after'])}, "
@@ -211,6 +256,8 @@ def main(argv=None) -> dict:
         from rwam_drake.io import atomic_write_json
         atomic_write_json(args.json, result)
         print(f"wrote {args.json}")
+    if args.plot and plot_window_sweep(result, args.plot):
+        print(f"wrote {args.plot}")
     return result
 
 

@@ -9,7 +9,8 @@ from rwam_drake.wam import WamConfig
 def test_bench_writes_json_with_per_method_fields_and_exact_eval_counts(tmp_path, capsys):
     out = tmp_path / "bench.json"
     bench.main(["--tiny", "--cycles", "3", "--warmup", "1", "--threads", "1", "--json", str(out),
-                "--sweep-windows", "1,5", "--quiet"])
+                "--sweep-windows", "1,5", "--quiet", "--plot", str(tmp_path / "sweep.png")])
+    assert (tmp_path / "sweep.png").stat().st_size > 1000
     res = json.loads(out.read_text())
     for m in ("rolling", "joint", "fast"):
         r = res["methods"][m]
@@ -27,6 +28,15 @@ def test_bench_writes_json_with_per_method_fields_and_exact_eval_counts(tmp_path
     assert sweep[5]["methods"]["rolling"]["model_evals_per_cycle"] == 3
     assert sweep[5]["methods"]["joint"]["model_evals_per_cycle"] == 15
     assert "rolling" in capsys.readouterr().out
+
+
+def test_bench_times_a_checkpoints_own_model(tmp_path):
+    from rwam_drake.wam import MoTDenoiser, save_checkpoint
+    cfg = WamConfig.tiny(action_width=8)
+    save_checkpoint(tmp_path / "ck", MoTDenoiser(cfg), cfg, {})
+    res = bench.main(["--checkpoint", str(tmp_path / "ck"), "--cycles", "2", "--warmup", "1", "--threads", "1",
+                      "--sweep-windows", "none", "--quiet"])
+    assert res["config"]["action_width"] == 8 and res["checkpoint"] == str(tmp_path / "ck")
 
 
 def test_flop_model_predicts_evals_of_each_method():

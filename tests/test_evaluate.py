@@ -91,3 +91,28 @@ def test_bad_arguments_name_the_option(argv, needle, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         evaluate.main(["--out", str(tmp_path / "e")] + argv)
     assert e.value.code == 2 and needle in capsys.readouterr().err
+
+
+def test_the_window_ablation_tabulates_and_plots_success_and_latency_against_w(tmp_path):
+    from rwam_drake import ablate_window
+    for W, ok in ((1, 1), (5, 2)):
+        recs = [{"method": "rolling", "task": "doll_place", "seed": s, "success": s < ok, "end_reason": "x",
+                 "sim_s": 1.0, "replan_compute_ms": [100.0, 10.0 * W, 11.0 * W], "num_steps": 10} for s in range(2)]
+        summary = evaluate.summarize(recs, ["rolling"], ["doll_place"])
+        (tmp_path / f"W{W}").mkdir()
+        (tmp_path / f"W{W}" / "results.json").write_text(json.dumps({"summary": summary, "rollouts": recs}))
+    s = ablate_window.summarize_sweep(tmp_path, (1, 5), 10)
+    assert [r["W"] for r in s["windows"]] == [1, 5] and [r["success_rate"] for r in s["windows"]] == [0.5, 1.0]
+    assert s["windows"][1]["median_steady_replan_ms"] == pytest.approx(52.5)
+    assert ablate_window.plot_sweep(s, tmp_path / "w.png") and (tmp_path / "w.png").stat().st_size > 1000
+
+
+def test_the_window_ablation_refuses_a_baseline_checkpoint(tmp_path, capsys):
+    import dataclasses
+    from rwam_drake import ablate_window
+    from rwam_drake.wam import WamConfig
+    (tmp_path / "ck").mkdir()
+    (tmp_path / "ck" / "config.json").write_text(json.dumps({"config": dataclasses.asdict(WamConfig(method="joint"))}))
+    with pytest.raises(SystemExit):
+        ablate_window.main(["--checkpoint", str(tmp_path / "ck"), "--out", str(tmp_path / "o")])
+    assert "'method'" in capsys.readouterr().err

@@ -1,0 +1,115 @@
+"""Window-size ablation (paper Sec. IV-D): closed-loop success and replanning latency against W.
+
+    python -m rwam_drake.ablate_window --checkpoint RUN --windows 1-8 [--tasks all] [--rollouts 5]
+                                       [--workers 2] [--budget N] --out DIR
+
+For every W it runs ``evaluate`` (same evaluation seeds, resumable) with ``--window W`` into ``DIR/W{W}``,
+sampling N = W floor(budget / W) steps per chunk (the paper's rule; the budget defaults to the
+checkpoint's N). One model serves every W when it was trained with ``train --windows 1-8``; a model
+trained at one W alone is run out of distribution elsewhere, and the summary says which W it was
+trained with. Writes ``DIR/window_ablation.json`` and ``DIR/window_ablation.png`` (success with its 95%
+interval, and the median steady replanning latency, against W).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from rwam_drake.cli import add_threads_arg, positive_int
+
+
+def summarize_sweep(out: Path, windows, budget: int | None) -> dict:
+    rows = []
+    for W in windows:
+        res = json.loads((out / f"W{W}" / "results.json").read_text())
+        s = res["summary"]["rolling"]
+        n = sum(v["rollouts"] for v in s["tasks"].values())
+        rows.append({"W": W, "num_steps": res["rollouts"][0].get("num_steps") if res["rollouts"] else None,
+                     "success_rate": s["average_success_rate"], "success_ci95": s["average_success_ci95"],
+                     "rollouts": n, "per_task": {t: v["success_rate"] for t, v in s["tasks"].items()},
+                     "median_steady_replan_ms": s["median_steady_replan_ms"],
+                     "median_init_replan_ms": s["median_init_replan_ms"]})
+    return {"budget": budget, "windows": rows}
+
+
+def plot_sweep(summary: dict, out: Path) -> bool:
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    from rwam_drake.io import atomic_write
+    rows = summary["windows"]
+    Ws = [r["W"] for r in rows]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.4))
+    rate = [100 * r["success_rate"] for r in rows]
+    err = [[100 * (r["success_rate"] - r["success_ci95"][0]) for r in rows],
+           [100 * (r["success_ci95"][1] - r["success_rate"]) for r in rows]]
+    a.errorbar(Ws, rate, yerr=err, marker="o", capsize=3)
+    a.set_xlabel("window size W"); a.set_ylabel("average success [%] (95% CI)"); a.set_ylim(0, 100)
+    b.plot(Ws, [r["median_steady_replan_ms"] for r in rows], marker="o", label="steady cycles")
+    b.plot(Ws, [r["median_init_replan_ms"] for r in rows], marker="s", ls="--", label="first cycle")
+    b.set_xlabel("window size W"); b.set_ylabel("replanning latency [ms] (median)"); b.legend()
+    for ax in (a, b):
+        ax.set_xticks(Ws); ax.grid(alpha=0.3)
+    fig.suptitle(f"Rolling-WAM window sweep, {rows[0]['rollouts']} rollouts per W", fontsize=9)
+    fig.tight_layout()
+    atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=110), suffix=".png")
+    plt.close(fig)
+    return True
+
+
+def main(argv=None) -> int:
+    from rwam_drake import evaluate
+    from rwam_drake.train import window_set
+    from rwam_drake.wam.schedule import steps_for_window
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.ablate_window", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--checkpoint", required=True, help="a rolling checkpoint (ideally trained with --windows)")
+    p.add_argument("--windows", type=window_set, default=tuple(range(1, 9)), metavar="W1-W2|W,W,...")
+    p.add_argument("--tasks", default="all")
+    p.add_argument("--rollouts", type=positive_int, default=5, help="rollouts per task and W (default 5)")
+    p.add_argument("--budget", type=positive_int, default=None,
+                   help="denoising-step budget: N = W floor(budget / W) (default: the checkpoint's N)")
+    p.add_argument("--workers", type=positive_int, default=None)
+    p.add_argument("--out", required=True)
+    p.add_argument("--no-progress", action="store_true")
+    add_threads_arg(p)
+    args = p.parse_args(argv)
+    cfg_path = Path(args.checkpoint) / "config.json"
+    if not cfg_path.is_file():
+        p.error(f"--checkpoint {args.checkpoint!r}: not a checkpoint directory (config.json missing)")
+    meta = json.loads(cfg_path.read_text())
+    if meta["config"]["method"] != "rolling":
+        p.error(f"--checkpoint {args.checkpoint}: config field 'method' is {meta['config']['method']!r}; "
+                "the window sweep is of Rolling-WAM")
+    budget = args.budget or int(meta["config"]["num_steps"])
+    out = Path(args.out)
+    for W in args.windows:
+        argv_w = ["--tasks", args.tasks, "--methods", "rolling", "--rollouts", str(args.rollouts),
+                  "--checkpoint", args.checkpoint, "--window", str(W), "--num-steps", str(steps_for_window(W, budget)),
+                  "--out", str(out / f"W{W}"), "--threads", str(args.threads)]
+        argv_w += ["--workers", str(args.workers)] if args.workers else []
+        argv_w += ["--no-progress"] if args.no_progress else []
+        print(f"[ablate_window] W={W}, N={steps_for_window(W, budget)}", flush=True)
+        if evaluate.main(argv_w) != 0:
+            return 1
+    from rwam_drake.io import atomic_write_json
+    summary = summarize_sweep(out, args.windows, budget)
+    summary.update(checkpoint=args.checkpoint, trained_windows=meta.get("extra", {}).get("train_windows")
+                   or [meta["config"]["window"]])
+    atomic_write_json(out / "window_ablation.json", summary)
+    plotted = plot_sweep(summary, out / "window_ablation.png")
+    for r in summary["windows"]:
+        print(f"[ablate_window] W={r['W']} N={r['num_steps']}: success {100 * r['success_rate']:.0f}% "
+              f"[{100 * r['success_ci95'][0]:.0f}, {100 * r['success_ci95'][1]:.0f}], steady replan "
+              f"{r['median_steady_replan_ms']:.1f} ms", flush=True)
+    print(f"[ablate_window] wrote {out}/window_ablation.json{', window_ablation.png' if plotted else ''}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
