@@ -35,6 +35,7 @@ FPS = 10
 ROBOT_TYPE = "unitree_g1_dex3"
 IMAGE_KEY, STATE_KEY, ACTION_KEY = "observation.images.head", "observation.state", "action"
 ON_PLAN_KEY = "action.on_plan"  # perturbed collections: the expert's action had it followed the plan
+COMMAND_KEY = "observation.command"  # the decoder's body command (29 targets) each decision saw
 CHUNKS_SIZE = 1000
 DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
@@ -46,9 +47,27 @@ QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
 ACTION_NAMES = [f"motion_latent_{k}" for k in range(g1.LATENT_SIZE)] + [n.replace("_joint", "") for n in g1.HAND_JOINTS]
 
 
-def features(on_plan: bool = False) -> dict:
-    """The LeRobot feature table of a G1 demonstration (``on_plan``: with the perturbed expert's on-plan
-    actions, ``action.on_plan``, beside the corrective ``action`` labels)."""
+@dataclass(frozen=True)
+class ExtraFeature:
+    """A per-frame feature an episode may carry: its LeRobot key, the ``Demonstration`` / ``EpisodeData``
+    attribute holding it, its staging-file suffix and its names."""
+    key: str
+    attr: str
+    stage_suffix: str
+    names: tuple[str, ...]
+
+
+# One collection has each of them for all its episodes or for none.
+OPTIONAL_FEATURES = (
+    ExtraFeature(ON_PLAN_KEY, "on_plan_actions", "action_on_plan", tuple(ACTION_NAMES)),
+    ExtraFeature(COMMAND_KEY, "commands", "command", tuple(g1.BODY_JOINTS)),
+)
+
+
+def features(optional: tuple[str, ...] = ()) -> dict:
+    """The LeRobot feature table of a G1 demonstration, with the ``OPTIONAL_FEATURES`` keys in
+    ``optional`` (``action.on_plan``: the perturbed expert's on-plan actions beside the corrective
+    ``action`` labels; ``observation.command``: the decoder's body command each decision saw)."""
     scalar = lambda dtype: {"dtype": dtype, "shape": [1], "names": None}  # noqa: E731
     return {
         IMAGE_KEY: {"dtype": "video", "shape": [g1.IMAGE_HEIGHT, g1.IMAGE_WIDTH, 3], "names": ["height", "width", "channels"],
@@ -59,7 +78,8 @@ def features(on_plan: bool = False) -> dict:
         ACTION_KEY: {"dtype": "float32", "shape": [g1.ACTION_SIZE], "names": ACTION_NAMES},
         "timestamp": scalar("float32"), "frame_index": scalar("int64"), "episode_index": scalar("int64"),
         "index": scalar("int64"), "task_index": scalar("int64"),
-    } | ({ON_PLAN_KEY: {"dtype": "float32", "shape": [g1.ACTION_SIZE], "names": ACTION_NAMES}} if on_plan else {})
+    } | {o.key: {"dtype": "float32", "shape": [len(o.names)], "names": list(o.names)}
+         for o in OPTIONAL_FEATURES if o.key in optional}
 
 
 def _chunk_file(pos: int) -> dict:
@@ -126,10 +146,13 @@ def stage_episode(root, record: dict, demo) -> None:
     atomic_save_npy(stage / f"p{pos:05d}_state.npy", np.asarray(demo.states, np.float32))
     atomic_save_npy(stage / f"p{pos:05d}_action.npy", np.asarray(demo.actions, np.float32))
     atomic_save_npy(stage / f"p{pos:05d}_objects.npy", np.asarray(demo.object_positions, np.float32))
-    if demo.on_plan_actions is not None:
-        if len(demo.on_plan_actions) != n:
-            raise ValueError(f"episode {pos}: {n} frames but {len(demo.on_plan_actions)} on-plan actions")
-        atomic_save_npy(stage / f"p{pos:05d}_action_on_plan.npy", np.asarray(demo.on_plan_actions, np.float32))
+    for o in OPTIONAL_FEATURES:
+        x = getattr(demo, o.attr, None)
+        if x is None:
+            continue
+        if np.shape(x) != (n, len(o.names)):
+            raise ValueError(f"episode {pos}: {n} frames but {o.attr} of shape {np.shape(x)}, expected {(n, len(o.names))}")
+        atomic_save_npy(stage / f"p{pos:05d}_{o.stage_suffix}.npy", np.asarray(x, np.float32))
     atomic_write_json(stage / f"p{pos:05d}.json", {**record, "length": n, "object_names": list(demo.object_names)})
 
 
@@ -187,11 +210,14 @@ def publish(root) -> dict:
         tasks: dict[str, int] = {}
         for r in kept:
             tasks.setdefault(r["instruction"], len(tasks))
-        has_on_plan = {(stage / f"p{r['pos']:05d}_action_on_plan.npy").exists() for r in kept}
-        if len(has_on_plan) > 1:
-            raise ValueError(f"{stage}: some episodes have on-plan actions and some do not "
-                             "(one collection is either perturbed or not)")
-        on_plan = has_on_plan == {True}
+        optional = []
+        for o in OPTIONAL_FEATURES:
+            has = {(stage / f"p{r['pos']:05d}_{o.stage_suffix}.npy").exists() for r in kept}
+            if len(has) > 1:
+                raise ValueError(f"{stage}: some episodes have {o.key!r} and some do not "
+                                 "(one collection records it for every episode or for none)")
+            if has == {True}:
+                optional.append(o)
         keep_paths = set()
         episodes, columns, pixels, start = [], {}, [], 0
         for e, r in enumerate(kept):
@@ -202,15 +228,15 @@ def publish(root) -> dict:
                     "frame_index": np.arange(n, dtype=np.int64), "episode_index": np.full(n, e, np.int64),
                     "index": start + np.arange(n, dtype=np.int64),
                     "task_index": np.full(n, tasks[r["instruction"]], np.int64)}
-            if on_plan:
-                cols[ON_PLAN_KEY] = np.load(stage / f"p{pos:05d}_action_on_plan.npy")
+            for o in optional:
+                cols[o.key] = np.load(stage / f"p{pos:05d}_{o.stage_suffix}.npy")
             for k, v in cols.items():
                 columns.setdefault(k, []).append(v)
             px = _image_pixels(root, r)
             pixels.append(px)
             vec = lambda x, d: pa.array(list(x), type=pa.list_(pa.float32(), d))  # noqa: E731
             table = pa.table({STATE_KEY: vec(cols[STATE_KEY], g1.STATE_DIM), ACTION_KEY: vec(cols[ACTION_KEY], g1.ACTION_SIZE),
-                              **({ON_PLAN_KEY: vec(cols[ON_PLAN_KEY], g1.ACTION_SIZE)} if on_plan else {}),
+                              **{o.key: vec(cols[o.key], len(o.names)) for o in optional},
                               "timestamp": pa.array(cols["timestamp"], pa.float32()),
                               **{k: pa.array(cols[k], pa.int64()) for k in ("frame_index", "episode_index", "index", "task_index")}})
             path = data_path(root, pos)
@@ -246,7 +272,7 @@ def publish(root) -> dict:
                 "total_frames": n_frames, "total_tasks": len(tasks), "chunks_size": CHUNKS_SIZE,
                 "data_files_size_in_mb": 100, "video_files_size_in_mb": 200, "fps": FPS,
                 "splits": {"train": f"0:{len(episodes)}"}, "data_path": DATA_PATH, "video_path": VIDEO_PATH,
-                "features": features(on_plan)}
+                "features": features(tuple(o.key for o in optional))}
         atomic_write_json(root / "meta/info.json", info)
         coll["episodes"] = [{k: r[k] for k in ("pos", "task", "seed", "instruction", "success", "end_reason",
                                                "length", "sim_s", "wall_s")} for r in records]
@@ -267,6 +293,7 @@ class EpisodeData:
     from_timestamp: float
     meta: dict            # the episodes-table row (seed, success, ... when present)
     on_plan_actions: np.ndarray | None = None  # (N, 78) float32, perturbed collections only
+    commands: np.ndarray | None = None         # (N, 29) float32 decoder body commands, where recorded
 
     def read_frames(self, indices=None) -> np.ndarray:
         """(N, 224, 320, 3) uint8 RGB frames of this episode (all, or those at ``indices``)."""
@@ -308,16 +335,17 @@ def load_episodes(root) -> list[EpisodeData]:
         sel = [i for i, e in enumerate(table["episode_index"]) if e == row["episode_index"]]
         states = np.asarray([table[STATE_KEY][i] for i in sel], np.float32)
         actions = np.asarray([table[ACTION_KEY][i] for i in sel], np.float32)
-        on_plan = None
-        if ON_PLAN_KEY in info["features"]:
-            if ON_PLAN_KEY not in table:
-                raise ValueError(f"{dpath}: info.json lists {ON_PLAN_KEY!r} but the data file has no such column")
-            on_plan = np.asarray([table[ON_PLAN_KEY][i] for i in sel], np.float32)
+        extra = {}
+        for o in OPTIONAL_FEATURES:
+            if o.key in info["features"]:
+                if o.key not in table:
+                    raise ValueError(f"{dpath}: info.json lists {o.key!r} but the data file has no such column")
+                extra[o.attr] = np.asarray([table[o.key][i] for i in sel], np.float32)
         vpath = root / info["video_path"].format(video_key=IMAGE_KEY, chunk_index=row[f"videos/{IMAGE_KEY}/chunk_index"],
                                                  file_index=row[f"videos/{IMAGE_KEY}/file_index"])
         task = tasks[table["task_index"][sel[0]]] if sel else row["tasks"][0]
         out.append(EpisodeData(int(row["episode_index"]), task, states, actions, vpath,
-                               float(row[f"videos/{IMAGE_KEY}/from_timestamp"]), row, on_plan))
+                               float(row[f"videos/{IMAGE_KEY}/from_timestamp"]), row, **extra))
     return out
 
 

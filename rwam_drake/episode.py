@@ -127,6 +127,7 @@ class Demonstration:
     object_names: list[str]       # the task's free objects
     object_positions: np.ndarray  # (N, objects, 3) float32 world positions [m] (privileged: for probes, not policies)
     on_plan_actions: np.ndarray | None = None  # (N, 78) perturbed expert: the actions had it followed the plan
+    commands: np.ndarray | None = None  # (N, 29) the decoder's body command [rad] each decision saw
 
 
 def demonstration(ep: Episode) -> Demonstration:
@@ -158,5 +159,14 @@ def demonstration(ep: Episode) -> Demonstration:
     on_plan = None
     if world.on_plan_logger is not None:
         on_plan = world.on_plan_logger.FindLog(ctx).data().T[1:n + 1].astype(np.float32)
+    commands = None
+    if world.target_logger is not None:
+        # the 50 Hz log's row at time k * 0.1 s holds the command before that instant's update: the one
+        # the decision at k saw (the expert reads it on its ``current_command_rad`` port)
+        stride = int(round(g1.CONTROL_PERIOD_S / world.decoder.period_s))
+        log = world.target_logger.FindLog(ctx).data().T[::stride]
+        if len(log) < n:
+            raise ValueError(f"demonstration: {n} frames but {len(log)} logged body commands")
+        commands = log[:n].astype(np.float32)
     return Demonstration(frames, np.ascontiguousarray(q.T, np.float32), actions[1:n + 1].astype(np.float32), times,
-                         names, np.asarray(positions, np.float32), on_plan)
+                         names, np.asarray(positions, np.float32), on_plan, commands)

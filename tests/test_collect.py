@@ -67,6 +67,20 @@ def test_the_dataset_has_the_lerobot_v3_layout_and_the_recorded_frames(collected
     assert dataset.ON_PLAN_KEY not in info["features"] and episodes[0].on_plan_actions is None  # unperturbed
 
 
+def test_each_frame_records_the_decoder_command_its_decision_saw(collected):
+    from rwam_drake import g1
+    info = json.loads((collected / "meta/info.json").read_text())
+    assert info["features"][dataset.COMMAND_KEY]["names"] == list(g1.BODY_JOINTS)
+    ep = dataset.load_episodes(collected)[0]
+    assert ep.commands.shape == (5, g1.NUM_BODY)
+    # the first decision sees the decoder's initial command (the standing pose); later ones the targets
+    # of the previous action, which the measured joints track a little behind
+    np.testing.assert_allclose(ep.commands[0], g1.default_joint_positions()[:g1.NUM_BODY], atol=1e-6)
+    lag = np.abs(ep.commands[1:] - ep.states[1:, :g1.NUM_BODY])
+    assert 0 < lag.max() < 0.2, lag.max()
+    assert dataset.COMMAND_KEY in json.loads((collected / "meta/stats.json").read_text())
+
+
 def test_a_perturbed_collection_records_the_on_plan_actions_beside_the_corrective_labels(tmp_path):
     root = tmp_path / "dart"
     argv = ["--tasks", "doll_place", "--episodes", "1", "--duration", "1.0", "--keep-failed", "--no-progress",
