@@ -27,6 +27,23 @@ HAND_JOINTS = [f"left_hand_{j}_joint" for j in _HAND] + [f"right_hand_{j}_joint"
 ROBOT_JOINTS = BODY_JOINTS + HAND_JOINTS
 NUM_BODY, NUM_HAND, NUM_JOINTS = len(BODY_JOINTS), len(HAND_JOINTS), len(ROBOT_JOINTS)  # 29, 14, 43
 STATE_DIM = NUM_JOINTS  # the policy's robot state: the 43 joint positions
+# With the decoder's command (``policy_state``): the 43 joints and how far the 29 body targets lead them.
+COMMAND_STATE_DIM = STATE_DIM + NUM_BODY  # 72
+STATE_DIMS = (STATE_DIM, COMMAND_STATE_DIM)
+
+
+def policy_state(joints, body_command=None) -> np.ndarray:
+    """The state a policy is conditioned on, (..., 43) or (..., 72): the 43 joint positions and, given
+    the decoder's 29 body targets, their lead over the measured body joints (command - q_body).
+
+    Why the lead: the motion latent is relative to the decoder's current command, and in contact the
+    command runs ahead of the joints by how hard the hands press, which the joints alone do not show
+    (a deviation from the paper's 43-d state, chosen per model: ``train --command-state``)."""
+    q = np.asarray(joints, np.float32)
+    if body_command is None:
+        return q
+    c = np.asarray(body_command, np.float32)
+    return np.concatenate([q, c - q[..., BODY]], axis=-1)
 
 # Named slices of the 43 joints (ROBOT_JOINTS order).
 LEGS = slice(0, 12)

@@ -39,7 +39,11 @@ def episode_errors(sampler, norm, latents: np.ndarray, episode, seed: int, smoot
     K = sampler.config.chunk_len
     actions = smooth_latents(norm.actions(episode.actions), smooth_actions)
     on_plan = None if episode.on_plan_actions is None else smooth_latents(norm.actions(episode.on_plan_actions), smooth_actions)
-    states = norm.state(episode.states)
+    command = episode.commands if sampler.config.state_dim == g1.COMMAND_STATE_DIM else None
+    if sampler.config.state_dim == g1.COMMAND_STATE_DIM and command is None:
+        raise ValueError(f"episode {episode.episode_index}: the model observes the decoder command, the data "
+                         f"has no {'observation.command'!r} feature")
+    states = norm.state(g1.policy_state(episode.states, command))
     n = len(actions)
     sampler.reset(seed)
     rows = []

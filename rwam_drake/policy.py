@@ -12,8 +12,9 @@ so the same policy runs in a plain loop, in a notebook, in another simulator or 
 ``PolicyState`` packed in its Context and calls the pure ``step``.
 
 Observations: ``observation.images.head`` is the head camera's RGB (224, 320, 3) uint8,
-``observation.state`` the 43 joint positions (``rwam_drake.g1``); an optional ``task`` replaces the
-instruction. ``select_action`` also takes a zero-argument callable that returns the observation: it is
+``observation.state`` the 43 joint positions (``rwam_drake.g1``); a model trained with the decoder's
+command (``train --command-state``, a 72-d state) also needs ``observation.command``, the decoder's 29
+body targets before this tick's update; an optional ``task`` replaces the instruction. ``select_action`` also takes a zero-argument callable that returns the observation: it is
 called only when the policy replans, so a simulator renders the camera only then.
 
 Execution. Every control period (0.1 s) ``select_action`` emits the chunk's next action; when the chunk
@@ -45,15 +46,17 @@ from rwam_drake.wam.text import tokenize
 
 IMAGE_KEY = "observation.images.head"
 STATE_KEY = "observation.state"
+COMMAND_KEY = "observation.command"
 # The fields a policy checkpoint must agree on with the G1 interface (the error names the field).
-INTERFACE = {"action_dim": g1.ACTION_SIZE, "state_dim": g1.STATE_DIM, "video_tokens": 16, "video_dim": 16}
+INTERFACE = {"action_dim": (g1.ACTION_SIZE,), "state_dim": g1.STATE_DIMS, "video_tokens": (16,), "video_dim": (16,)}
 
 
 def check_interface(config: WamConfig, source: str = "checkpoint") -> None:
-    for name, want in INTERFACE.items():
+    for name, allowed in INTERFACE.items():
         got = getattr(config, name)
-        if got != want:
-            raise ValueError(f"{source}: config field '{name}' is {got!r}, the G1 diagram needs {want!r}")
+        if got not in allowed:
+            want = allowed[0] if len(allowed) == 1 else " or ".join(map(str, allowed))
+            raise ValueError(f"{source}: config field '{name}' is {got!r}, the G1 diagram needs {want}")
 
 
 def load_policy_model(checkpoint=None, untrained: bool = False, seed: int = 0,
@@ -158,6 +161,7 @@ class WamPolicy:
         self.sampler = WindowSampler(self.model, method=method, seed=int(seed),
                                      window=window if method == "rolling" else None, num_steps=num_steps)
         self.method, self.seed = method, int(seed)
+        self.observes_command = cfg.state_dim == g1.COMMAND_STATE_DIM  # needs observation.command
         self.set_instruction(instruction)
         lat = parse_latency_ms(latency_ms)
         self.latency_ms = lat
@@ -260,10 +264,20 @@ class WamPolicy:
             raise ValueError(f"WamPolicy: {STATE_KEY!r} must hold the {g1.STATE_DIM} joint positions, got shape {q.shape}")
         if not np.all(np.isfinite(q)):
             raise ValueError(f"WamPolicy: {STATE_KEY!r} holds NaN/inf (entries {np.flatnonzero(~np.isfinite(q))[:5].tolist()})")
+        command = None
+        if self.observes_command:
+            if COMMAND_KEY not in observation:
+                raise ValueError(f"WamPolicy: the model observes the decoder command: an observation must also map "
+                                 f"{COMMAND_KEY!r} (the {g1.NUM_BODY} body targets)")
+            command = np.asarray(observation[COMMAND_KEY], float)
+            if command.shape != (g1.NUM_BODY,) or not np.all(np.isfinite(command)):
+                raise ValueError(f"WamPolicy: {COMMAND_KEY!r} must hold {g1.NUM_BODY} finite body targets, "
+                                 f"got shape {command.shape}")
         if "task" in observation and observation["task"] != self.instruction:
             self.set_instruction(observation["task"])
         latent = self.vision.encode(np.ascontiguousarray(rgb, dtype=np.uint8))
-        state = q.astype(np.float32) if self.normalization is None else self.normalization.state(q)
+        state = g1.policy_state(q, command)
+        state = state if self.normalization is None else self.normalization.state(state)
         return Observation(latent=latent, state=state, instruction=self.instruction, text_ids=self.text_ids)
 
     # ------------------------------------------------------------------ the pure core
@@ -361,4 +375,4 @@ class WamPolicy:
 
 
 __all__ = ["WamPolicy", "PolicyState", "ReplanRecord", "load_policy_model", "check_interface", "parse_latency_ms",
-           "INTERFACE", "IMAGE_KEY", "STATE_KEY"]
+           "INTERFACE", "IMAGE_KEY", "STATE_KEY", "COMMAND_KEY"]

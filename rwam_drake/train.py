@@ -177,6 +177,9 @@ def main(argv=None) -> int:
     p.add_argument("--recorded-labels", action="store_true",
                    help="in perturbed (DART) episodes train every step on the recorded corrective label, not the "
                         "correction then the expert's on-plan actions (windows.chunk_labels)")
+    p.add_argument("--command-state", action="store_true",
+                   help="condition on the decoder's body command too (a 72-d state: the joints and the command's "
+                        "lead over them; needs data with observation.command)")
     p.add_argument("--a2a", action="store_true",
                    help="ablation: action tokens attend across chunks (WamConfig.a2a_bidirectional)")
     p.add_argument("--noise-mix", default="none", choices=("none", "constant", "random"),
@@ -230,6 +233,9 @@ def main(argv=None) -> int:
                  noise_mix=args.noise_mix, noise_mix_p=args.noise_mix_p)
     if args.action_width is not None:
         shape["action_width"] = args.action_width
+    if args.command_state:
+        from rwam_drake import g1
+        shape["state_dim"] = g1.COMMAND_STATE_DIM
     try:
         cfg = model_config(args.method, args.size, shape)
     except ValueError as e:
@@ -237,9 +243,12 @@ def main(argv=None) -> int:
     W = cfg.window if args.method == "rolling" else 1  # the baselines denoise one chunk
     if args.windows is not None and args.method != "rolling":
         p.error("--windows applies to --method rolling only (the baselines denoise one chunk)")
-    data = WindowData(episodes, latents, cfg.chunk_len, W if args.windows is None else max(args.windows),
-                      cfg.text_vocab, cfg.text_len,
-                      smooth_actions=args.smooth_actions, on_plan_labels=not args.recorded_labels)
+    try:
+        data = WindowData(episodes, latents, cfg.chunk_len, W if args.windows is None else max(args.windows),
+                          cfg.text_vocab, cfg.text_len, smooth_actions=args.smooth_actions,
+                          on_plan_labels=not args.recorded_labels, command_state=args.command_state)
+    except ValueError as e:
+        p.error(f"--data {' '.join(map(str, args.data))}: {e}")
 
     with torch.random.fork_rng():
         torch.manual_seed(args.seed)

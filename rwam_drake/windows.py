@@ -127,16 +127,23 @@ class WindowData:
 
     def __init__(self, episodes: list[dataset.EpisodeData], latents: list[np.ndarray], chunk_len: int, window: int,
                  text_vocab: int, text_len: int, norm: Normalization | None = None, smooth_actions: int = 1,
-                 on_plan_labels: bool = True):
+                 on_plan_labels: bool = True, command_state: bool = False):
         if not episodes:
             raise ValueError("the dataset holds no episodes")
+        from rwam_drake import g1
+        if command_state:
+            missing = [e.episode_index for e in episodes if e.commands is None]
+            if missing:
+                raise ValueError(f"command_state: {len(missing)} episodes (indices {missing[:5]}...) lack the "
+                                 f"{dataset.COMMAND_KEY!r} feature; record them with the current collect")
+        states = [g1.policy_state(e.states, e.commands if command_state else None) for e in episodes]
         self.K, self.W = int(chunk_len), int(window)
         self.norm = norm or Normalization.fit(np.concatenate([e.actions for e in episodes]),
-                                              np.concatenate([e.states for e in episodes]))
+                                              np.concatenate(states))
         self.actions = [smooth_latents(self.norm.actions(e.actions), smooth_actions) for e in episodes]
         self.on_plan = [smooth_latents(self.norm.actions(e.on_plan_actions), smooth_actions)
                         if on_plan_labels and e.on_plan_actions is not None else None for e in episodes]
-        self.states = [self.norm.state(e.states) for e in episodes]
+        self.states = [self.norm.state(s) for s in states]
         self.latents = latents
         self.text = [tokenize(e.instruction, text_vocab, text_len) for e in episodes]
         lengths = np.array([len(a) for a in self.actions])

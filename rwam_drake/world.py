@@ -210,6 +210,7 @@ def add_wam_policy(st: Station) -> Commander:
     b.Connect(st.camera.color_image_output_port(), policy.GetInputPort("camera_image"))
     b.Connect(_robot_state(st), policy.GetInputPort("robot_state"))
     decoder, action_logger, target_logger = add_decoder(st, policy, load_codec(cfg.codec_dir)[0])
+    b.Connect(decoder.GetOutputPort("body_targets_rad"), policy.GetInputPort("body_command_rad"))
     replan_logger = LogVectorOutput(policy.GetOutputPort("replan"), b, g1.CONTROL_PERIOD_S)
     replan_logger.set_name("replan_logger")
     return Commander(policy, decoder, decoder, policy, action_logger, target_logger, replan_logger, info)

@@ -131,6 +131,20 @@ def test_bad_observations_name_what_is_wrong(parts):
         policy.select_action({**observation(), STATE_KEY: np.full(43, np.nan)})
 
 
+def test_a_model_with_the_72_d_state_conditions_on_the_command_lead_and_needs_the_command():
+    from rwam_drake.policy import COMMAND_KEY
+    from rwam_drake.wam import WamConfig
+    model = load_policy_model(untrained=True, config=WamConfig(state_dim=g1.COMMAND_STATE_DIM))[0]
+    policy = WamPolicy(model, load_vision()[0], "stack the plates")
+    with pytest.raises(ValueError, match=COMMAND_KEY):
+        policy.select_action(observation())
+    q = g1.default_joint_positions()
+    command = q[:g1.NUM_BODY] + 0.05
+    obs = policy.encode({**observation(), COMMAND_KEY: command})
+    np.testing.assert_allclose(obs.state[:43], q, atol=1e-6)
+    np.testing.assert_allclose(obs.state[43:], 0.05, atol=1e-6)  # the command's lead over the body joints
+
+
 def test_latency_is_one_convention_in_milliseconds():
     assert parse_latency_ms("30") == 30.0 and parse_latency_ms(30) == 30.0
     assert parse_latency_ms("none") is None and parse_latency_ms(0) is None and parse_latency_ms(None) is None

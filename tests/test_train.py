@@ -89,6 +89,18 @@ def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path):
         train.main(["--data", str(demos), "--out", str(tmp_path / "bad"), "--noise-mix-p", "1.5"] + TRAIN)
 
 
+def test_a_model_conditioned_on_the_decoder_command_trains_and_drives_the_diagram(demos, tmp_path, capsys):
+    run = tmp_path / "command_state"
+    assert train.main(["--data", str(demos), "--out", str(run), "--command-state", "--steps", "2"]
+                      + TRAIN[:4] + TRAIN[6:]) == 0
+    meta = json.loads((run / "config.json").read_text())
+    assert meta["config"]["state_dim"] == 72 and len(meta["extra"]["normalization"]["state_mean"]) == 72
+    # in the diagram the policy reads the decoder's body targets on its body_command_rad port
+    assert simulate.main(["--task", "plate_stack", "--policy", "rolling", "--checkpoint", str(run),
+                          "--duration", "0.5", "--no-progress"]) == 0
+    assert "UNTRAINED" not in capsys.readouterr().out
+
+
 def test_the_ema_decay_starts_short_and_reaches_the_requested_value():
     assert train.ema_decay_at(0, 0.999) == pytest.approx(0.1) and train.ema_decay_at(10_000, 0.999) == 0.999
 

@@ -7,7 +7,9 @@ diagram, many contexts.
 Input ports
   ``camera_image`` (abstract ``ImageRgba8U``, 320 x 224): the head camera (rendered only when the
       policy replans);
-  ``robot_state``: the G1 instance state of the plant; the policy uses the 43 joint positions.
+  ``robot_state``: the G1 instance state of the plant; the policy uses the 43 joint positions;
+  ``body_command_rad`` (29): the decoder's body targets (read only by a model trained with them,
+      ``train --command-state``; ``rwam_drake.world`` connects it from the decoder).
 Output ports
   ``action`` (78): [64 motion latent | 7 left hand | 7 right hand], the current command;
   ``action_stamp`` (1): incremented with every newly emitted action (0 before the first);
@@ -29,7 +31,7 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from rwam_drake import g1, robots
-from rwam_drake.policy import IMAGE_KEY, STATE_KEY, ReplanRecord, WamPolicy  # noqa: E402  (torch, after pydrake)
+from rwam_drake.policy import COMMAND_KEY, IMAGE_KEY, STATE_KEY, ReplanRecord, WamPolicy  # noqa: E402  (torch, after pydrake)
 
 
 class RollingWamPolicy(LeafSystem):
@@ -39,6 +41,7 @@ class RollingWamPolicy(LeafSystem):
         self.layout = robots.G1StateLayout.from_plant(plant, instance)
         self.DeclareAbstractInputPort("camera_image", Value(ImageRgba8U(g1.IMAGE_WIDTH, g1.IMAGE_HEIGHT)))
         self.DeclareVectorInputPort("robot_state", self.layout.nq + self.layout.nv)
+        self.DeclareVectorInputPort("body_command_rad", g1.NUM_BODY)
         self._s = self.DeclareDiscreteState(runtime.pack_state(runtime.initial_state()))
         self.DeclarePeriodicDiscreteUpdateEvent(runtime.tick_s, 0.0, self._update)
 
@@ -87,7 +90,14 @@ class RollingWamPolicy(LeafSystem):
             bad = np.flatnonzero(~np.isfinite(x))[:5].tolist()
             raise ValueError(f"RollingWamPolicy: input port 'robot_state' holds NaN/inf (entries {bad})")
         _, _, q, _, _ = self.layout.split(x)
-        return {IMAGE_KEY: np.asarray(img.data)[:, :, :3], STATE_KEY: q}
+        obs = {IMAGE_KEY: np.asarray(img.data)[:, :, :3], STATE_KEY: q}
+        if self.runtime.observes_command:
+            port = self.GetInputPort("body_command_rad")
+            if not port.HasValue(context):
+                raise ValueError("RollingWamPolicy: the model observes the decoder command: connect input port "
+                                 "'body_command_rad' (the SonicDecoder's 'body_targets_rad')")
+            obs[COMMAND_KEY] = np.asarray(port.Eval(context), float)
+        return obs
 
     def _update(self, context, discrete_state):
         s = self.get_policy_state(context)
