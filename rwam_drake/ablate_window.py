@@ -35,13 +35,10 @@ def summarize_sweep(out: Path, windows, budget: int | None) -> dict:
 
 
 def plot_sweep(summary: dict, out: Path) -> bool:
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
+    from rwam_drake.io import pyplot, save_figure
+    plt = pyplot()
+    if plt is None:
         return False
-    from rwam_drake.io import atomic_write
     rows = summary["windows"]
     Ws = [r["W"] for r in rows]
     fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.4))
@@ -57,8 +54,7 @@ def plot_sweep(summary: dict, out: Path) -> bool:
         ax.set_xticks(Ws); ax.grid(alpha=0.3)
     fig.suptitle(f"Rolling-WAM window sweep, {rows[0]['rollouts']} rollouts per W", fontsize=9)
     fig.tight_layout()
-    atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=110), suffix=".png")
-    plt.close(fig)
+    save_figure(fig, out)
     return True
 
 

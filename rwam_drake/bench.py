@@ -187,15 +187,12 @@ def plot_window_sweep(result: dict, out) -> bool:
     """Median steady replanning latency against W, per method (the paper's Fig. "Replanning latency
     across window sizes"). False when matplotlib is missing or there is no sweep."""
     sweep = result.get("window_sweep") or []
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
+    from rwam_drake.io import pyplot, save_figure
+    plt = pyplot()
+    if plt is None:
         return False
     if not sweep:
         return False
-    from rwam_drake.io import atomic_write
     fig, ax = plt.subplots(figsize=(5.5, 3.4))
     Ws = [s["W"] for s in sweep]
     for m in METHODS:
@@ -204,8 +201,7 @@ def plot_window_sweep(result: dict, out) -> bool:
     ax.set_xticks(Ws); ax.legend(); ax.grid(alpha=0.3)
     ax.set_title(f"replanning latency, {result['machine']['cpu_count']}-core CPU", fontsize=9)
     fig.tight_layout()
-    atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=110), suffix=".png")
-    plt.close(fig)
+    save_figure(fig, out)
     return True
 
 

@@ -197,13 +197,10 @@ def paper_table(summary: dict, evals: dict) -> str:
 
 def plot_latency(records: list[dict], methods, out: Path) -> bool:
     """Per method: the steady cycles' replanning latency (box) and the initialization cycle's (dots)."""
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
+    from rwam_drake.io import pyplot, save_figure
+    plt = pyplot()
+    if plt is None:
         return False
-    from rwam_drake.io import atomic_write
     lat = {m: replan_latencies(records, m) for m in methods}
     learned = [m for m in methods if lat[m][0]]
     if not learned:
@@ -218,8 +215,7 @@ def plot_latency(records: list[dict], methods, out: Path) -> bool:
     ax.set_title("replanning latency: steady cycles (box) and the first cycle (dots)", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=110), suffix=".png")
-    plt.close(fig)
+    save_figure(fig, out)
     return True
 
 

@@ -69,6 +69,27 @@ def atomic_save_npy(path, array) -> Path:
     return atomic_write(path, write, suffix=".npy")
 
 
+def pyplot():
+    """matplotlib's pyplot on the file-only Agg backend, or None where matplotlib is missing (plots are
+    an extra: the commands that draw them still write their JSON)."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    return plt
+
+
+def save_figure(fig, path, dpi: int = 110) -> Path:
+    """Write a matplotlib figure as a PNG atomically and release it."""
+    import matplotlib.pyplot as plt
+    try:
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi), suffix=".png")
+    finally:
+        plt.close(fig)
+
+
 def progress_bar(enabled: bool = True, iterable=None, **tqdm_kwargs):
     """A tqdm bar on stderr that shows itself only when stderr is a terminal (a log file gets no
     carriage-return updates); ``enabled=False`` turns it off everywhere."""

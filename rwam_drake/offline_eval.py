@@ -20,7 +20,6 @@ another dataset (e.g. other seeds) it measures generalization.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections import defaultdict
 

@@ -134,13 +134,10 @@ def save_trainer_state(run: Path, model, opt, step: int, ema=None) -> None:
 
 
 def plot_losses(log_path: Path, out: Path) -> bool:
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
+    from rwam_drake.io import pyplot, save_figure
+    plt = pyplot()
+    if plt is None:
         return False
-    from rwam_drake.io import atomic_write
     rows = [json.loads(line) for line in log_path.read_text().splitlines() if line.strip()]
     fig, ax = plt.subplots(figsize=(6, 3.2))
     for key in ("loss_video", "loss_action"):
@@ -148,8 +145,7 @@ def plot_losses(log_path: Path, out: Path) -> bool:
     ax.set_yscale("log"); ax.set_xlabel("step"); ax.set_ylabel("flow-matching loss"); ax.legend()
     ax.set_title(f"{out.parent.name}: training losses")
     fig.tight_layout()
-    atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=110), suffix=".png")
-    plt.close(fig)
+    save_figure(fig, out)
     return True
 
 
