@@ -187,6 +187,12 @@ def test_nan_or_inf_in_the_state_names_the_port(world, model, vision, bad):
         Standalone(world, model, vision, state=state).sim.AdvanceTo(0.01)
 
 
+def test_a_command_state_model_left_without_the_decoder_command_names_the_port(world, vision):
+    command_model = load_policy_model(untrained=True, config=WamConfig(state_dim=g1.COMMAND_STATE_DIM))[0]
+    with pytest.raises(ValueError, match="body_command_rad"):
+        Standalone(world, command_model, vision).sim.AdvanceTo(0.01)
+
+
 def test_empty_instruction_names_the_field(world, model, vision):
     with pytest.raises(ValueError, match="instruction"):
         Standalone(world, model, vision, instruction="  ")
