@@ -13,7 +13,8 @@ spread than the last iterate. ``--snapshot-every N`` also writes the model every
 
 Every batch and every noise draw comes from a generator seeded by (seed, rank, step), so a run resumed
 from its last checkpoint (``RUN/trainer_state.pt``, written atomically every ``--ckpt-every`` steps)
-reaches the same weights as an uninterrupted one. Under ``torchrun --nproc_per_node N`` it trains with
+reaches the same weights as an uninterrupted one. ``--init-from RUN`` fine-tunes: the model starts from
+RUN's weights and normalization (same architecture and frame encoder) with a fresh optimizer and schedule. Under ``torchrun --nproc_per_node N`` it trains with
 DistributedDataParallel (gloo on CPU, NCCL on GPUs); each rank draws its own batches.
 
 Writes ``RUN/model.safetensors`` + ``RUN/config.json`` (the model config, the normalization, a digest of
@@ -133,6 +134,28 @@ def save_trainer_state(run: Path, model, opt, step: int, ema=None) -> None:
     atomic_write(run / "trainer_state.pt", lambda tmp: torch.save(state, tmp), suffix=".pt")
 
 
+def initial_weights(run, cfg, vision_key: str) -> dict:
+    """What ``--init-from RUN`` starts from: the run's published weights and normalization, after checking
+    that its architecture (every ``WamConfig.ARCH_FIELDS``) and frame encoder are this run's. The new run
+    keeps the old normalization, so the weights see inputs scaled as they were trained on."""
+    import hashlib
+
+    from rwam_drake.wam.checkpoint import load_checkpoint
+    from rwam_drake.windows import Normalization
+    model, _, extra = load_checkpoint(run, expected_config=cfg)
+    if extra.get("vision_sha256") not in (None, vision_key):
+        raise ValueError(f"it was trained on another frame encoder (vision_sha256 {extra['vision_sha256'][:12]}..., "
+                         f"this run's {vision_key[:12]}...)")
+    if "normalization" not in extra:
+        raise ValueError("its config.json has no 'normalization' (extra.normalization)")
+    weights = Path(run) / "model.safetensors"
+    return {"state_dict": model.state_dict(),
+            "norm": Normalization.from_dict(extra["normalization"], source=f"{run}/config.json"),
+            "provenance": {"path": str(run), "trained_steps": extra.get("trained_steps"),
+                           "sha256": hashlib.sha256(weights.read_bytes()).hexdigest(),
+                           "recipe": extra.get("recipe")}}
+
+
 def plot_losses(log_path: Path, out: Path) -> bool:
     from rwam_drake.io import pyplot, save_figure
     plt = pyplot()
@@ -189,6 +212,9 @@ def main(argv=None) -> int:
     p.add_argument("--snapshot-every", type=int, default=0,
                    help="also write the model to RUN/snapshots/step_NNNNNN every this many steps (0 = never)")
     p.add_argument("--vision", default=None, help="frame-encoder directory (default: weights/vision)")
+    p.add_argument("--init-from", default=None, metavar="RUN",
+                   help="fine-tune: start from this trained run's weights (same architecture, frame encoder and "
+                        "normalization; a fresh optimizer, warm-up and cosine schedule over --steps)")
     p.add_argument("--stop-after", type=int, default=None, help="stop (as if interrupted) after this step (tests)")
     p.add_argument("--no-progress", action="store_true")
     add_threads_arg(p)
@@ -239,9 +265,16 @@ def main(argv=None) -> int:
     W = cfg.window if args.method == "rolling" else 1  # the baselines denoise one chunk
     if args.windows is not None and args.method != "rolling":
         p.error("--windows applies to --method rolling only (the baselines denoise one chunk)")
+    init = None
+    if args.init_from is not None:
+        try:
+            init = initial_weights(args.init_from, cfg, vision_key)
+        except (FileNotFoundError, ValueError) as e:
+            p.error(f"--init-from {args.init_from}: {e}")
     try:
         data = WindowData(episodes, latents, cfg.chunk_len, W if args.windows is None else max(args.windows),
-                          cfg.text_vocab, cfg.text_len, smooth_actions=args.smooth_actions,
+                          cfg.text_vocab, cfg.text_len, norm=None if init is None else init["norm"],
+                          smooth_actions=args.smooth_actions,
                           on_plan_labels=not args.recorded_labels, command_state=args.command_state)
     except ValueError as e:
         p.error(f"--data {' '.join(map(str, args.data))}: {e}")
@@ -249,6 +282,8 @@ def main(argv=None) -> int:
     with torch.random.fork_rng():
         torch.manual_seed(args.seed)
         model = MoTDenoiser(cfg)
+    if init is not None:  # before the EMA copy: the average starts from these weights too
+        model.load_state_dict(init["state_dict"])
     model.to(device)
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
     ema = None
@@ -284,6 +319,7 @@ def main(argv=None) -> int:
              "train_windows": None if args.windows is None else list(args.windows),
              "on_plan_labels": not args.recorded_labels and any(e.on_plan_actions is not None for e in episodes),
              "code_version": code_version(),
+             **({"init_from": init["provenance"]} if init is not None else {}),
              "recipe": {"optimizer": "AdamW", "lr": args.lr, "weight_decay": args.weight_decay, "warmup": 0.05,
                         "schedule": "cosine", "steps": args.steps, "batch_per_rank": args.batch, "ranks": world,
                         "beta": cfg.beta, "rho": cfg.rho, "lambda_video": cfg.lambda_video,

@@ -101,6 +101,23 @@ def test_a_model_conditioned_on_the_decoder_command_trains_and_drives_the_diagra
     assert "UNTRAINED" not in capsys.readouterr().out
 
 
+def test_a_fine_tuned_run_starts_from_the_given_runs_weights_and_normalization(trained, demos, tmp_path, capsys):
+    run = tmp_path / "fine_tuned"
+    # with a learning rate of 0 (AdamW's decay scales with it too) the weights stay exactly the initial ones
+    assert train.main(["--data", str(demos), "--out", str(run), "--init-from", str(trained), "--lr", "0",
+                       "--steps", "2"] + TRAIN[:4] + TRAIN[6:]) == 0
+    a, b = load_file(trained / "model.safetensors"), load_file(run / "model.safetensors")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    old, new = (json.loads((r / "config.json").read_text())["extra"] for r in (trained, run))
+    assert new["normalization"] == old["normalization"]
+    assert new["init_from"]["path"] == str(trained) and new["init_from"]["trained_steps"] == 12
+    assert len(new["init_from"]["sha256"]) == 64
+    with pytest.raises(SystemExit, match="2"):  # another architecture: the error names the field
+        train.main(["--data", str(demos), "--out", str(tmp_path / "wider"), "--init-from", str(trained),
+                    "--action-width", "8"] + TRAIN)
+    assert "'action_width' is 16, expected 8" in capsys.readouterr().err
+
+
 def test_the_ema_decay_starts_short_and_reaches_the_requested_value():
     assert train.ema_decay_at(0, 0.999) == pytest.approx(0.1) and train.ema_decay_at(10_000, 0.999) == 0.999
 
