@@ -13,6 +13,13 @@ hand commands, per task, for the first (initialization) cycle and the rolling on
 inputs at all? It fits a plain 2-layer MLP regressor (frame latent, state, instruction -> the next K
 actions) on all other episodes and reports its error on the chosen ones: a yardstick for the denoiser.
 
+``--frame-swap 48,64,80`` asks whether the model looks: for pairs of episodes (A, B) of one task it predicts
+the chunk at frame k from A's frame latent and state, then from B's frame with A's state, then from B's
+frame and state (init cycle, the same noise seed each time), and reports how far each change of input
+moves the prediction against how far B's labels differ from A's, with the cosine between the two
+changes (1: the model moves the right way). A frame response far below the labels' difference is a
+policy that follows its own momentum more than what it sees.
+
 A minute or two on a CPU, against about 20 minutes for a closed-loop evaluation: a quick check of a
 training run, not a substitute for ``rwam_drake.evaluate``. On training episodes it measures fit; on
 another dataset (e.g. other seeds) it measures generalization.
@@ -94,6 +101,55 @@ def regression_baseline(episodes, latents, held_out: set, smooth_actions: int, c
             "train_frames": int(len(train_idx)), "test_frames": int(len(test_idx)), "steps": steps, "batch": batch}
 
 
+def frame_swap(sampler, norm, latents: list, episodes: list, frames: list[int], seed: int,
+               smooth_actions: int = 1) -> dict:
+    """{task: {frame: {...}}}: see the module docstring (``--frame-swap``). Norms are over the chunk's
+    motion-latent labels (normalized units); episodes are paired in order within each task."""
+    from rwam_drake import g1
+    from rwam_drake.wam.sampler import Observation
+    from rwam_drake.windows import smooth_latents
+    K, L = sampler.config.chunk_len, g1.ACTION_LATENT
+    command_state = sampler.config.state_dim == g1.COMMAND_STATE_DIM
+
+    def predict(latent, state, instruction):
+        sampler.reset(seed)
+        return sampler.next_chunk(Observation(latent, state, instruction))[:, L]
+
+    def cosine(a, b):
+        return float(np.sum(a * b) / (np.linalg.norm(a) * np.linalg.norm(b) + 1e-12))
+
+    by_task = defaultdict(list)
+    for ep, lat in zip(episodes, latents):
+        by_task[ep.meta.get("task_name", ep.instruction)].append((ep, lat))
+    out = {}
+    for task, items in sorted(by_task.items()):
+        pairs = list(zip(items[0::2], items[1::2]))
+        if not pairs:
+            continue
+        rows = {}
+        for k in frames:
+            acc = defaultdict(list)
+            for (ea, la), (eb, lb) in pairs:
+                if k + K > min(len(ea.actions), len(eb.actions)):
+                    continue
+                sa, sb = (norm.state(g1.policy_state(e.states, e.commands if command_state else None))[k] for e in (ea, eb))
+                want = [smooth_latents(norm.actions(e.actions), smooth_actions)[k:k + K, L] for e in (ea, eb)]
+                pa = predict(la[k], sa, ea.instruction)
+                p_frame = predict(lb[k], sa, ea.instruction)
+                p_both = predict(lb[k], sb, eb.instruction)
+                d = want[1] - want[0]
+                acc["label_difference"].append(np.linalg.norm(d))
+                acc["frame_response"].append(np.linalg.norm(p_frame - pa))
+                acc["frame_cosine"].append(cosine(d, p_frame - pa))
+                acc["frame_and_state_response"].append(np.linalg.norm(p_both - pa))
+                acc["frame_and_state_cosine"].append(cosine(d, p_both - pa))
+                acc["fit_error"].append(np.linalg.norm(pa - want[0]))
+            if acc:
+                rows[str(k)] = {"pairs": len(acc["fit_error"]), **{n: float(np.mean(v)) for n, v in acc.items()}}
+        out[task] = rows
+    return out
+
+
 def summarize(per_episode: dict) -> dict:
     """{task: {"episodes", "latent_mse", "hands_mse", "init_latent_mse", "rolling_latent_mse"}} and "all"."""
     out, pooled = {}, defaultdict(list)
@@ -121,6 +177,8 @@ def main(argv=None) -> int:
     p.add_argument("--data", required=True, help="a LeRobotDataset v3.0 directory of G1 demonstrations")
     p.add_argument("--every", type=int, default=10, help="take every n-th episode (default 10)")
     p.add_argument("--seed", type=int, default=0, help="the sampler's noise seed")
+    p.add_argument("--frame-swap", default=None, metavar="K,K,...",
+                   help="instead: how far the prediction at these frames follows another episode's frame (see above)")
     p.add_argument("--vision", default=None, help="frame-encoder directory (default: weights/vision)")
     p.add_argument("--json", default=None, help="write the summary and per-cycle errors here")
     add_threads_arg(p)
@@ -162,6 +220,22 @@ def main(argv=None) -> int:
     model.eval()
     sampler = WindowSampler(model, seed=args.seed)
     latents = frame_latents(args.data, episodes, load_vision(args.vision)[0], vision_weights_digest(args.vision))
+    if args.frame_swap is not None:
+        try:
+            frames = [int(k) for k in args.frame_swap.split(",")]
+        except ValueError:
+            p.error(f"--frame-swap: expected comma-separated frame indices, got {args.frame_swap!r}")
+        res = frame_swap(sampler, norm, latents, episodes, frames, args.seed, smooth)
+        for task, rows in res.items():
+            for k, r in rows.items():
+                print(f"[offline_eval] {task} frame {k} ({r['pairs']} pairs): labels differ {r['label_difference']:.2f}; "
+                      f"prediction moves {r['frame_response']:.2f} with the other frame (cosine {r['frame_cosine']:+.2f}), "
+                      f"{r['frame_and_state_response']:.2f} with frame and state (cosine {r['frame_and_state_cosine']:+.2f}); "
+                      f"fit error {r['fit_error']:.2f}")
+        if args.json:
+            atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
+                                          "seed": args.seed, "smooth_actions": smooth, "frame_swap": res})
+        return 0
     per_episode = defaultdict(list)
     for ep, lat in progress_bar(True, list(zip(episodes, latents)), desc="offline eval", unit="episode"):
         per_episode[ep.meta.get("task_name", ep.instruction)].append(

@@ -253,3 +253,40 @@ def test_the_regression_baseline_scores_held_out_episodes(demos, tmp_path):
                               "--baseline-steps", "20", "--threads", "1"]) == 0
     res = json.loads(out.read_text())["regression_baseline"]
     assert res["test_frames"] > 0 and res["train_frames"] > 0 and np.isfinite(res["latent_mse"])
+
+
+def test_the_frame_swap_tells_a_policy_that_looks_from_one_that_does_not():
+    from types import SimpleNamespace
+
+    from rwam_drake import offline_eval
+    from rwam_drake.windows import Normalization
+    rng = np.random.default_rng(0)
+    K = 4
+    eps = [SimpleNamespace(actions=rng.normal(size=(12, 78)).astype(np.float32), states=np.zeros((12, 43), np.float32),
+                           commands=None, instruction="stack", meta={"task_name": "plate_stack"}) for _ in range(4)]
+    lats = [np.full((12, 2, 3), float(i), np.float32) for i in range(4)]  # each episode's frames name it
+
+    class Sampler:  # predicts the labels of the episode whose frame it is shown, or ignores the frame
+        config = SimpleNamespace(chunk_len=K, state_dim=43)
+
+        def __init__(self, looks):
+            self.looks = looks
+
+        def reset(self, seed):
+            pass
+
+        def next_chunk(self, obs):
+            i = int(obs.latent.flat[0]) if self.looks else 0
+            return eps[i].actions[self.k:self.k + K]
+
+    for looks in (True, False):
+        sampler = Sampler(looks)
+        sampler.k = 5
+        res = offline_eval.frame_swap(sampler, Normalization.identity(78, 43), lats, eps, [5], seed=0)
+        r = res["plate_stack"]["5"]
+        assert r["pairs"] == 2 and r["label_difference"] > 0
+        if looks:
+            assert r["fit_error"] == 0 and np.isclose(r["frame_response"], r["label_difference"])
+            assert np.isclose(r["frame_cosine"], 1.0)
+        else:
+            assert r["frame_response"] == 0 and r["frame_and_state_response"] == 0

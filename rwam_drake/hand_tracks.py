@@ -1,0 +1,134 @@
+"""Where the hands went, against a reference commander, in one layout:
+``python -m rwam_drake.hand_tracks --task T --seed S --policy rolling [--checkpoint RUN] [--against expert_latent]
+[--duration 14] --out F.png [--json F]``.
+
+Runs the same task and seed twice, under ``--policy`` and under ``--against`` (each in a fresh process),
+and records every 0.1 s the two palms' positions and every object's position in the world frame. The
+figure draws each palm's x, y and z over time for both, with the objects' starting places as dotted
+lines; the summary gives when the palms first part from the reference's by more than ``--part-m`` and how
+far apart they get. This is how a grasp that fails by centimetres shows itself: a policy whose hands go
+to the average layout instead of this one (docs/results.md, rolling_v7).
+
+The learned policy is ``weights/policy`` unless ``--checkpoint`` names a run."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+import rwam_drake  # noqa: F401
+from rwam_drake.cli import add_threads_arg, positive_seconds, run_jobs, set_threads
+
+SIDES = ("left", "right")
+
+
+def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, threads: int) -> dict:
+    """One episode: {"commander", "t", "palms" {side: (T, 3)}, "objects" {name: (T, 3)}, "reason"} (lists)."""
+    from rwam_drake import g1
+    from rwam_drake.episode import run_episode
+    from rwam_drake.scenario import LEARNED_POLICIES, PolicyConfig, Scenario, WorldConfig
+    set_threads(threads)
+    learned = commander in LEARNED_POLICIES
+    scenario = Scenario(task=task, seed=seed, commander=commander,
+                        policy=PolicyConfig(checkpoint=checkpoint if learned else None),
+                        world=WorldConfig(camera=learned, keep_frames=False))
+    rows = {"t": [], "palms": {s: [] for s in SIDES}, "objects": {}}
+
+    def on_tick(world, context):
+        plant_context = world.plant.GetMyContextFromRoot(context)
+        rows["t"].append(round(float(context.get_time()), 3))
+        for side, body in zip(SIDES, g1.PALMS):
+            X = world.plant.EvalBodyPoseInWorld(plant_context, world.plant.GetBodyByName(body, world.instance))
+            rows["palms"][side].append(X.translation().tolist())
+        for name, T in world.object_poses(context).items():
+            rows["objects"].setdefault(name, []).append(T[:3, 3].tolist())
+
+    ep = run_episode(scenario, duration_s=duration_s, progress=False, on_tick=on_tick)
+    return {"commander": commander, "reason": ep.result.reason, **rows}
+
+
+def compare(run: dict, reference: dict, part_m: float) -> dict:
+    """When the palms first part from the reference's by more than ``part_m`` (per side, None: never) and
+    their largest distance from it (m)."""
+    n = min(len(run["t"]), len(reference["t"]))
+    out = {}
+    for side in SIDES:
+        d = np.linalg.norm(np.asarray(run["palms"][side][:n]) - np.asarray(reference["palms"][side][:n]), axis=1)
+        apart = np.flatnonzero(d > part_m)
+        out[side] = {"parts_at_s": float(run["t"][apart[0]]) if len(apart) else None,
+                     "max_distance_m": float(d.max()) if n else 0.0,
+                     "max_at_s": float(run["t"][int(d.argmax())]) if n else None}
+    return out
+
+
+def plot(run: dict, reference: dict, title: str, out) -> None:
+    from rwam_drake.io import pyplot, save_figure
+    plt = pyplot()
+    fig, axes = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
+    for col, side in enumerate(SIDES):
+        for row, axis in enumerate("xyz"):
+            ax = axes[row, col]
+            for rec, style in ((reference, dict(color="0.3", lw=2)), (run, dict(color="tab:red", lw=1.4))):
+                ax.plot(rec["t"], np.asarray(rec["palms"][side])[:, row], label=rec["commander"], **style)
+            for name, xyz in reference["objects"].items():
+                ax.axhline(xyz[0][row], ls=":", lw=0.8, color="tab:blue")
+                ax.annotate(name, (reference["t"][0], xyz[0][row]), fontsize=7, color="tab:blue", va="bottom")
+            ax.set_ylabel(f"{side} palm {axis} (m)")
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("simulated time (s)")
+    fig.suptitle(title + "  (dotted: objects' starting places)")
+    fig.tight_layout()
+    save_figure(fig, out)
+
+
+def main(argv=None) -> int:
+    from rwam_drake.scenario import POLICIES
+    from rwam_drake.tasks import TASKS
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.hand_tracks", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", required=True, choices=sorted(TASKS))
+    p.add_argument("--seed", type=int, required=True)
+    p.add_argument("--policy", default="rolling", choices=POLICIES)
+    p.add_argument("--against", default="expert_latent", choices=POLICIES,
+                   help="the reference commander (default expert_latent: the expert through the same decoder)")
+    p.add_argument("--checkpoint", default=None, help="a trained run directory (default: weights/policy)")
+    p.add_argument("--duration", type=positive_seconds, default=None, help="simulated seconds (default: the task's limit)")
+    p.add_argument("--part-m", type=float, default=0.01, help="palms this far from the reference's count as parted")
+    p.add_argument("--out", required=True, help="the figure (PNG)")
+    p.add_argument("--json", default=None, help="also write the tracks and the summary here")
+    p.add_argument("--workers", type=int, default=2, help="processes (the two episodes run side by side)")
+    add_threads_arg(p)
+    args = p.parse_args(argv)
+    if args.part_m <= 0:
+        p.error(f"--part-m must be > 0, got {args.part_m}")
+    if args.policy == args.against:
+        p.error(f"--policy and --against are both {args.policy!r}: compare two different commanders")
+    if args.workers < 1:
+        p.error(f"--workers must be >= 1, got {args.workers}")
+    from rwam_drake.io import atomic_write_json
+    done = {}
+    jobs = [(args.task, args.seed, c, args.checkpoint, args.duration, args.threads) for c in (args.policy, args.against)]
+    try:
+        run_jobs(track, jobs, args.workers, lambda r: done.__setitem__(r["commander"], r))
+    except (FileNotFoundError, ValueError) as e:
+        p.error(str(e))
+    run, ref = done[args.policy], done[args.against]
+    summary = compare(run, ref, args.part_m)
+    plot(run, ref, f"{args.task} seed {args.seed}: {args.policy} ({run['reason']}) against {args.against} ({ref['reason']})",
+         args.out)
+    for side, s in summary.items():
+        when = "never" if s["parts_at_s"] is None else f"at {s['parts_at_s']:.1f} s"
+        print(f"[hand_tracks] {side} palm: parts from {args.against}'s by > {100 * args.part_m:.0f} cm {when}; "
+              f"at most {100 * s['max_distance_m']:.1f} cm apart (t = {s['max_at_s']:.1f} s)")
+    print(f"[hand_tracks] wrote {args.out}")
+    if args.json:
+        atomic_write_json(args.json, {"task": args.task, "seed": args.seed, "policy": args.policy, "against": args.against,
+                                      "checkpoint": args.checkpoint, "summary": summary, "tracks": [run, ref]})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,35 @@
+"""hand_tracks: the palms of two commanders in one layout, side by side, and when they part."""
+import json
+
+import numpy as np
+import pytest
+
+from rwam_drake import hand_tracks
+
+
+def test_two_commanders_tracks_are_recorded_compared_and_drawn(tmp_path, capsys):
+    out, js = tmp_path / "tracks.png", tmp_path / "tracks.json"
+    assert hand_tracks.main(["--task", "plate_stack", "--seed", "0", "--policy", "expert", "--against", "expert_latent",
+                             "--duration", "0.5", "--out", str(out), "--json", str(js)]) == 0
+    rec = json.loads(js.read_text())
+    run, ref = rec["tracks"]
+    assert (run["commander"], ref["commander"]) == ("expert", "expert_latent")
+    assert len(run["t"]) == 5 and np.asarray(run["palms"]["left"]).shape == (5, 3)
+    assert set(run["objects"]) == {"plate_left", "plate_middle", "plate_right"}
+    # both stand still for the plan's first second: the palms have not parted
+    assert rec["summary"]["left"]["parts_at_s"] is None and rec["summary"]["right"]["max_distance_m"] < 0.01
+    assert out.stat().st_size > 10_000 and "never" in capsys.readouterr().out
+
+
+def test_parting_is_the_first_time_the_palms_are_farther_apart_than_the_threshold():
+    ref = {"t": [0.1, 0.2, 0.3], "palms": {s: [[0, 0, 0]] * 3 for s in hand_tracks.SIDES}}
+    run = {"t": [0.1, 0.2, 0.3], "palms": {"left": [[0, 0, 0], [0.02, 0, 0], [0, 0.05, 0]], "right": [[0, 0, 0]] * 3}}
+    s = hand_tracks.compare(run, ref, part_m=0.01)
+    assert s["left"] == {"parts_at_s": 0.2, "max_distance_m": 0.05, "max_at_s": 0.3}
+    assert s["right"]["parts_at_s"] is None
+
+
+def test_a_commander_is_not_compared_with_itself(tmp_path):
+    with pytest.raises(SystemExit):
+        hand_tracks.main(["--task", "plate_stack", "--seed", "0", "--policy", "expert", "--against", "expert",
+                          "--out", str(tmp_path / "x.png")])
