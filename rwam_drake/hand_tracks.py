@@ -1,13 +1,18 @@
 """Where the hands went, against a reference commander, in one layout:
-``python -m rwam_drake.hand_tracks --task T --seed S --policy rolling [--checkpoint RUN] [--against expert_latent]
-[--duration 14] --out F.png [--json F]``.
+``python -m rwam_drake.hand_tracks --task T --seeds S[,S2-S3] --policy rolling [--checkpoint RUN]
+[--against expert_latent] [--duration 14] --out F.png [--json F] [--at 7.6 --object plate_left]``.
 
 Runs the same task and seed twice, under ``--policy`` and under ``--against`` (each in a fresh process),
 and records every 0.1 s the two palms' positions and every object's position in the world frame. The
 figure draws each palm's x, y and z over time for both, with the objects' starting places as dotted
 lines; the summary gives when the palms first part from the reference's by more than ``--part-m`` and how
 far apart they get. This is how a grasp that fails by centimetres shows itself: a policy whose hands go
-to the average layout instead of this one (docs/results.md, rolling_v7).
+to the average layout instead of this one (docs/results.md, rolling_v7). The figure shows the first seed.
+
+With several seeds, ``--at T --object NAME`` also measures the *layout gain*: across the seeds, the
+least-squares slope of each palm's x and y at time T against NAME's starting x and y. A commander whose
+hands follow the object has gain 1 (the expert's, by construction of its plan); one that goes to the
+same place whatever the layout has gain 0.
 
 The learned policy is ``weights/policy`` unless ``--checkpoint`` names a run."""
 from __future__ import annotations
@@ -18,13 +23,13 @@ import sys
 import numpy as np
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_threads_arg, positive_seconds, run_jobs, set_threads
+from rwam_drake.cli import add_threads_arg, parse_seeds, positive_seconds, run_jobs, set_threads
 
 SIDES = ("left", "right")
 
 
 def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, threads: int) -> dict:
-    """One episode: {"commander", "t", "palms" {side: (T, 3)}, "objects" {name: (T, 3)}, "reason"} (lists)."""
+    """One episode: {"commander", "seed", "t", "palms" {side: (T, 3)}, "objects" {name: (T, 3)}, "reason"} (lists)."""
     from rwam_drake import g1
     from rwam_drake.episode import run_episode
     from rwam_drake.scenario import LEARNED_POLICIES, PolicyConfig, Scenario, WorldConfig
@@ -45,7 +50,7 @@ def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, t
             rows["objects"].setdefault(name, []).append(T[:3, 3].tolist())
 
     ep = run_episode(scenario, duration_s=duration_s, progress=False, on_tick=on_tick)
-    return {"commander": commander, "reason": ep.result.reason, **rows}
+    return {"commander": commander, "seed": seed, "reason": ep.result.reason, **rows}
 
 
 def compare(run: dict, reference: dict, part_m: float) -> dict:
@@ -59,6 +64,26 @@ def compare(run: dict, reference: dict, part_m: float) -> dict:
         out[side] = {"parts_at_s": float(run["t"][apart[0]]) if len(apart) else None,
                      "max_distance_m": float(d.max()) if n else 0.0,
                      "max_at_s": float(run["t"][int(d.argmax())]) if n else None}
+    return out
+
+
+def layout_gain(tracks: list[dict], at_s: float, obj: str) -> dict:
+    """{side: {"x", "y"}}: slope of the palm's position at ``at_s`` on ``obj``'s starting position, across
+    ``tracks`` (one per seed, of one commander). None where the seeds do not spread the object along an axis."""
+    out = {}
+    for side in SIDES:
+        palm, place = [], []
+        for tr in tracks:
+            k = int(np.argmin(np.abs(np.asarray(tr["t"]) - at_s)))
+            palm.append(tr["palms"][side][k][:2])
+            place.append(tr["objects"][obj][0][:2])
+        palm, place = np.asarray(palm), np.asarray(place)
+        gains = {}
+        for i, axis in enumerate("xy"):
+            spread = place[:, i] - place[:, i].mean()
+            denom = float(spread @ spread)
+            gains[axis] = None if denom < 1e-8 else float(spread @ (palm[:, i] - palm[:, i].mean()) / denom)
+        out[side] = gains
     return out
 
 
@@ -90,12 +115,14 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.hand_tracks", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", required=True, choices=sorted(TASKS))
-    p.add_argument("--seed", type=int, required=True)
+    p.add_argument("--seeds", type=parse_seeds, required=True, help="e.g. 0 or 0-7 (the figure shows the first)")
     p.add_argument("--policy", default="rolling", choices=POLICIES)
     p.add_argument("--against", default="expert_latent", choices=POLICIES,
                    help="the reference commander (default expert_latent: the expert through the same decoder)")
     p.add_argument("--checkpoint", default=None, help="a trained run directory (default: weights/policy)")
     p.add_argument("--duration", type=positive_seconds, default=None, help="simulated seconds (default: the task's limit)")
+    p.add_argument("--at", type=float, default=None, metavar="T", help="with --object: the layout gain at this time (s)")
+    p.add_argument("--object", default=None, help="with --at: the object whose starting place the palms should follow")
     p.add_argument("--part-m", type=float, default=0.01, help="palms this far from the reference's count as parted")
     p.add_argument("--out", required=True, help="the figure (PNG)")
     p.add_argument("--json", default=None, help="also write the tracks and the summary here")
@@ -108,25 +135,43 @@ def main(argv=None) -> int:
         p.error(f"--policy and --against are both {args.policy!r}: compare two different commanders")
     if args.workers < 1:
         p.error(f"--workers must be >= 1, got {args.workers}")
+    if (args.at is None) != (args.object is None):
+        p.error("--at and --object go together")
+    if args.at is not None and len(args.seeds) < 2:
+        p.error("the layout gain (--at, --object) needs at least 2 seeds")
     from rwam_drake.io import atomic_write_json
     done = {}
-    jobs = [(args.task, args.seed, c, args.checkpoint, args.duration, args.threads) for c in (args.policy, args.against)]
+    jobs = [(args.task, s, c, args.checkpoint, args.duration, args.threads)
+            for s in args.seeds for c in (args.policy, args.against)]
     try:
-        run_jobs(track, jobs, args.workers, lambda r: done.__setitem__(r["commander"], r))
+        run_jobs(track, jobs, args.workers, lambda r: done.__setitem__((r["commander"], r["seed"]), r))
     except (FileNotFoundError, ValueError) as e:
         p.error(str(e))
-    run, ref = done[args.policy], done[args.against]
-    summary = compare(run, ref, args.part_m)
-    plot(run, ref, f"{args.task} seed {args.seed}: {args.policy} ({run['reason']}) against {args.against} ({ref['reason']})",
+    first = args.seeds[0]
+    run, ref = done[(args.policy, first)], done[(args.against, first)]
+    summary = {s: compare(done[(args.policy, s)], done[(args.against, s)], args.part_m) for s in args.seeds}
+    plot(run, ref, f"{args.task} seed {first}: {args.policy} ({run['reason']}) against {args.against} ({ref['reason']})",
          args.out)
-    for side, s in summary.items():
-        when = "never" if s["parts_at_s"] is None else f"at {s['parts_at_s']:.1f} s"
-        print(f"[hand_tracks] {side} palm: parts from {args.against}'s by > {100 * args.part_m:.0f} cm {when}; "
-              f"at most {100 * s['max_distance_m']:.1f} cm apart (t = {s['max_at_s']:.1f} s)")
+    for seed, per_side in summary.items():
+        for side, s in per_side.items():
+            when = "never" if s["parts_at_s"] is None else f"at {s['parts_at_s']:.1f} s"
+            print(f"[hand_tracks] seed {seed} {side} palm: parts from {args.against}'s by > {100 * args.part_m:.0f} cm "
+                  f"{when}; at most {100 * s['max_distance_m']:.1f} cm apart (t = {s['max_at_s']:.1f} s)")
+    gains = None
+    if args.object is not None:
+        if args.object not in run["objects"]:
+            p.error(f"--object {args.object!r}: {args.task} has {', '.join(sorted(run['objects']))}")
+        gains = {c: layout_gain([done[(c, s)] for s in args.seeds], args.at, args.object) for c in (args.policy, args.against)}
+        fmt = lambda g: "n/a" if g is None else f"{g:+.2f}"  # noqa: E731
+        for c, per_side in gains.items():
+            print(f"[hand_tracks] layout gain at {args.at:g} s on {args.object} ({len(args.seeds)} seeds), {c}: "
+                  + "; ".join(f"{side} palm x {fmt(g['x'])}, y {fmt(g['y'])}" for side, g in per_side.items()))
     print(f"[hand_tracks] wrote {args.out}")
     if args.json:
-        atomic_write_json(args.json, {"task": args.task, "seed": args.seed, "policy": args.policy, "against": args.against,
-                                      "checkpoint": args.checkpoint, "summary": summary, "tracks": [run, ref]})
+        atomic_write_json(args.json, {"task": args.task, "seeds": args.seeds, "policy": args.policy, "against": args.against,
+                                      "checkpoint": args.checkpoint, "summary": {str(k): v for k, v in summary.items()},
+                                      "layout_gain": gains, "at_s": args.at, "object": args.object,
+                                      "tracks": [done[(c, s)] for s in args.seeds for c in (args.policy, args.against)]})
     return 0
 
 

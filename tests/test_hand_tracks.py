@@ -9,7 +9,7 @@ from rwam_drake import hand_tracks
 
 def test_two_commanders_tracks_are_recorded_compared_and_drawn(tmp_path, capsys):
     out, js = tmp_path / "tracks.png", tmp_path / "tracks.json"
-    assert hand_tracks.main(["--task", "plate_stack", "--seed", "0", "--policy", "expert", "--against", "expert_latent",
+    assert hand_tracks.main(["--task", "plate_stack", "--seeds", "0", "--policy", "expert", "--against", "expert_latent",
                              "--duration", "0.5", "--out", str(out), "--json", str(js)]) == 0
     rec = json.loads(js.read_text())
     run, ref = rec["tracks"]
@@ -17,7 +17,8 @@ def test_two_commanders_tracks_are_recorded_compared_and_drawn(tmp_path, capsys)
     assert len(run["t"]) == 5 and np.asarray(run["palms"]["left"]).shape == (5, 3)
     assert set(run["objects"]) == {"plate_left", "plate_middle", "plate_right"}
     # both stand still for the plan's first second: the palms have not parted
-    assert rec["summary"]["left"]["parts_at_s"] is None and rec["summary"]["right"]["max_distance_m"] < 0.01
+    s = rec["summary"]["0"]
+    assert s["left"]["parts_at_s"] is None and s["right"]["max_distance_m"] < 0.01 and rec["layout_gain"] is None
     assert out.stat().st_size > 10_000 and "never" in capsys.readouterr().out
 
 
@@ -29,7 +30,18 @@ def test_parting_is_the_first_time_the_palms_are_farther_apart_than_the_threshol
     assert s["right"]["parts_at_s"] is None
 
 
+def test_the_layout_gain_is_the_slope_of_the_palms_on_the_objects_place():
+    def tracks(place_y, palm_y):
+        return {"t": [0.0, 1.0], "palms": {s: [[0.3, 0.0, 0.9], [0.3, palm_y, 0.9]] for s in hand_tracks.SIDES},
+                "objects": {"plate": [[0.3, place_y, 0.8], [0.3, place_y, 0.8]]}}
+    follows = [tracks(y, y + 0.1) for y in (0.15, 0.17, 0.19)]
+    ignores = [tracks(y, 0.26) for y in (0.15, 0.17, 0.19)]
+    g = hand_tracks.layout_gain(follows, 1.0, "plate")["left"]
+    assert np.isclose(g["y"], 1.0) and g["x"] is None  # the seeds do not spread the plate in x
+    assert np.isclose(hand_tracks.layout_gain(ignores, 1.0, "plate")["right"]["y"], 0.0)
+
+
 def test_a_commander_is_not_compared_with_itself(tmp_path):
     with pytest.raises(SystemExit):
-        hand_tracks.main(["--task", "plate_stack", "--seed", "0", "--policy", "expert", "--against", "expert",
+        hand_tracks.main(["--task", "plate_stack", "--seeds", "0", "--policy", "expert", "--against", "expert",
                           "--out", str(tmp_path / "x.png")])
