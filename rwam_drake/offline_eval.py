@@ -118,9 +118,11 @@ def frame_swap(sampler, norm, latents: list, episodes: list, frames: list[int], 
     def cosine(a, b):
         return float(np.sum(a * b) / (np.linalg.norm(a) * np.linalg.norm(b) + 1e-12))
 
-    by_task = defaultdict(list)
+    by_task = defaultdict(list)  # per episode once: (episode, frame latents, normalized states, labels)
     for ep, lat in zip(episodes, latents):
-        by_task[ep.meta.get("task_name", ep.instruction)].append((ep, lat))
+        states = norm.state(g1.policy_state(ep.states, ep.commands if command_state else None))
+        labels = smooth_latents(norm.actions(ep.actions), smooth_actions)[:, L]
+        by_task[ep.meta.get("task_name", ep.instruction)].append((ep, lat, states, labels))
     out = {}
     for task, items in sorted(by_task.items()):
         pairs = list(zip(items[0::2], items[1::2]))
@@ -129,11 +131,11 @@ def frame_swap(sampler, norm, latents: list, episodes: list, frames: list[int], 
         rows = {}
         for k in frames:
             acc = defaultdict(list)
-            for (ea, la), (eb, lb) in pairs:
-                if k + K > min(len(ea.actions), len(eb.actions)):
+            for (ea, la, Sa, Ya), (eb, lb, Sb, Yb) in pairs:
+                if k + K > min(len(Ya), len(Yb)):
                     continue
-                sa, sb = (norm.state(g1.policy_state(e.states, e.commands if command_state else None))[k] for e in (ea, eb))
-                want = [smooth_latents(norm.actions(e.actions), smooth_actions)[k:k + K, L] for e in (ea, eb)]
+                sa, sb = Sa[k], Sb[k]
+                want = [Ya[k:k + K], Yb[k:k + K]]
                 pa = predict(la[k], sa, ea.instruction)
                 p_frame = predict(lb[k], sa, ea.instruction)
                 p_both = predict(lb[k], sb, eb.instruction)
