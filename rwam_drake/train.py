@@ -14,7 +14,10 @@ spread than the last iterate. ``--snapshot-every N`` also writes the model every
 Every batch and every noise draw comes from a generator seeded by (seed, rank, step), so a run resumed
 from its last checkpoint (``RUN/trainer_state.pt``, written atomically every ``--ckpt-every`` steps)
 reaches the same weights as an uninterrupted one. ``--init-from RUN`` fine-tunes: the model starts from
-RUN's weights and normalization (same architecture and frame encoder) with a fresh optimizer and schedule. Under ``torchrun --nproc_per_node N`` it trains with
+RUN's weights and normalization (same architecture and frame encoder) with a fresh optimizer and schedule.
+``--object-aux WEIGHT`` (beyond the paper) adds a training-only loss: a linear head on the action tokens
+predicts the episode's initial object layout, recorded beside the collection (``windows.object_targets``);
+the head is not part of the written model. Under ``torchrun --nproc_per_node N`` it trains with
 DistributedDataParallel (gloo on CPU, NCCL on GPUs); each rank draws its own batches.
 
 Writes ``RUN/model.safetensors`` + ``RUN/config.json`` (the model config, the normalization, a digest of
@@ -125,12 +128,14 @@ def update_ema(ema, model, decay: float) -> None:
             e.copy_(b)
 
 
-def save_trainer_state(run: Path, model, opt, step: int, ema=None) -> None:
+def save_trainer_state(run: Path, model, opt, step: int, ema=None, object_head=None) -> None:
     import torch
     from rwam_drake.io import atomic_write
     state = {"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step}
     if ema is not None:
         state["ema"] = ema.state_dict()
+    if object_head is not None:
+        state["object_head"] = object_head.state_dict()
     atomic_write(run / "trainer_state.pt", lambda tmp: torch.save(state, tmp), suffix=".pt")
 
 
@@ -163,8 +168,9 @@ def plot_losses(log_path: Path, out: Path) -> bool:
         return False
     rows = [json.loads(line) for line in log_path.read_text().splitlines() if line.strip()]
     fig, ax = plt.subplots(figsize=(6, 3.2))
-    for key in ("loss_video", "loss_action"):
-        ax.plot([r["step"] for r in rows], [r[key] for r in rows], label=key.replace("loss_", ""))
+    for key in ("loss_video", "loss_action", "loss_object"):
+        if rows and key in rows[0]:
+            ax.plot([r["step"] for r in rows], [r[key] for r in rows], label=key.replace("loss_", ""))
     ax.set_yscale("log"); ax.set_xlabel("step"); ax.set_ylabel("flow-matching loss"); ax.legend()
     ax.set_title(f"{out.parent.name}: training losses")
     fig.tight_layout()
@@ -204,6 +210,9 @@ def main(argv=None) -> int:
     p.add_argument("--noise-mix", default="none", choices=("none", "constant", "random"),
                    help="ablation: replace a share of rolling-mode noise profiles (WamConfig.noise_mix)")
     p.add_argument("--noise-mix-p", type=float, default=0.0, help="that share, e.g. 0.2 or 0.5 (WamConfig.noise_mix_p)")
+    p.add_argument("--object-aux", type=float, default=0.0, metavar="WEIGHT",
+                   help="beyond the paper: add WEIGHT x the error of a training-only head that reads the episode's initial "
+                        "object layout from the action tokens (needs collect's object records; 0 = off)")
     p.add_argument("--ema", type=float, default=0.0, metavar="DECAY",
                    help="write the exponential moving average of the weights with this decay, e.g. 0.999 (0 = off)")
     p.add_argument("--seed", type=int, default=0)
@@ -221,6 +230,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.steps < 1 or args.batch < 1:
         p.error("--steps and --batch must be >= 1")
+    if args.object_aux < 0:
+        p.error(f"--object-aux must be >= 0, got {args.object_aux}")
     if not 0.0 <= args.ema < 1.0:
         p.error(f"--ema must lie in [0, 1), got {args.ema}")
     if args.snapshot_every < 0 or (args.action_width is not None and args.action_width < 1):
@@ -232,8 +243,8 @@ def main(argv=None) -> int:
     from rwam_drake import dataset
     from rwam_drake.io import atomic_write_text, progress_bar
     from rwam_drake.vision import load_vision, vision_weights_digest
-    from rwam_drake.wam import MoTDenoiser, flow_matching_loss, save_checkpoint
-    from rwam_drake.windows import WindowData, dataset_digest, frame_latents
+    from rwam_drake.wam import MoTDenoiser, ObjectPositionHead, flow_matching_loss, save_checkpoint
+    from rwam_drake.windows import WindowData, dataset_digest, frame_latents, object_targets
     set_threads(args.threads)
     rank, world, device = setup_distributed()
     run = Path(args.out)
@@ -271,11 +282,17 @@ def main(argv=None) -> int:
             init = initial_weights(args.init_from, cfg, vision_key)
         except (FileNotFoundError, ValueError) as e:
             p.error(f"--init-from {args.init_from}: {e}")
+    objects = None
+    if args.object_aux > 0:
+        try:
+            objects = object_targets(zip(args.data, per_root))
+        except ValueError as e:
+            p.error(f"--object-aux: {e}")
     try:
         data = WindowData(episodes, latents, cfg.chunk_len, W if args.windows is None else max(args.windows),
                           cfg.text_vocab, cfg.text_len, norm=None if init is None else init["norm"],
                           smooth_actions=args.smooth_actions,
-                          on_plan_labels=not args.recorded_labels, command_state=args.command_state)
+                          on_plan_labels=not args.recorded_labels, command_state=args.command_state, objects=objects)
     except ValueError as e:
         p.error(f"--data {' '.join(map(str, args.data))}: {e}")
 
@@ -284,8 +301,13 @@ def main(argv=None) -> int:
         model = MoTDenoiser(cfg)
     if init is not None:  # before the EMA copy: the average starts from these weights too
         model.load_state_dict(init["state_dict"])
-    model.to(device)
-    opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
+    trained = model  # what the loss calls: the denoiser, or the denoiser with its training-only object head
+    if objects is not None:
+        with torch.random.fork_rng():
+            torch.manual_seed(args.seed + 1)
+            trained = ObjectPositionHead(model, len(objects.targets[0]))
+    trained.to(device)
+    opt = torch.optim.AdamW(trained.parameters(), lr=args.lr, weight_decay=args.weight_decay)
     ema = None
     if args.ema > 0:
         import copy
@@ -295,6 +317,11 @@ def main(argv=None) -> int:
     if (run / "trainer_state.pt").exists():
         state = torch.load(run / "trainer_state.pt", map_location=device, weights_only=False)
         model.load_state_dict(state["model"])
+        if (objects is not None) != ("object_head" in state):
+            p.error(f"{run}/trainer_state.pt was written {'with' if 'object_head' in state else 'without'} "
+                    f"--object-aux; resume it the same way")
+        if objects is not None:
+            trained.head.load_state_dict(state["object_head"])
         opt.load_state_dict(state["optimizer"])
         if (ema is not None) != ("ema" in state):
             p.error(f"{run}/trainer_state.pt was written {'with' if 'ema' in state else 'without'} --ema; "
@@ -304,10 +331,10 @@ def main(argv=None) -> int:
         start = int(state["step"])
         if rank == 0:
             print(f"[train] resuming {run} at step {start}", flush=True)
-    net = model
+    net = trained
     if world > 1:
         from torch.nn.parallel import DistributedDataParallel
-        net = DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
+        net = DistributedDataParallel(trained, device_ids=[device.index] if device.type == "cuda" else None)
 
     extra = {"method": args.method, "window": W, "num_steps": cfg.num_steps, "chunk_len": cfg.chunk_len,
              "normalization": data.norm.to_dict(),
@@ -320,6 +347,7 @@ def main(argv=None) -> int:
              "on_plan_labels": not args.recorded_labels and any(e.on_plan_actions is not None for e in episodes),
              "code_version": code_version(),
              **({"init_from": init["provenance"]} if init is not None else {}),
+             **({"object_aux": {"weight": args.object_aux, "layout": objects.layout}} if objects is not None else {}),
              "recipe": {"optimizer": "AdamW", "lr": args.lr, "weight_decay": args.weight_decay, "warmup": 0.05,
                         "schedule": "cosine", "steps": args.steps, "batch_per_rank": args.batch, "ranks": world,
                         "beta": cfg.beta, "rho": cfg.rho, "lambda_video": cfg.lambda_video,
@@ -338,7 +366,7 @@ def main(argv=None) -> int:
         idx = torch.randint(len(data), (args.batch,), generator=gen)
         w_step = None if args.windows is None else window_for_step(args.windows, args.seed, step)
         batch = {k: v.to(device) for k, v in data.batch(idx.tolist(), w_step).items()}
-        loss, stats = flow_matching_loss(net, batch, gen, cfg)
+        loss, stats = flow_matching_loss(net, batch, gen, cfg, object_weight=args.object_aux)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -350,11 +378,12 @@ def main(argv=None) -> int:
             if done % args.log_every == 0 or done == args.steps:
                 row = {"step": done, "lr": opt.param_groups[0]["lr"], **{k: float(v) for k, v in stats.items()},
                        "wall_s": round(time.perf_counter() - t0, 2)}
-                bar.set_postfix(video=f"{row['loss_video']:.3f}", action=f"{row['loss_action']:.3f}")
+                bar.set_postfix(video=f"{row['loss_video']:.3f}", action=f"{row['loss_action']:.3f}",
+                                **({"object": f"{row['loss_object']:.3f}"} if "loss_object" in row else {}))
                 with open(log, "a") as f:
                     f.write(json.dumps(row) + "\n")
             if done % args.ckpt_every == 0 or done == end:
-                save_trainer_state(run, model, opt, done, ema)
+                save_trainer_state(run, model, opt, done, ema, None if objects is None else trained.head)
             if args.snapshot_every and done % args.snapshot_every == 0 and done < args.steps:
                 save_checkpoint(run / "snapshots" / f"step_{done:06d}", published, cfg, {**extra, "trained_steps": done})
     bar.close()

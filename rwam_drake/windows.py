@@ -13,7 +13,9 @@ variance), which no observation predicts; their local average drives the decoder
 recorded labels are corrections back onto the plan at every step; a chunk is executed open loop, so its
 labels are the correction at its first step followed by the expert's on-plan actions (``chunk_labels``).
 Frame latents are computed once per dataset and
-frame encoder and cached (``.cache/latents``).
+frame encoder and cached (``.cache/latents``). ``object_targets`` turns the objects' positions recorded
+beside a collection (privileged: a training-only auxiliary target, never a policy input) into each
+episode's standardized initial layout, the target of ``train --object-aux``.
 """
 from __future__ import annotations
 
@@ -122,12 +124,64 @@ def frame_latents(root, episodes: list[dataset.EpisodeData], vision, vision_key:
     return out
 
 
+LAYOUT_MIN_STD_M = 0.001  # an axis the layout does not vary (a plate's height on its stand) is no target
+
+
+@dataclass
+class ObjectTargets:
+    """Each episode's initial object layout, standardized: ``targets[e]`` (D,) and ``masks[e]`` (D,) with 1
+    at the slots episode e's task varies (3 per object, in recorded order; D = 3 x the most objects of any
+    task). The layout, not the objects' current positions: it varies by about 1 cm between seeds, while a
+    carried object moves by 10 cm, and the expert's plan is a function of it."""
+    targets: list
+    masks: list
+    layout: dict  # task -> {"objects": names, "mean": [...], "std": [...]} (metres; JSON-ready)
+
+
+def object_targets(roots_and_episodes) -> ObjectTargets:
+    """From [(dataset root, its episodes)]: the objects' positions at each episode's first frame
+    (``dataset.object_positions``; bead_pour's beads left out), standardized per task and axis."""
+    per_ep, tasks = [], {}
+    for root, eps in roots_and_episodes:
+        for ep in eps:
+            try:
+                names, pos = dataset.object_positions(root, ep)
+            except FileNotFoundError as e:
+                raise ValueError(f"{root}: episode {ep.episode_index} has no recorded object positions "
+                                 f"({e.filename}); --object-aux needs a collection made by rwam_drake.collect") from None
+            if len(pos) != len(ep.states):
+                raise ValueError(f"{root}: episode {ep.episode_index}: {len(pos)} object-position frames "
+                                 f"for {len(ep.states)} frames")
+            keep = [i for i, n in enumerate(names) if not n.startswith("bead_")]
+            task = ep.meta.get("task_name", ep.instruction)
+            t = tasks.setdefault(task, {"objects": [names[i] for i in keep], "first": []})
+            if t["objects"] != [names[i] for i in keep]:
+                raise ValueError(f"{root}: episode {ep.episode_index} ({task}) records objects "
+                                 f"{[names[i] for i in keep]}, earlier episodes {t['objects']}")
+            first = pos[0, keep].reshape(-1).astype(np.float64)
+            t["first"].append(first)
+            per_ep.append((task, first))
+    D = max(3 * len(t["objects"]) for t in tasks.values())
+    layout = {}
+    for task, t in tasks.items():
+        first = np.stack(t["first"])
+        layout[task] = {"objects": t["objects"], "mean": first.mean(0).tolist(), "std": first.std(0).tolist()}
+    targets, masks = [], []
+    for task, first in per_ep:
+        std = np.asarray(layout[task]["std"])
+        varies = std >= LAYOUT_MIN_STD_M
+        z = np.where(varies, (first - np.asarray(layout[task]["mean"])) / np.maximum(std, LAYOUT_MIN_STD_M), 0.0)
+        targets.append(np.pad(z, (0, D - len(z))).astype(np.float32))
+        masks.append(np.pad(varies.astype(np.float32), (0, D - len(z))))
+    return ObjectTargets(targets, masks, layout)
+
+
 class WindowData:
     """All training samples of a dataset; ``batch(indices)`` assembles them as the loss expects."""
 
     def __init__(self, episodes: list[dataset.EpisodeData], latents: list[np.ndarray], chunk_len: int, window: int,
                  text_vocab: int, text_len: int, norm: Normalization | None = None, smooth_actions: int = 1,
-                 on_plan_labels: bool = True, command_state: bool = False):
+                 on_plan_labels: bool = True, command_state: bool = False, objects: ObjectTargets | None = None):
         if not episodes:
             raise ValueError("the dataset holds no episodes")
         from rwam_drake import g1
@@ -149,6 +203,9 @@ class WindowData:
         lengths = np.array([len(a) for a in self.actions])
         self.episode_of = np.repeat(np.arange(len(episodes)), lengths)
         self.frame_of = np.concatenate([np.arange(n) for n in lengths])
+        if objects is not None and len(objects.targets) != len(episodes):
+            raise ValueError(f"objects: {len(objects.targets)} episodes of targets for {len(episodes)} episodes")
+        self.objects = objects
 
     def __len__(self) -> int:
         return len(self.episode_of)
@@ -159,8 +216,11 @@ class WindowData:
         n = len(acts)
         ends = np.minimum(k + (np.arange(self.W) + 1) * self.K, n - 1)
         actions = chunk_labels(acts, self.on_plan[e], k, self.W * self.K)
-        return {"obs_latent": lat[k], "text_ids": self.text[e], "state": self.states[e][k],
-                "video": lat[ends], "actions": actions.reshape(self.W, self.K, -1)}
+        out = {"obs_latent": lat[k], "text_ids": self.text[e], "state": self.states[e][k],
+               "video": lat[ends], "actions": actions.reshape(self.W, self.K, -1)}
+        if self.objects is not None:
+            out["object_target"], out["object_mask"] = self.objects.targets[e], self.objects.masks[e]
+        return out
 
     def batch(self, indices, window: int | None = None) -> dict[str, torch.Tensor]:
         """The samples at ``indices``; ``window`` keeps their first W chunks (a W-chunk sample, for

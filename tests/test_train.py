@@ -290,3 +290,63 @@ def test_the_frame_swap_tells_a_policy_that_looks_from_one_that_does_not():
             assert np.isclose(r["frame_cosine"], 1.0)
         else:
             assert r["frame_response"] == 0 and r["frame_and_state_response"] == 0
+
+
+def test_the_object_auxiliary_target_is_each_episodes_standardized_initial_layout(demos):
+    from rwam_drake import dataset
+    from rwam_drake.windows import object_targets
+    episodes = dataset.load_episodes(demos)
+    obj = object_targets([(demos, episodes)])
+    assert set(obj.layout) == {"plate_stack", "bead_pour"}
+    assert len(obj.layout["plate_stack"]["objects"]) == 3  # three plates
+    assert not any(n.startswith("bead_") for n in obj.layout["bead_pour"]["objects"])  # the beads are left out
+    for ep, target, mask in zip(episodes, obj.targets, obj.masks):
+        task = obj.layout[ep.meta["task_name"]]
+        n = 3 * len(task["objects"])
+        assert target.shape == mask.shape == (9,) and not mask[n:].any() and not target[n:].any()
+        names, pos = dataset.object_positions(demos, ep)
+        first = np.concatenate([pos[0, names.index(o)] for o in task["objects"]])
+        used = mask[:n] > 0  # the axes the layout varies (one episode per task here: none)
+        np.testing.assert_allclose((target[:n] * np.asarray(task["std"]) + np.asarray(task["mean"]))[used],
+                                   first[used], atol=1e-5)
+        np.testing.assert_allclose(np.asarray(task["mean"]), first, atol=1e-6)
+
+
+def test_the_object_auxiliary_trains_a_head_resumes_exactly_and_leaves_the_model_as_it_was(demos, tmp_path):
+    args = ["--data", str(demos), "--object-aux", "0.5"] + TRAIN
+    whole, halves = tmp_path / "whole", tmp_path / "halves"
+    assert train.main(args + ["--out", str(whole)]) == 0
+    assert train.main(args + ["--out", str(halves), "--stop-after", "6"]) == 0
+    assert train.main(args + ["--out", str(halves)]) == 0
+    a, b = load_file(whole / "model.safetensors"), load_file(halves / "model.safetensors")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert not any("head" in k for k in a)  # the read-out is training-only: the shipped denoiser has no extra weights
+    rows = [json.loads(line) for line in (whole / "train_log.jsonl").read_text().splitlines()]
+    assert all("loss_object" in r for r in rows)  # (one episode per task here: no layout varies, the error is 0)
+    meta = json.loads((whole / "config.json").read_text())
+    assert meta["extra"]["object_aux"]["weight"] == 0.5 and "plate_stack" in meta["extra"]["object_aux"]["layout"]
+    with pytest.raises(SystemExit):  # a run started with --object-aux is not resumed without it
+        train.main(["--data", str(demos), "--out", str(halves)] + TRAIN)
+    assert simulate.main(["--task", "plate_stack", "--checkpoint", str(whole), "--duration", "0.3", "--no-progress"]) == 0
+
+
+def test_the_object_loss_is_the_masked_squared_error_of_every_chunks_read_out():
+    from rwam_drake.wam import MoTDenoiser, ObjectPositionHead, WamConfig, flow_matching_loss
+    cfg = WamConfig.tiny()
+    torch.manual_seed(0)
+    net = ObjectPositionHead(MoTDenoiser(cfg), 4)
+    B, W = 3, cfg.window
+    batch = {"obs_latent": torch.randn(B, cfg.video_tokens, cfg.video_dim),
+             "text_ids": torch.ones(B, cfg.text_len, dtype=torch.long), "state": torch.randn(B, cfg.state_dim),
+             "video": torch.randn(B, W, cfg.video_tokens, cfg.video_dim),
+             "actions": torch.randn(B, W, cfg.chunk_len, cfg.action_dim),
+             "object_target": torch.randn(B, 4), "object_mask": torch.tensor([[1., 1, 0, 0]] * B)}
+    with torch.no_grad():
+        net.head.weight.zero_(); net.head.bias.zero_()  # read-out 0: the error is the targets' own squares
+    plain, _ = flow_matching_loss(net, batch, torch.Generator().manual_seed(1), cfg)
+    with_obj, stats = flow_matching_loss(net, batch, torch.Generator().manual_seed(1), cfg, object_weight=2.0)
+    expected = (batch["object_target"][:, :2] ** 2).mean()
+    torch.testing.assert_close(stats["loss_object"], expected)
+    torch.testing.assert_close(with_obj, plain + 2.0 * expected)
+    with pytest.raises(ValueError, match="ObjectPositionHead"):
+        flow_matching_loss(net.model, batch, torch.Generator().manual_seed(1), cfg, object_weight=2.0)

@@ -371,8 +371,10 @@ class MoTDenoiser(nn.Module):
 
     # --------------------------------------------------------------- single-pass (training) path
     def forward(self, obs_latent, text_ids, state, video, actions, sigma, actions_see_video: bool = True,
-                return_obs_hidden: bool = False):
-        """All tokens in one pass (obs queries included, no cache). Same outputs as encode_context+denoise."""
+                return_obs_hidden: bool = False, return_action_hidden: bool = False):
+        """All tokens in one pass (obs queries included, no cache). Same outputs as encode_context+denoise.
+        ``return_obs_hidden`` / ``return_action_hidden`` append the last layer's observation tokens (B, Tv, d_v)
+        / action tokens (B, C, K, d_a) to the outputs, in that order (probes and auxiliary heads)."""
         self._check(obs_latent=obs_latent, video=video, actions=actions, sigma=sigma)
         cfg = self.config
         B, C = actions.shape[:2]
@@ -390,9 +392,8 @@ class MoTDenoiser(nn.Module):
             xv, xa, _ = blk(xv, xa, cv, ca, mask, kvv, kva, cond_mask)
         v_act = self.action_out(xa, ca)
         v_vid = self.video_out(xv[:, 1:], cv[:, 1:]) if video is not None else None
-        if return_obs_hidden:
-            return v_vid, v_act, xv[:, 0]
-        return v_vid, v_act
+        extra = ((xv[:, 0],) if return_obs_hidden else ()) + ((xa,) if return_action_hidden else ())
+        return (v_vid, v_act, *extra)
 
 
 # ----------------------------------------------------------------------------- analytic FLOPs
