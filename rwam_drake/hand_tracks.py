@@ -14,6 +14,12 @@ least-squares slope of each palm's x and y at time T against NAME's starting x a
 hands follow the object has gain 1 (the expert's, by construction of its plan); one that goes to the
 same place whatever the layout has gain 0.
 
+``--noise-seeds A-B --at T`` instead runs the policy on the first seed's layout once per noise seed (the
+policy's sampling noise; by default it is the episode seed) and reports the *sampling spread*: the standard
+deviation of each palm's position at T across the noise seeds, beside its mean offset from the reference.
+A spread as large as the scatter about the layout-gain fit says that the errors come from the sampler's
+noise, not from where the policy thinks the objects are.
+
 The learned policy is ``weights/policy`` unless ``--checkpoint`` names a run."""
 from __future__ import annotations
 
@@ -28,15 +34,18 @@ from rwam_drake.cli import add_threads_arg, parse_seeds, positive_seconds, run_j
 SIDES = ("left", "right")
 
 
-def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, threads: int) -> dict:
-    """One episode: {"commander", "seed", "t", "palms" {side: (T, 3)}, "objects" {name: (T, 3)}, "reason"} (lists)."""
+def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, threads: int,
+          noise_seed: int | None = None) -> dict:
+    """One episode: {"commander", "seed", "noise_seed", "t", "palms" {side: (T, 3)}, "objects" {name: (T, 3)},
+    "reason"} (lists). ``noise_seed``: a learned policy's sampling noise (None: the episode seed)."""
     from rwam_drake import g1
     from rwam_drake.episode import run_episode
     from rwam_drake.scenario import LEARNED_POLICIES, PolicyConfig, Scenario, WorldConfig
     set_threads(threads)
     learned = commander in LEARNED_POLICIES
     scenario = Scenario(task=task, seed=seed, commander=commander,
-                        policy=PolicyConfig(checkpoint=checkpoint if learned else None),
+                        policy=PolicyConfig(checkpoint=checkpoint if learned else None,
+                                            noise_seed=noise_seed if learned else None),
                         world=WorldConfig(camera=learned, keep_frames=False))
     rows = {"t": [], "palms": {s: [] for s in SIDES}, "objects": {}}
 
@@ -50,7 +59,7 @@ def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, t
             rows["objects"].setdefault(name, []).append(T[:3, 3].tolist())
 
     ep = run_episode(scenario, duration_s=duration_s, progress=False, on_tick=on_tick)
-    return {"commander": commander, "seed": seed, "reason": ep.result.reason, **rows}
+    return {"commander": commander, "seed": seed, "noise_seed": noise_seed, "reason": ep.result.reason, **rows}
 
 
 def compare(run: dict, reference: dict, part_m: float) -> dict:
@@ -68,8 +77,11 @@ def compare(run: dict, reference: dict, part_m: float) -> dict:
 
 
 def layout_gain(tracks: list[dict], at_s: float, obj: str) -> dict:
-    """{side: {"x", "y"}}: slope of the palm's position at ``at_s`` on ``obj``'s starting position, across
-    ``tracks`` (one per seed, of one commander). None where the seeds do not spread the object along an axis."""
+    """{side: {"x", "y", "x_se", "y_se"}}: slope of the palm's position at ``at_s`` on ``obj``'s starting
+    position, across ``tracks`` (one per seed, of one commander), and its standard error (from the residual
+    scatter; None with 2 seeds). None where the seeds do not spread the object along an axis. The scatter of
+    a policy's palms about the fit is often as large as the layout's own spread (about 1 cm), so with 8 seeds
+    the error is a few tenths: compare gains only where they differ by more."""
     out = {}
     for side in SIDES:
         palm, place = [], []
@@ -82,8 +94,27 @@ def layout_gain(tracks: list[dict], at_s: float, obj: str) -> dict:
         for i, axis in enumerate("xy"):
             spread = place[:, i] - place[:, i].mean()
             denom = float(spread @ spread)
-            gains[axis] = None if denom < 1e-8 else float(spread @ (palm[:, i] - palm[:, i].mean()) / denom)
+            if denom < 1e-8:
+                gains[axis] = gains[f"{axis}_se"] = None
+                continue
+            dev = palm[:, i] - palm[:, i].mean()
+            slope = float(spread @ dev / denom)
+            resid = dev - slope * spread
+            n = len(spread)
+            gains[axis] = slope
+            gains[f"{axis}_se"] = float(np.sqrt(resid @ resid / (n - 2) / denom)) if n > 2 else None
         out[side] = gains
+    return out
+
+
+def sampling_spread(tracks: list[dict], reference: dict, at_s: float) -> dict:
+    """{side: {"sd_m": [x, y, z], "mean_offset_m": [x, y, z]}}: across ``tracks`` (one layout, one per noise
+    seed) the standard deviation of the palm's position at ``at_s``, and its mean offset from ``reference``."""
+    out = {}
+    for side in SIDES:
+        at = lambda tr: np.asarray(tr["palms"][side])[int(np.argmin(np.abs(np.asarray(tr["t"]) - at_s)))]  # noqa: E731
+        palms = np.stack([at(tr) for tr in tracks])
+        out[side] = {"sd_m": palms.std(axis=0, ddof=1).tolist(), "mean_offset_m": (palms.mean(0) - at(reference)).tolist()}
     return out
 
 
@@ -123,6 +154,8 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=positive_seconds, default=None, help="simulated seconds (default: the task's limit)")
     p.add_argument("--at", type=float, default=None, metavar="T", help="with --object: the layout gain at this time (s)")
     p.add_argument("--object", default=None, help="with --at: the object whose starting place the palms should follow")
+    p.add_argument("--noise-seeds", type=parse_seeds, default=None, metavar="A-B",
+                   help="with --at: run the first seed's layout once per policy noise seed; report the sampling spread")
     p.add_argument("--part-m", type=float, default=0.01, help="palms this far from the reference's count as parted")
     p.add_argument("--out", required=True, help="the figure (PNG)")
     p.add_argument("--json", default=None, help="also write the tracks and the summary here")
@@ -135,8 +168,14 @@ def main(argv=None) -> int:
         p.error(f"--policy and --against are both {args.policy!r}: compare two different commanders")
     if args.workers < 1:
         p.error(f"--workers must be >= 1, got {args.workers}")
-    if (args.at is None) != (args.object is None):
-        p.error("--at and --object go together")
+    if args.object is not None and args.at is None:
+        p.error("--object needs --at")
+    if args.noise_seeds is not None:
+        if args.at is None or len(args.noise_seeds) < 2:
+            p.error("--noise-seeds needs --at T and at least 2 noise seeds")
+        return noise_main(args, p)
+    if args.object is None and args.at is not None:
+        p.error("--at and --object go together (or --at with --noise-seeds)")
     if args.at is not None and len(args.seeds) < 2:
         p.error("the layout gain (--at, --object) needs at least 2 seeds")
     from rwam_drake.io import atomic_write_json
@@ -162,16 +201,47 @@ def main(argv=None) -> int:
         if args.object not in run["objects"]:
             p.error(f"--object {args.object!r}: {args.task} has {', '.join(sorted(run['objects']))}")
         gains = {c: layout_gain([done[(c, s)] for s in args.seeds], args.at, args.object) for c in (args.policy, args.against)}
-        fmt = lambda g: "n/a" if g is None else f"{g:+.2f}"  # noqa: E731
+        def fmt(g, axis):
+            if g[axis] is None:
+                return "n/a"
+            return f"{g[axis]:+.2f}" + ("" if g[f"{axis}_se"] is None else f" ± {g[f'{axis}_se']:.2f}")
         for c, per_side in gains.items():
             print(f"[hand_tracks] layout gain at {args.at:g} s on {args.object} ({len(args.seeds)} seeds), {c}: "
-                  + "; ".join(f"{side} palm x {fmt(g['x'])}, y {fmt(g['y'])}" for side, g in per_side.items()))
+                  + "; ".join(f"{side} palm x {fmt(g, 'x')}, y {fmt(g, 'y')}" for side, g in per_side.items()))
     print(f"[hand_tracks] wrote {args.out}")
     if args.json:
         atomic_write_json(args.json, {"task": args.task, "seeds": args.seeds, "policy": args.policy, "against": args.against,
                                       "checkpoint": args.checkpoint, "summary": {str(k): v for k, v in summary.items()},
                                       "layout_gain": gains, "at_s": args.at, "object": args.object,
                                       "tracks": [done[(c, s)] for s in args.seeds for c in (args.policy, args.against)]})
+    return 0
+
+
+def noise_main(args, p) -> int:
+    """``--noise-seeds``: one layout, the policy once per noise seed and the reference once."""
+    from rwam_drake.io import atomic_write_json
+    seed = args.seeds[0]
+    jobs = [(args.task, seed, args.policy, args.checkpoint, args.duration, args.threads, n) for n in args.noise_seeds]
+    jobs.append((args.task, seed, args.against, args.checkpoint, args.duration, args.threads, None))
+    done = []
+    try:
+        run_jobs(track, jobs, args.workers, done.append)
+    except (FileNotFoundError, ValueError) as e:
+        p.error(str(e))
+    ref = next(r for r in done if r["commander"] == args.against)
+    runs = sorted((r for r in done if r["commander"] == args.policy), key=lambda r: r["noise_seed"])
+    spread = sampling_spread(runs, ref, args.at)
+    plot(runs[0], ref, f"{args.task} seed {seed}, noise seed {runs[0]['noise_seed']}: {args.policy} against {args.against}",
+         args.out)
+    for side, v in spread.items():
+        print(f"[hand_tracks] seed {seed} at {args.at:g} s, {side} palm over {len(runs)} noise seeds: sd "
+              + " / ".join(f"{100 * x:.2f}" for x in v["sd_m"]) + " cm (x / y / z); mean offset from "
+              + f"{args.against} " + " / ".join(f"{100 * x:+.2f}" for x in v["mean_offset_m"]) + " cm")
+    print(f"[hand_tracks] wrote {args.out}")
+    if args.json:
+        atomic_write_json(args.json, {"task": args.task, "seed": seed, "noise_seeds": args.noise_seeds,
+                                      "policy": args.policy, "against": args.against, "checkpoint": args.checkpoint,
+                                      "at_s": args.at, "sampling_spread": spread, "tracks": runs + [ref]})
     return 0
 
 

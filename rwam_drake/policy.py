@@ -40,13 +40,11 @@ import numpy as np
 import torch
 
 from rwam_drake import g1
+from rwam_drake.dataset import COMMAND_KEY, IMAGE_KEY, STATE_KEY  # the observation keys are the dataset's features
 from rwam_drake.vision import FrameAutoencoder
 from rwam_drake.wam import MoTDenoiser, Observation, WamConfig, WindowSampler, WindowState, load_checkpoint
 from rwam_drake.wam.text import tokenize
 
-IMAGE_KEY = "observation.images.head"
-STATE_KEY = "observation.state"
-COMMAND_KEY = "observation.command"
 # The fields a policy checkpoint must agree on with the G1 interface (the error names the field).
 INTERFACE = {"action_dim": (g1.ACTION_SIZE,), "state_dim": g1.STATE_DIMS, "video_tokens": (16,), "video_dim": (16,)}
 

@@ -38,10 +38,29 @@ def test_the_layout_gain_is_the_slope_of_the_palms_on_the_objects_place():
     ignores = [tracks(y, 0.26) for y in (0.15, 0.17, 0.19)]
     g = hand_tracks.layout_gain(follows, 1.0, "plate")["left"]
     assert np.isclose(g["y"], 1.0) and g["x"] is None  # the seeds do not spread the plate in x
+    assert np.isclose(g["y_se"], 0.0, atol=1e-9)  # an exact fit: no uncertainty
     assert np.isclose(hand_tracks.layout_gain(ignores, 1.0, "plate")["right"]["y"], 0.0)
+    scattered = [tracks(y, y + dy) for y, dy in ((0.15, 0.01), (0.17, -0.01), (0.19, 0.01), (0.21, -0.01))]
+    g = hand_tracks.layout_gain(scattered, 1.0, "plate")["left"]
+    # slope 1 - 0.2 = 0.8 through the zig-zag; its standard error sqrt(resid^2 / (n - 2) / sum(spread^2))
+    assert np.isclose(g["y"], 0.8) and np.isclose(g["y_se"], np.sqrt(0.00032 / 2 / 0.002))
 
 
 def test_a_commander_is_not_compared_with_itself(tmp_path):
     with pytest.raises(SystemExit):
         hand_tracks.main(["--task", "plate_stack", "--seeds", "0", "--policy", "expert", "--against", "expert",
                           "--out", str(tmp_path / "x.png")])
+
+
+def test_the_sampling_spread_is_the_palms_scatter_over_noise_seeds_and_their_mean_offset():
+    def tracks(x):
+        return {"t": [0.0, 1.0], "palms": {s: [[0.0, 0.0, 0.0], [x, 0.2, 0.9]] for s in hand_tracks.SIDES}}
+    spread = hand_tracks.sampling_spread([tracks(0.30), tracks(0.32), tracks(0.34)], tracks(0.30), 1.0)["left"]
+    np.testing.assert_allclose(spread["sd_m"], [0.02, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(spread["mean_offset_m"], [0.02, 0.0, 0.0], atol=1e-12)
+
+
+def test_noise_seeds_need_a_time_and_two_seeds(tmp_path):
+    for extra in (["--noise-seeds", "0-3"], ["--noise-seeds", "0", "--at", "1"]):
+        with pytest.raises(SystemExit):
+            hand_tracks.main(["--task", "plate_stack", "--seeds", "0", "--out", str(tmp_path / "x.png")] + extra)

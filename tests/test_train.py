@@ -350,3 +350,15 @@ def test_the_object_loss_is_the_masked_squared_error_of_every_chunks_read_out():
     torch.testing.assert_close(with_obj, plain + 2.0 * expected)
     with pytest.raises(ValueError, match="ObjectPositionHead"):
         flow_matching_loss(net.model, batch, torch.Generator().manual_seed(1), cfg, object_weight=2.0)
+
+
+def test_a_policys_sampling_spread_runs_one_layout_once_per_noise_seed(trained, tmp_path):
+    from rwam_drake import hand_tracks
+    js = tmp_path / "spread.json"
+    assert hand_tracks.main(["--task", "plate_stack", "--seeds", "0", "--checkpoint", str(trained), "--noise-seeds", "0-1",
+                             "--at", "0.3", "--duration", "0.4", "--out", str(tmp_path / "s.png"), "--json", str(js)]) == 0
+    rec = json.loads(js.read_text())
+    runs = [t for t in rec["tracks"] if t["commander"] == "rolling"]
+    assert [t["noise_seed"] for t in runs] == [0, 1] and {t["seed"] for t in rec["tracks"]} == {0}
+    assert not np.allclose(runs[0]["palms"]["left"], runs[1]["palms"]["left"], rtol=0, atol=1e-9)  # other noise, other motion
+    assert all(v >= 0 for v in rec["sampling_spread"]["left"]["sd_m"])
