@@ -71,14 +71,28 @@ def add_async_arg(p: argparse.ArgumentParser) -> None:
                         "is used up (no pauses; the chunk is planned from an older observation)")
 
 
+def noise_scale(text: str) -> float:
+    """``--noise-scale``: a float in [0, 2] (argparse ``type=``)."""
+    try:
+        v = float(text)
+    except ValueError:
+        v = float("nan")
+    if not 0.0 <= v <= 2.0:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 2], got {text!r}")
+    return v
+
+
 def add_window_args(p: argparse.ArgumentParser) -> None:
-    """``--window W`` / ``--num-steps N``: sample a learned policy with another window or step count than
-    its checkpoint's (the window-size ablation; ``PolicyConfig.window``)."""
+    """``--window W`` / ``--num-steps N`` / ``--noise-scale S``: sample a learned policy with another window,
+    step count or noise scale than its checkpoint's default (the window-size ablation; ``PolicyConfig``)."""
     p.add_argument("--window", type=positive_int, default=None, metavar="W",
                    help="rolling window size at run time (default: the checkpoint's); alone it takes "
                         "N = W floor(N_checkpoint / W) denoising steps, the paper's rule")
     p.add_argument("--num-steps", type=positive_int, default=None, metavar="N",
                    help="total denoising steps per chunk at run time (a multiple of W for rolling)")
+    p.add_argument("--noise-scale", type=noise_scale, default=1.0, metavar="S",
+                   help="beyond the paper: multiply the sampler's fresh noise by S in [0, 2], a sampling "
+                        "temperature (default 1, the paper's sampler)")
 
 
 def add_threads_arg(p: argparse.ArgumentParser) -> None:

@@ -35,7 +35,7 @@ from rwam_drake.cli import add_async_arg, add_threads_arg, add_window_args, add_
 
 def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: bool, latency_ms, video: bool,
             time_step_s: float, threads: int, asynchronous: bool = False, window: int | None = None,
-            num_steps: int | None = None) -> dict:
+            num_steps: int | None = None, noise_scale: float = 1.0) -> dict:
     """One closed-loop episode; its record is written to ``out/rollouts/`` (and its video if asked)."""
     from rwam_drake.episode import run_episode
     from rwam_drake.io import atomic_write_json
@@ -45,7 +45,7 @@ def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: 
     scenario = Scenario(task=task, seed=seed, commander=method,
                         policy=PolicyConfig(checkpoint=checkpoint, untrained=untrained, latency_ms=latency_ms,
                                             asynchronous=asynchronous and latency_ms is not None,
-                                            window=window, num_steps=num_steps),
+                                            window=window, num_steps=num_steps, noise_scale=noise_scale),
                         world=WorldConfig(keep_frames=video, time_step_s=time_step_s))
     ep = run_episode(scenario, progress=False)
     r = ep.result
@@ -56,7 +56,7 @@ def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: 
            "sim_error": r.sim_error, "progress": ep.world.task.progress(r.final_object_poses)}
     if ep.world.policy is not None:  # the window and steps it sampled with (the checkpoint's or overridden)
         sampler = ep.world.policy.runtime.sampler
-        rec.update(window=sampler.W, num_steps=sampler.N)
+        rec.update(window=sampler.W, num_steps=sampler.N, noise_scale=sampler.noise_scale)
     if video and not r.success:
         write_mp4(Path(out) / "videos" / f"{method}_{task}_seed{seed:03d}.mp4", ep.world.recorder.frames(ep.context))
     atomic_write_json(Path(out) / "rollouts" / f"{method}_{task}_seed{seed:03d}.json", rec)
@@ -293,7 +293,7 @@ def main(argv=None) -> int:
     def job_args(m, t, s):
         lat = PAPER_LATENCY_MS.get(m) if args.latency == "paper" else args.latency
         return (str(out), m, t, s, ckpts.get(m), args.untrained and m != EXPERT, None if m == EXPERT else lat,
-                args.video > 0, step_s, args.threads, args.asynchronous, args.window, args.num_steps)
+                args.video > 0, step_s, args.threads, args.asynchronous, args.window, args.num_steps, args.noise_scale)
 
     def report(rec):
         bar.update(1)
@@ -314,7 +314,7 @@ def main(argv=None) -> int:
     atomic_write_json(out / "results.json", {"rollouts_per_task": args.rollouts, "seeds": seeds, "checkpoints": ckpts,
                                              "untrained": args.untrained, "latency_ms": args.latency,
                                              "asynchronous": args.asynchronous, "window": args.window,
-                                             "num_steps": args.num_steps,
+                                             "num_steps": args.num_steps, "noise_scale": args.noise_scale,
                                              "denoiser_evals_per_cycle": evals, "summary": summary, "rollouts": records})
     table = markdown(summary)
     atomic_write_text(out / "results.md", table + "\n" + paper_table(summary, evals))

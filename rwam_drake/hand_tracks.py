@@ -29,13 +29,13 @@ import sys
 import numpy as np
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_threads_arg, parse_seeds, positive_seconds, run_jobs, set_threads
+from rwam_drake.cli import add_threads_arg, noise_scale, parse_seeds, positive_seconds, run_jobs, set_threads
 
 SIDES = ("left", "right")
 
 
 def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, threads: int,
-          noise_seed: int | None = None) -> dict:
+          noise_seed: int | None = None, noise_scale: float = 1.0) -> dict:
     """One episode: {"commander", "seed", "noise_seed", "t", "palms" {side: (T, 3)}, "objects" {name: (T, 3)},
     "reason"} (lists). ``noise_seed``: a learned policy's sampling noise (None: the episode seed)."""
     from rwam_drake import g1
@@ -45,7 +45,8 @@ def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, t
     learned = commander in LEARNED_POLICIES
     scenario = Scenario(task=task, seed=seed, commander=commander,
                         policy=PolicyConfig(checkpoint=checkpoint if learned else None,
-                                            noise_seed=noise_seed if learned else None),
+                                            noise_seed=noise_seed if learned else None,
+                                            noise_scale=noise_scale if learned else 1.0),
                         world=WorldConfig(camera=learned, keep_frames=False))
     rows = {"t": [], "palms": {s: [] for s in SIDES}, "objects": {}}
 
@@ -154,6 +155,8 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=positive_seconds, default=None, help="simulated seconds (default: the task's limit)")
     p.add_argument("--at", type=float, default=None, metavar="T", help="with --object: the layout gain at this time (s)")
     p.add_argument("--object", default=None, help="with --at: the object whose starting place the palms should follow")
+    p.add_argument("--noise-scale", type=noise_scale, default=1.0, metavar="S",
+                   help="the policy's sampling noise scale (beyond the paper; default 1, the paper's sampler)")
     p.add_argument("--noise-seeds", type=parse_seeds, default=None, metavar="A-B",
                    help="with --at: run the first seed's layout once per policy noise seed; report the sampling spread")
     p.add_argument("--part-m", type=float, default=0.01, help="palms this far from the reference's count as parted")
@@ -180,7 +183,7 @@ def main(argv=None) -> int:
         p.error("the layout gain (--at, --object) needs at least 2 seeds")
     from rwam_drake.io import atomic_write_json
     done = {}
-    jobs = [(args.task, s, c, args.checkpoint, args.duration, args.threads)
+    jobs = [(args.task, s, c, args.checkpoint, args.duration, args.threads, None, args.noise_scale)
             for s in args.seeds for c in (args.policy, args.against)]
     try:
         run_jobs(track, jobs, args.workers, lambda r: done.__setitem__((r["commander"], r["seed"]), r))
@@ -213,6 +216,7 @@ def main(argv=None) -> int:
         atomic_write_json(args.json, {"task": args.task, "seeds": args.seeds, "policy": args.policy, "against": args.against,
                                       "checkpoint": args.checkpoint, "summary": {str(k): v for k, v in summary.items()},
                                       "layout_gain": gains, "at_s": args.at, "object": args.object,
+                                      "noise_scale": args.noise_scale,
                                       "tracks": [done[(c, s)] for s in args.seeds for c in (args.policy, args.against)]})
     return 0
 
@@ -221,7 +225,8 @@ def noise_main(args, p) -> int:
     """``--noise-seeds``: one layout, the policy once per noise seed and the reference once."""
     from rwam_drake.io import atomic_write_json
     seed = args.seeds[0]
-    jobs = [(args.task, seed, args.policy, args.checkpoint, args.duration, args.threads, n) for n in args.noise_seeds]
+    jobs = [(args.task, seed, args.policy, args.checkpoint, args.duration, args.threads, n, args.noise_scale)
+            for n in args.noise_seeds]
     jobs.append((args.task, seed, args.against, args.checkpoint, args.duration, args.threads, None))
     done = []
     try:
@@ -241,7 +246,7 @@ def noise_main(args, p) -> int:
     if args.json:
         atomic_write_json(args.json, {"task": args.task, "seed": seed, "noise_seeds": args.noise_seeds,
                                       "policy": args.policy, "against": args.against, "checkpoint": args.checkpoint,
-                                      "at_s": args.at, "sampling_spread": spread, "tracks": runs + [ref]})
+                                      "at_s": args.at, "noise_scale": args.noise_scale, "sampling_spread": spread, "tracks": runs + [ref]})
     return 0
 
 

@@ -147,7 +147,7 @@ class WamPolicy:
     def __init__(self, model: MoTDenoiser, vision: FrameAutoencoder, instruction: str, method: str = "rolling",
                  seed: int = 0, latency_ms=None, period_s: float = g1.CONTROL_PERIOD_S,
                  latency_tick_s: float = g1.DECODER_PERIOD_S, normalization=None, asynchronous: bool = False,
-                 window: int | None = None, num_steps: int | None = None):
+                 window: int | None = None, num_steps: int | None = None, noise_scale: float = 1.0):
         cfg = model.config
         check_interface(cfg, "model")
         if window is not None and num_steps is None:  # the baselines take the same budget (the paper's sweep)
@@ -157,7 +157,8 @@ class WamPolicy:
         self.model = model.eval()
         self.vision = vision.eval()
         self.sampler = WindowSampler(self.model, method=method, seed=int(seed),
-                                     window=window if method == "rolling" else None, num_steps=num_steps)
+                                     window=window if method == "rolling" else None, num_steps=num_steps,
+                                     noise_scale=noise_scale)
         self.method, self.seed = method, int(seed)
         self.observes_command = cfg.state_dim == g1.COMMAND_STATE_DIM  # needs observation.command
         self.set_instruction(instruction)

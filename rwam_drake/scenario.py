@@ -42,6 +42,7 @@ class PolicyConfig:
     each cycle early so that its chunk is ready when the current one is used up (``WamPolicy``).
     ``window`` (W) and ``num_steps`` (N) override the checkpoint's at run time (the window-size ablation):
     ``window`` alone takes N = W floor(N_model / W), the paper's rule (``schedule.steps_for_window``).
+    ``noise_scale`` multiplies the sampler's fresh noise (a temperature beyond the paper; 1 = the paper's).
     ``instruction`` defaults to the task's,
     ``noise_seed`` to the episode seed; ``codec_dir`` / ``vision_dir`` to the shipped ``weights/``."""
     checkpoint: str | None = None
@@ -54,6 +55,7 @@ class PolicyConfig:
     vision_dir: str | None = None
     window: int | None = None
     num_steps: int | None = None
+    noise_scale: float = 1.0
 
 
 @dataclass
@@ -113,6 +115,9 @@ class Scenario:
         if parse_latency_ms(self.policy.latency_ms) is None and self.policy.asynchronous:
             raise ValueError("scenario field 'policy.asynchronous' needs a latency: set 'policy.latency_ms' "
                              "(measured or milliseconds)")
+        ns = self.policy.noise_scale
+        if isinstance(ns, bool) or not isinstance(ns, (int, float)) or not 0.0 <= ns <= 2.0:
+            raise ValueError(f"scenario field 'policy.noise_scale' must lie in [0, 2] (1 = the paper's sampler), got {ns!r}")
         for name in ("window", "num_steps"):
             v = getattr(self.policy, name)
             if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):

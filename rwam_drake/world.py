@@ -204,7 +204,8 @@ def add_wam_policy(st: Station) -> Commander:
                          f"{cfg.vision_dir or 'weights/vision'}: pass the one the policy was trained with (vision_dir)")
     runtime = WamPolicy(model, load_vision(cfg.vision_dir)[0], cfg.instruction or st.task.instruction,
                         method=sc.commander, seed=noise_seed, latency_ms=cfg.latency_ms, asynchronous=cfg.asynchronous,
-                        normalization=info.get("normalization"), window=cfg.window, num_steps=cfg.num_steps)
+                        normalization=info.get("normalization"), window=cfg.window, num_steps=cfg.num_steps,
+                        noise_scale=cfg.noise_scale)
     policy = b.AddSystem(RollingWamPolicy(st.plant, st.instance, runtime))
     policy.set_name(f"{sc.commander}_wam_policy")
     b.Connect(st.camera.color_image_output_port(), policy.GetInputPort("camera_image"))

@@ -246,3 +246,26 @@ def test_other_windows_share_the_same_weights(model):
         s.next_chunk(o)
         assert s.last_info["model_evals"] == (8 if i == 0 else 4)
         assert s.last_video.shape[0] == 2
+
+
+@pytest.mark.parametrize("method", ["rolling", "joint", "fast"])
+def test_the_noise_scale_multiplies_every_fresh_draw_and_zero_makes_sampling_deterministic(model, method):
+    obs = observations(model.config, 3)
+
+    def chunks(seed, scale):
+        s = WindowSampler(model, method=method, seed=seed, noise_scale=scale)
+        return [s.next_chunk(o) for o in obs], s.window
+
+    a, _ = chunks(1, 0.0)
+    b, _ = chunks(2, 0.0)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))  # no noise: the seed no longer matters
+    c, _ = chunks(1, 1.0)
+    d, _ = chunks(2, 1.0)
+    assert not np.allclose(c[0], d[0])
+    if method == "rolling":  # the chunk appended at sigma = 1 is the scaled draw
+        _, w1 = chunks(1, 1.0)
+        _, w_half = chunks(1, 0.5)
+        np.testing.assert_allclose(w_half.actions[-1], 0.5 * w1.actions[-1], rtol=1e-6)
+        np.testing.assert_allclose(w_half.video[-1], 0.5 * w1.video[-1], rtol=1e-6)
+    with pytest.raises(ValueError, match="noise_scale"):
+        WindowSampler(model, method=method, noise_scale=-0.1)

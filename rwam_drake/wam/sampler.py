@@ -20,6 +20,10 @@ Rolling (``method="rolling"``): cycle 0 runs the initialization mode, N Euler st
 Joint-WAM (``"joint"``): one chunk (H = K) denoised from noise with all N steps every cycle, no carry-over.
 Fast-WAM (``"fast"``): the observation is encoded once per cycle and one action chunk is denoised with N
 steps with no future-video tokens at all (actions attend to the cached observation K/V).
+
+``noise_scale`` (beyond the paper; 1 = the paper's sampler) multiplies every fresh Gaussian draw (the
+initial window, each appended chunk, a baseline's chunk): a sampling temperature. Below 1 the samples
+gather towards the flow's high-density paths and spread less between noise seeds.
 """
 
 from __future__ import annotations
@@ -111,8 +115,11 @@ class WindowSampler:
     """
 
     def __init__(self, model: MoTDenoiser, method: str | None = None, seed: int = 0,
-                 window: int | None = None, num_steps: int | None = None):
+                 window: int | None = None, num_steps: int | None = None, noise_scale: float = 1.0):
         cfg: WamConfig = model.config
+        if not (isinstance(noise_scale, (int, float)) and 0.0 <= noise_scale <= 2.0):
+            raise ValueError(f"noise_scale must lie in [0, 2] (1 = the paper's sampler), got {noise_scale!r}")
+        self.noise_scale = float(noise_scale)
         self.model = model
         self.config = cfg
         self.method = cfg.method if method is None else method
@@ -206,7 +213,7 @@ class WindowSampler:
                              f"{window.video.shape} and {window.actions.shape}")
 
         def noise(shape):
-            return torch.randn(shape, generator=gen, dtype=torch.float32)
+            return self.noise_scale * torch.randn(shape, generator=gen, dtype=torch.float32)
 
         ctx = self._encode(obs)
         Tv, Dv, K, A = cfg.video_tokens, cfg.video_dim, cfg.chunk_len, cfg.action_dim
