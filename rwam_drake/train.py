@@ -189,6 +189,9 @@ def main(argv=None) -> int:
     p.add_argument("--size", default="small", choices=sorted(SIZES))
     p.add_argument("--action-width", type=int, default=None,
                    help="width of the action expert (default: the size's; WamConfig.action_width)")
+    p.add_argument("--chunk-len", type=int, default=None, metavar="K",
+                   help="actions per chunk (default: the size's, the paper's K = 16 for --size small). The policy "
+                        "replans once per chunk: K = 8 replans every 0.8 s instead of 1.6 s")
     p.add_argument("--steps", type=int, default=6000)
     p.add_argument("--batch", type=int, default=32, help="samples per step and rank")
     p.add_argument("--lr", type=float, default=1e-4)
@@ -236,6 +239,8 @@ def main(argv=None) -> int:
         p.error(f"--ema must lie in [0, 1), got {args.ema}")
     if args.snapshot_every < 0 or (args.action_width is not None and args.action_width < 1):
         p.error("--snapshot-every must be >= 0 and --action-width >= 1")
+    if args.chunk_len is not None and args.chunk_len < 1:
+        p.error(f"--chunk-len must be >= 1, got {args.chunk_len}")
 
     import hashlib
 
@@ -266,6 +271,8 @@ def main(argv=None) -> int:
                  noise_mix=args.noise_mix, noise_mix_p=args.noise_mix_p)
     if args.action_width is not None:
         shape["action_width"] = args.action_width
+    if args.chunk_len is not None:
+        shape["chunk_len"] = args.chunk_len
     if args.command_state:
         from rwam_drake import g1
         shape["state_dim"] = g1.COMMAND_STATE_DIM

@@ -362,3 +362,15 @@ def test_a_policys_sampling_spread_runs_one_layout_once_per_noise_seed(trained, 
     assert [t["noise_seed"] for t in runs] == [0, 1] and {t["seed"] for t in rec["tracks"]} == {0}
     assert not np.allclose(runs[0]["palms"]["left"], runs[1]["palms"]["left"], rtol=0, atol=1e-9)  # other noise, other motion
     assert all(v >= 0 for v in rec["sampling_spread"]["left"]["sd_m"])
+
+
+def test_a_model_with_shorter_chunks_trains_and_replans_once_per_chunk(demos, tmp_path, capsys):
+    run = tmp_path / "k2"
+    assert train.main(["--data", str(demos), "--out", str(run), "--chunk-len", "2"] + TRAIN) == 0
+    meta = json.loads((run / "config.json").read_text())
+    assert meta["config"]["chunk_len"] == 2 and meta["extra"]["chunk_len"] == 2
+    js = tmp_path / "k2.json"
+    assert simulate.main(["--task", "plate_stack", "--policy", "rolling", "--checkpoint", str(run), "--duration", "0.6",
+                          "--no-progress", "--json", str(js)]) == 0
+    rec = json.loads(js.read_text())
+    assert [r["t"] for r in rec["replans"]] == [0.0, 0.2, 0.4]  # 10 Hz actions, two per chunk: a cycle every 0.2 s
