@@ -246,7 +246,8 @@ def noise_main(args, p) -> int:
     if args.json:
         atomic_write_json(args.json, {"task": args.task, "seed": seed, "noise_seeds": args.noise_seeds,
                                       "policy": args.policy, "against": args.against, "checkpoint": args.checkpoint,
-                                      "at_s": args.at, "noise_scale": args.noise_scale, "sampling_spread": spread, "tracks": runs + [ref]})
+                                      "at_s": args.at, "noise_scale": args.noise_scale, "sampling_spread": spread,
+                                      "tracks": runs + [ref]})
     return 0
 
 
