@@ -33,26 +33,25 @@ import rwam_drake  # noqa: F401
 from rwam_drake.cli import add_async_arg, add_threads_arg, add_window_args, add_time_step_arg, latency_ms, positive_int, run_jobs, set_threads
 
 
-def rollout(out: str, method: str, task: str, seed: int, checkpoint, untrained: bool, latency_ms, video: bool,
-            time_step_s: float, threads: int, asynchronous: bool = False, window: int | None = None,
-            num_steps: int | None = None, noise_scale: float = 1.0) -> dict:
-    """One closed-loop episode; its record is written to ``out/rollouts/`` (and its video if asked)."""
+def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bool, time_step_s: float,
+            threads: int) -> dict:
+    """One closed-loop episode; its record is written to ``out/rollouts/`` (and its video if asked).
+    ``policy``: the ``PolicyConfig`` fields of a learned method (checkpoint, untrained, latency_ms, ...), a
+    plain dict so that it pickles to a worker; empty for the expert."""
     from rwam_drake.episode import run_episode
     from rwam_drake.io import atomic_write_json
     from rwam_drake.scenario import PolicyConfig, Scenario, WorldConfig
     from rwam_drake.systems.camera import write_mp4
     set_threads(threads)
-    scenario = Scenario(task=task, seed=seed, commander=method,
-                        policy=PolicyConfig(checkpoint=checkpoint, untrained=untrained, latency_ms=latency_ms,
-                                            asynchronous=asynchronous and latency_ms is not None,
-                                            window=window, num_steps=num_steps, noise_scale=noise_scale),
+    cfg = PolicyConfig(**policy)
+    scenario = Scenario(task=task, seed=seed, commander=method, policy=cfg,
                         world=WorldConfig(keep_frames=video, time_step_s=time_step_s))
     ep = run_episode(scenario, progress=False)
     r = ep.result
     rec = {"method": method, "task": task, "seed": seed, "success": r.success, "end_reason": r.reason,
            "sim_s": r.sim_s, "wall_s": round(r.wall_s, 2), "realtime_factor": round(r.realtime_factor, 3),
-           "replan_compute_ms": ep.digests.get("replan_compute_ms", []), "checkpoint": checkpoint,
-           "untrained": untrained, "latency_ms": latency_ms, "asynchronous": asynchronous and latency_ms is not None,
+           "replan_compute_ms": ep.digests.get("replan_compute_ms", []), "checkpoint": cfg.checkpoint,
+           "untrained": cfg.untrained, "latency_ms": cfg.latency_ms, "asynchronous": cfg.asynchronous,
            "sim_error": r.sim_error, "progress": ep.world.task.progress(r.final_object_poses)}
     if ep.world.policy is not None:  # the window and steps it sampled with (the checkpoint's or overridden)
         sampler = ep.world.policy.runtime.sampler
@@ -291,9 +290,13 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
 
     def job_args(m, t, s):
-        lat = PAPER_LATENCY_MS.get(m) if args.latency == "paper" else args.latency
-        return (str(out), m, t, s, ckpts.get(m), args.untrained and m != EXPERT, None if m == EXPERT else lat,
-                args.video > 0, step_s, args.threads, args.asynchronous, args.window, args.num_steps, args.noise_scale)
+        policy = {}
+        if m != EXPERT:
+            lat = PAPER_LATENCY_MS.get(m) if args.latency == "paper" else args.latency
+            policy = {"checkpoint": ckpts.get(m), "untrained": args.untrained, "latency_ms": lat,
+                      "asynchronous": args.asynchronous and lat is not None, "window": args.window,
+                      "num_steps": args.num_steps, "noise_scale": args.noise_scale}
+        return (str(out), m, t, s, policy, args.video > 0, step_s, args.threads)
 
     def report(rec):
         bar.update(1)
