@@ -32,6 +32,18 @@ def trained(demos, tmp_path_factory):
     return run
 
 
+def trained_whole_and_resumed(args, tmp_path):
+    """Train ``args`` once straight through and once stopped at step 6 and resumed; the two must end with the
+    same weights. Returns (whole run, resumed run, the whole run's weights)."""
+    whole, halves = tmp_path / "whole", tmp_path / "halves"
+    assert train.main(args + ["--out", str(whole)]) == 0
+    assert train.main(args + ["--out", str(halves), "--stop-after", "6"]) == 0
+    assert train.main(args + ["--out", str(halves)]) == 0
+    a, b = load_file(whole / "model.safetensors"), load_file(halves / "model.safetensors")
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    return whole, halves, a
+
+
 def test_the_learning_rate_warms_up_linearly_for_5_percent_then_decays_by_a_cosine():
     lrs = [train.lr_at(s, 100, 1e-4) for s in range(100)]
     np.testing.assert_allclose(lrs[:5], [2e-5, 4e-5, 6e-5, 8e-5, 1e-4])
@@ -61,12 +73,7 @@ def test_a_resumed_run_reaches_the_same_weights(trained, demos, tmp_path):
 
 def test_ema_writes_the_averaged_weights_resumes_exactly_and_snapshots_the_run(demos, tmp_path):
     args = ["--data", str(demos), "--ema", "0.9", "--snapshot-every", "4", "--action-width", "8"] + TRAIN
-    whole, halves = tmp_path / "whole", tmp_path / "halves"
-    assert train.main(args + ["--out", str(whole)]) == 0
-    assert train.main(args + ["--out", str(halves), "--stop-after", "6"]) == 0
-    assert train.main(args + ["--out", str(halves)]) == 0
-    a, b = load_file(whole / "model.safetensors"), load_file(halves / "model.safetensors")
-    assert all(torch.equal(a[k], b[k]) for k in a)
+    whole, halves, a = trained_whole_and_resumed(args, tmp_path)
     state = torch.load(whole / "trainer_state.pt", weights_only=False)
     assert not all(torch.equal(state["model"][k], state["ema"][k]) for k in state["ema"])  # an average, not the last step
     assert all(torch.equal(state["ema"][k], a[k]) for k in a)
@@ -313,13 +320,7 @@ def test_the_object_auxiliary_target_is_each_episodes_standardized_initial_layou
 
 
 def test_the_object_auxiliary_trains_a_head_resumes_exactly_and_leaves_the_model_as_it_was(demos, tmp_path):
-    args = ["--data", str(demos), "--object-aux", "0.5"] + TRAIN
-    whole, halves = tmp_path / "whole", tmp_path / "halves"
-    assert train.main(args + ["--out", str(whole)]) == 0
-    assert train.main(args + ["--out", str(halves), "--stop-after", "6"]) == 0
-    assert train.main(args + ["--out", str(halves)]) == 0
-    a, b = load_file(whole / "model.safetensors"), load_file(halves / "model.safetensors")
-    assert all(torch.equal(a[k], b[k]) for k in a)
+    whole, halves, a = trained_whole_and_resumed(["--data", str(demos), "--object-aux", "0.5"] + TRAIN, tmp_path)
     assert not any("head" in k for k in a)  # the read-out is training-only: the shipped denoiser has no extra weights
     rows = [json.loads(line) for line in (whole / "train_log.jsonl").read_text().splitlines()]
     assert all("loss_object" in r for r in rows)  # (one episode per task here: no layout varies, the error is 0)
