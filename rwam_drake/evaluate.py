@@ -52,7 +52,8 @@ def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bo
            "sim_s": r.sim_s, "wall_s": round(r.wall_s, 2), "realtime_factor": round(r.realtime_factor, 3),
            "replan_compute_ms": ep.digests.get("replan_compute_ms", []), "checkpoint": cfg.checkpoint,
            "untrained": cfg.untrained, "latency_ms": cfg.latency_ms, "asynchronous": cfg.asynchronous,
-           "sim_error": r.sim_error, "progress": ep.world.task.progress(r.final_object_poses)}
+           "sim_error": r.sim_error, "progress": ep.world.task.progress(r.final_object_poses),
+           "settings": run_settings(policy, time_step_s)}
     if ep.world.policy is not None:  # the window and steps it sampled with (the checkpoint's or overridden)
         sampler = ep.world.policy.runtime.sampler
         rec.update(window=sampler.W, num_steps=sampler.N, noise_scale=sampler.noise_scale)
@@ -63,7 +64,33 @@ def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bo
 
 
 EXPERT = "expert"
-PAPER_LATENCY_MS = {"rolling": 215.0, "joint": 978.0, "fast": 548.0}  # the paper's G1 table (A100)
+SETTINGS_DEFAULTS = {"noise_scale": 1.0}  # what records from before a field was kept ran with
+
+
+def run_settings(policy: dict, time_step_s: float) -> dict:
+    """The settings a rollout ran under, as asked (a checkpoint path made absolute): a rerun into the same
+    ``--out`` must ask the same, or it would mix records of different runs."""
+    out = dict(policy, time_step_s=float(time_step_s))
+    if out.get("checkpoint") is not None:
+        out["checkpoint"] = str(Path(out["checkpoint"]).resolve())
+    return out
+
+
+def mismatched_setting(record: dict, asked: dict):
+    """The first setting in which a stored rollout record differs from ``asked`` (``run_settings``), as
+    (field, recorded, asked), or None. Records from before ``settings`` was kept are checked on the fields
+    they carry that a run asks (not their window and steps: those are the resolved ones, not the asked)."""
+    have = record.get("settings")
+    fields = set(have or {}) | set(asked)
+    if have is None:
+        have = {k: record.get(k, SETTINGS_DEFAULTS.get(k)) for k in asked}
+        fields = {k for k in asked if k in record or k in SETTINGS_DEFAULTS} - {"window", "num_steps"}
+        if have.get("checkpoint") is not None:
+            have["checkpoint"] = str(Path(have["checkpoint"]).resolve())
+    for field in sorted(fields):
+        if have.get(field) != asked.get(field):
+            return field, have.get(field), asked.get(field)
+    return None
 
 
 def evaluation_latency(text: str):
@@ -283,11 +310,7 @@ def main(argv=None) -> int:
     seeds = list(dataset.EVAL_SEEDS)[:args.rollouts]
     plan = [(m, t, s) for m in methods for t in tasks for s in seeds]
     path = lambda m, t, s: out / "rollouts" / f"{m}_{t}_seed{s:03d}.json"  # noqa: E731
-    todo = [job for job in plan if not path(*job).exists()]
-    print(f"[evaluate] {len(plan)} rollouts ({len(plan) - len(todo)} already done) -> {out}", flush=True)
     step_s = args.time_step_ms / 1000
-    bar = progress_bar(not args.no_progress, total=len(todo), unit="rollout", desc="evaluate")
-    t0 = time.perf_counter()
 
     def job_args(m, t, s):
         policy = {}
@@ -297,6 +320,17 @@ def main(argv=None) -> int:
                       "asynchronous": args.asynchronous and lat is not None, "window": args.window,
                       "num_steps": args.num_steps, "noise_scale": args.noise_scale}
         return (str(out), m, t, s, policy, args.video > 0, step_s, args.threads)
+
+    todo = [job for job in plan if not path(*job).exists()]
+    for job in plan:  # a resumed evaluation must be the same evaluation
+        if path(*job).exists():
+            bad = mismatched_setting(json.loads(path(*job).read_text()), run_settings(job_args(*job)[4], step_s))
+            if bad:
+                p.error(f"{path(*job)} was run with {bad[0]}={bad[1]!r}, this run asks {bad[0]}={bad[2]!r}: "
+                        f"give another --out, or the same settings to resume")
+    print(f"[evaluate] {len(plan)} rollouts ({len(plan) - len(todo)} already done) -> {out}", flush=True)
+    bar = progress_bar(not args.no_progress, total=len(todo), unit="rollout", desc="evaluate")
+    t0 = time.perf_counter()
 
     def report(rec):
         bar.update(1)

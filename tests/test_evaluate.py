@@ -116,3 +116,28 @@ def test_the_window_ablation_refuses_a_baseline_checkpoint(tmp_path, capsys):
     with pytest.raises(SystemExit):
         ablate_window.main(["--checkpoint", str(tmp_path / "ck"), "--out", str(tmp_path / "o")])
     assert "'method'" in capsys.readouterr().err
+
+
+def test_a_rerun_with_other_settings_is_refused_rather_than_mixed_into_the_records(tmp_path, capsys):
+    out = tmp_path / "eval"
+    args = ["--tasks", "doll_place", "--rollouts", "1", "--untrained", "--out", str(out), "--no-progress"]
+    assert evaluate.main(args) == 0
+    rec = json.loads((out / "rollouts" / "rolling_doll_place_seed000.json").read_text())
+    assert rec["settings"]["noise_scale"] == 1.0 and rec["settings"]["time_step_s"] == 0.005
+    for extra, field in ((["--noise-scale", "0.5"], "noise_scale"), (["--window", "3"], "window"),
+                         (["--latency", "40"], "latency_ms"), (["--time-step-ms", "2"], "time_step_s")):
+        with pytest.raises(SystemExit) as e:
+            evaluate.main(args + extra)
+        err = capsys.readouterr().err
+        assert e.value.code == 2 and f"was run with {field}=" in err and "rolling_doll_place_seed000.json" in err
+    assert evaluate.main(args) == 0  # the same settings resume
+
+
+def test_records_from_before_settings_were_kept_are_checked_on_the_fields_they_carry():
+    old = {"checkpoint": "runs/a", "untrained": False, "latency_ms": None, "asynchronous": False, "window": 5}
+    asked = evaluate.run_settings({"checkpoint": "runs/a", "untrained": False, "latency_ms": None,
+                                   "asynchronous": False, "window": None, "num_steps": None, "noise_scale": 1.0}, 0.005)
+    assert evaluate.mismatched_setting(old, asked) is None  # its window is the resolved one; noise 1 by default
+    assert evaluate.mismatched_setting(dict(old, noise_scale=0.5), asked) == ("noise_scale", 0.5, 1.0)
+    assert evaluate.mismatched_setting(dict(old, checkpoint="runs/b"), asked)[0] == "checkpoint"
+    assert evaluate.mismatched_setting({"untrained": False}, evaluate.run_settings({}, 0.005)) is None  # the expert
