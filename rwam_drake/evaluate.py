@@ -64,6 +64,7 @@ def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bo
 
 
 EXPERT = "expert"
+PAPER_LATENCY_MS = {"rolling": 215.0, "joint": 978.0, "fast": 548.0}  # the paper's G1 table (A100)
 SETTINGS_DEFAULTS = {"noise_scale": 1.0}  # what records from before a field was kept ran with
 
 
