@@ -3,7 +3,8 @@
 
 Rollout r of a task runs evaluation seed r (``rwam_drake.dataset.EVAL_SEEDS``, never collected). Each
 rollout's record (seed, success, end reason, simulated and wall seconds, replanning latencies) is written
-atomically to ``DIR/rollouts/`` as it finishes, so a rerun resumes. At the end ``DIR/results.json`` and
+atomically to ``DIR/rollouts/`` as it finishes, so a rerun resumes (one asking other settings, such as another
+``--noise-scale`` or ``--window``, is refused rather than mixed in). At the end ``DIR/results.json`` and
 ``DIR/results.md`` hold the success rate per task and on average (with Wilson 95% intervals), the end
 reasons, and a table in the shape of the paper's G1 table: success per task and on average for each method
 beside its median steady-state replanning latency and its denoiser evaluations per cycle;

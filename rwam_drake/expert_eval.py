@@ -6,7 +6,10 @@ and writes JSON with every episode's result, in seed order.
 
 With ``--workers N`` each episode runs in a fresh process, N at a time: pydrake never frees Python
 LeafSystems (RobotLocomotion/drake#23930, ~250 MB per episode), so a long run in one process grows
-without bound. Episodes are seeded, so the results do not depend on the process they ran in."""
+without bound. Episodes are seeded, so the results do not depend on the process they ran in.
+
+``--plan-offset-mm X,Y,Z`` makes the expert plan as if every object lay that far from where it does: how
+much localization error (a learned policy's, say) its grasps tolerate."""
 from __future__ import annotations
 
 import argparse
@@ -16,15 +19,25 @@ from rwam_drake.cli import (add_threads_arg, add_time_step_arg, parse_seeds, pos
                             set_threads)
 
 
-def _episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, progress: bool, threads: int):
+def _episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, offset_m, progress: bool, threads: int):
     """One judged episode -> (its result line, its JSON row)."""
     from rwam_drake.episode import run_episode
     from rwam_drake.scenario import Scenario, WorldConfig
     set_threads(threads)
-    scenario = Scenario(task=task, seed=seed, commander=policy,
+    scenario = Scenario(task=task, seed=seed, commander=policy, expert_plan_offset_m=list(offset_m),
                         world=WorldConfig(keep_frames=False, time_step_s=time_step_s))
     result = run_episode(scenario, duration_s, progress=progress).result
     return f"{result.line()} rtf={result.realtime_factor:.2f}", result.to_json()
+
+
+def _offset_mm(text: str) -> tuple[float, float, float]:
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        v = ()
+    if len(v) != 3 or not all(abs(x) < 1000 for x in v):
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z in mm (three numbers, |v| < 1000), got {text!r}")
+    return v
 
 
 def main(argv=None) -> int:
@@ -38,11 +51,13 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=positive_int, default=None,
                    help="run each episode in a fresh process, this many at a time (default: all in this process)")
     p.add_argument("--duration", type=positive_seconds, default=None, help="stop each episode after this many simulated seconds")
+    p.add_argument("--plan-offset-mm", type=_offset_mm, default=(0.0, 0.0, 0.0), metavar="X,Y,Z",
+                   help="the expert plans as if every object lay this far (world x, y, z, mm) from where it is")
     add_threads_arg(p)
     add_time_step_arg(p)
     args = p.parse_args(argv)
     step_s = args.time_step_ms / 1000
-    job = (args.policy, step_s, args.duration)
+    job = (args.policy, step_s, args.duration, tuple(v / 1000 for v in args.plan_offset_mm))
 
     rows = []
 
@@ -57,6 +72,7 @@ def main(argv=None) -> int:
     n_ok = sum(r["success"] for r in rows)
     sim, wall = sum(r["sim_s"] for r in rows), sum(r["wall_s"] for r in rows)
     summary = {"task": args.task, "policy": args.policy, "time_step_ms": args.time_step_ms, "workers": args.workers,
+               "plan_offset_mm": list(args.plan_offset_mm),
                "seeds": args.seeds, "successes": n_ok, "episodes": len(rows),
                "success_rate": n_ok / max(len(rows), 1), "realtime_factor": sim / max(wall, 1e-9),
                "reasons": {k: sum(r["reason"] == k for r in rows) for k in sorted({r["reason"] for r in rows})}}

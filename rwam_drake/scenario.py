@@ -10,6 +10,7 @@ YAML goes through Drake's ``yaml_dump_typed`` / ``yaml_load_typed`` (as Drake's 
 scenarios do): unknown fields are refused by name.
 """
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -100,6 +101,9 @@ class Scenario:
     world: WorldConfig = field(default_factory=WorldConfig)
     perturbation: MotionPerturbation = field(default_factory=MotionPerturbation)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
+    # The scripted expert plans as if every object lay this far [m] from where it is (world x, y, z): a
+    # probe of how much localization error its grasps tolerate (``expert_eval --plan-offset-mm``).
+    expert_plan_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
     def validate(self) -> "Scenario":
         """Raise a ValueError naming the field that cannot work."""
@@ -132,6 +136,12 @@ class Scenario:
                 raise ValueError(f"scenario field 'perturbation.{name}' must be >= 0, got {getattr(pt, name)!r}")
         if pt.active and self.commander != "expert_latent":
             raise ValueError(f"scenario field 'perturbation' applies to the expert_latent commander only, "
+                             f"not {self.commander!r}")
+        off = self.expert_plan_offset_m
+        if len(off) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in off):
+            raise ValueError(f"scenario field 'expert_plan_offset_m' must be 3 finite numbers (x, y, z in m), got {off!r}")
+        if any(off) and self.commander not in ("expert", "expert_latent"):
+            raise ValueError(f"scenario field 'expert_plan_offset_m' applies to the expert commanders only, "
                              f"not {self.commander!r}")
         return self
 

@@ -101,8 +101,16 @@ def _robot_state(st: Station):
 
 
 def _planner(st: Station):
+    """The expert's plan from the objects' initial poses, shifted by ``scenario.expert_plan_offset_m``
+    (zero by default): a probe of how much localization error the expert's grasps tolerate."""
     from rwam_drake.planner import ExpertPlanner
-    return ExpertPlanner(st.task.make_expert_plan(st.task.initial_object_poses()))
+    poses = st.task.initial_object_poses()
+    offset = np.asarray(st.scenario.expert_plan_offset_m, float)
+    if offset.any():
+        poses = {name: T.copy() for name, T in poses.items()}
+        for T in poses.values():
+            T[:3, 3] += offset
+    return ExpertPlanner(st.task.make_expert_plan(poses))
 
 
 def add_decoder(st: Station, action_source: LeafSystem, codec) -> tuple[LeafSystem, VectorLogSink, VectorLogSink]:

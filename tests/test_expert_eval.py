@@ -27,6 +27,7 @@ def test_worker_processes_reproduce_the_in_process_results_in_seed_order(tmp_pat
     (["--task", "plate_stack", "--workers", "0"], ">= 1"),
     (["--task", "plate_stack", "--duration", "-1"], "positive"),
     (["--task", "plate_stack", "--seeds", "a-b"], "0-19"),
+    (["--task", "plate_stack", "--plan-offset-mm", "1,2"], "X,Y,Z"),
 ])
 def test_bad_arguments_exit_2_naming_the_option(argv, needle, capsys):
     with pytest.raises(SystemExit) as e:

@@ -30,10 +30,30 @@ def test_a_scenario_round_trips_through_yaml_and_a_file(tmp_path):
     ("policy: {latency_ms: -5}", "latency"),
     ("commander: expert_latent\nperturbation: {arms_rad: -0.1}", "perturbation.arms_rad"),
     ("commander: expert\nperturbation: {arms_rad: 0.03}", "expert_latent"),  # only that commander perturbs
+    ("expert_plan_offset_m: [0.0, 0.01]", "3 finite numbers"),
+    ("commander: rolling\nexpert_plan_offset_m: [0.0, 0.0, 0.01]", "expert commanders only"),
 ])
 def test_a_bad_scenario_names_the_field(text, needle):
     with pytest.raises(ValueError, match=needle):
         Scenario.from_yaml(text).validate()
+
+
+def test_the_expert_plans_from_object_poses_shifted_by_the_plan_offset(monkeypatch):
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from rwam_drake import planner, world
+    from rwam_drake.tasks import make_task
+    monkeypatch.setattr(planner, "ExpertPlanner", lambda plan: plan)  # the poses the plan was made from
+    task = make_task("plate_stack", 3)
+    task.make_expert_plan = lambda poses: poses
+    true = task.initial_object_poses()
+    for offset in ([0.0, 0.0, 0.0], [0.004, -0.01, 0.005]):
+        planned = world._planner(SimpleNamespace(task=task, scenario=Scenario(expert_plan_offset_m=offset)))
+        for name, T in true.items():
+            assert np.allclose(planned[name][:3, 3] - T[:3, 3], offset) and np.allclose(planned[name][:3, :3], T[:3, :3])
+    assert np.allclose(task.initial_object_poses()["plate_left"], true["plate_left"])  # the scene is not moved
 
 
 def test_simulate_runs_a_saved_scenario_and_records_it(tmp_path, capsys):
