@@ -1,0 +1,162 @@
+"""How much localization error a task's scripted expert tolerates: success against a plan offset.
+
+    python -m rwam_drake.grasp_tolerance --task plate_stack [--offsets-mm 5,10] [--axes xyz] [--seeds 0-1]
+                                         [--policy expert_latent] [--workers 2] --out DIR
+
+For each axis and each signed offset the expert plans as if every object lay that far from where it is
+(``Scenario.expert_plan_offset_m``; the scene stays put), on the same seeds, plus the unshifted plan once.
+A learned policy that imitates the expert misplaces its hands by some millimetres; this tells which of
+its errors the task forgives. Each episode's row is written atomically to ``DIR/episodes/`` as it
+finishes (a rerun resumes); ``DIR/tolerance.json``, ``DIR/tolerance.md`` (success per axis and offset)
+and ``DIR/tolerance.png`` hold the summary. The default policy is ``expert_latent``, the path the
+demonstrations are recorded through."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import rwam_drake  # noqa: F401
+from rwam_drake.cli import add_threads_arg, add_time_step_arg, parse_seeds, positive_int, run_jobs
+
+AXES = "xyz"
+
+
+def _name(offset_mm: tuple, seed: int) -> str:
+    return "offset_" + "_".join(f"{v:+g}" for v in offset_mm) + f"_seed{seed:03d}"
+
+
+def probe(out: str, task: str, seed: int, policy: str, offset_mm: tuple, time_step_s: float, threads: int) -> dict:
+    """One expert episode planned with ``offset_mm``; its row is written to ``out/episodes/``."""
+    from rwam_drake.expert_eval import _episode
+    from rwam_drake.io import atomic_write_json
+    _, row = _episode(task, seed, policy, time_step_s, None, tuple(v / 1000 for v in offset_mm), False, threads)
+    row = {"offset_mm": list(offset_mm), "seed": seed, "success": row["success"], "reason": row["reason"],
+           "sim_s": row["sim_s"]}
+    atomic_write_json(Path(out) / "episodes" / f"{_name(offset_mm, seed)}.json", row)
+    return row
+
+
+def offsets(magnitudes_mm: list[float], axes: str) -> list[tuple]:
+    """The zero offset, then -m and +m along each axis for each magnitude."""
+    out = [(0.0, 0.0, 0.0)]
+    for axis in axes:
+        for m in sorted(magnitudes_mm):
+            for sign in (-1.0, 1.0):
+                v = [0.0, 0.0, 0.0]
+                v[AXES.index(axis)] = sign * m
+                out.append(tuple(v))
+    return out
+
+
+def summarize(rows: list[dict], axes: str) -> dict:
+    """Per axis: {signed offset mm: [successes, episodes]} (the zero offset in every axis)."""
+    out = {}
+    for axis in axes:
+        i = AXES.index(axis)
+        cells = {}
+        for r in rows:
+            v = r["offset_mm"]
+            if all(v[j] == 0 for j in range(3) if j != i):
+                c = cells.setdefault(float(v[i]), [0, 0])
+                c[0] += bool(r["success"])
+                c[1] += 1
+        out[axis] = dict(sorted(cells.items()))
+    return out
+
+
+def markdown(summary: dict, task: str) -> str:
+    cols = sorted({v for cells in summary.values() for v in cells})
+    lines = [f"| {task}: plan offset (mm) | " + " | ".join(f"{v:+g}" for v in cols) + " |",
+             "|---|" + "---|" * len(cols)]
+    for axis, cells in summary.items():
+        lines.append(f"| {axis} | " + " | ".join(f"{cells[v][0]}/{cells[v][1]}" if v in cells else ""
+                                               for v in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(summary: dict, task: str, path: Path) -> None:
+    from rwam_drake.io import pyplot, save_figure
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 3.4))
+    for axis, cells in summary.items():
+        xs = list(cells)
+        ax.plot(xs, [cells[v][0] / cells[v][1] for v in xs], "o-", label=f"{axis} (world)")
+    ax.set_xlabel("plan offset [mm]")
+    ax.set_ylabel("expert success")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_title(f"{task}: the expert's tolerance of localization error", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def _magnitudes(text: str) -> list[float]:
+    try:
+        v = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        v = []
+    if not v or not all(0 < x < 1000 for x in v):
+        raise argparse.ArgumentTypeError(f"expected offsets in mm, e.g. 5,10 (each in (0, 1000)), got {text!r}")
+    return v
+
+
+def _axes(text: str) -> str:
+    if not text or any(a not in AXES for a in text) or len(set(text)) != len(text):
+        raise argparse.ArgumentTypeError(f"expected some of the axes x, y, z once each (e.g. xyz or z), got {text!r}")
+    return "".join(a for a in AXES if a in text)
+
+
+def main(argv=None) -> int:
+    from rwam_drake.io import atomic_write_json, atomic_write_text, progress_bar
+    from rwam_drake.tasks import TASKS
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.grasp_tolerance", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", required=True, choices=sorted(TASKS))
+    p.add_argument("--offsets-mm", type=_magnitudes, default=[5.0, 10.0], metavar="M,M,...",
+                   help="offset magnitudes in mm, each tried with both signs along each axis (default 5,10)")
+    p.add_argument("--axes", type=_axes, default=AXES, help="world axes to shift along (default xyz)")
+    p.add_argument("--seeds", type=parse_seeds, default=[0, 1], help="task seeds (default 0-1)")
+    p.add_argument("--policy", default="expert_latent", choices=("expert", "expert_latent"))
+    p.add_argument("--workers", type=positive_int, default=None, help="episodes in fresh processes, this many at a time")
+    p.add_argument("--out", required=True)
+    p.add_argument("--no-progress", action="store_true")
+    add_threads_arg(p)
+    add_time_step_arg(p)
+    args = p.parse_args(argv)
+    out = Path(args.out)
+    (out / "episodes").mkdir(parents=True, exist_ok=True)
+    plan = [(v, s) for v in offsets(args.offsets_mm, args.axes) for s in args.seeds]
+    path = lambda v, s: out / "episodes" / f"{_name(v, s)}.json"  # noqa: E731
+    todo = [job for job in plan if not path(*job).exists()]
+    print(f"[grasp_tolerance] {args.task}: {len(plan)} episodes ({len(plan) - len(todo)} already done) -> {out}",
+          flush=True)
+    bar = progress_bar(not args.no_progress, total=len(todo), unit="episode", desc="grasp_tolerance")
+
+    def report(row):
+        bar.update(1)
+        bar.write(f"[grasp_tolerance] offset {row['offset_mm']} mm seed {row['seed']}: "
+                  f"success={row['success']} reason={row['reason']}")
+        sys.stdout.flush()
+
+    step_s = args.time_step_ms / 1000
+    run_jobs(probe, [(str(out), args.task, s, args.policy, v, step_s, args.threads) for v, s in todo],
+             args.workers, report)
+    bar.close()
+    rows = [json.loads(path(*job).read_text()) for job in plan]
+    summary = summarize(rows, args.axes)
+    atomic_write_json(out / "tolerance.json", {
+        "task": args.task, "policy": args.policy, "seeds": args.seeds, "offsets_mm": args.offsets_mm,
+        "time_step_ms": args.time_step_ms,
+        "summary": {a: {f"{v:+g}": c for v, c in cells.items()} for a, cells in summary.items()}, "episodes": rows})
+    table = markdown(summary, args.task)
+    atomic_write_text(out / "tolerance.md", table)
+    plot(summary, args.task, out / "tolerance.png")
+    print(table, end="", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
