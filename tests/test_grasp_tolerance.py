@@ -39,3 +39,10 @@ def test_bad_arguments_name_the_option(argv, needle, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         gt.main(["--task", "plate_stack", "--out", str(tmp_path / "t")] + argv)
     assert e.value.code == 2 and needle in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_probe_runs_the_shifted_expert_and_keeps_how_far_it_got(tmp_path):
+    row = gt.probe(str(tmp_path), "doll_place", 0, "expert", (0.0, 0.0, -5.0), 0.005, 1)
+    assert row["success"] and row["progress"] and row["offset_mm"] == [0.0, 0.0, -5.0]
+    assert json.loads((tmp_path / "episodes" / f"{gt._name((0.0, 0.0, -5.0), 0)}.json").read_text()) == row
