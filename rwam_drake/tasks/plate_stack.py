@@ -26,11 +26,13 @@ STAND_RADIUS = {"plate_left": 0.025, "plate_middle": 0.045, "plate_right": 0.025
 # the hand that reaches between two plates passes above the middle one.
 STAND_HEIGHT = {"plate_left": 0.08, "plate_middle": 0.03, "plate_right": 0.08}
 PLATES = ("plate_left", "plate_middle", "plate_right")
-# Palm centres this high above the plate's centre. The palm link is 88 mm tall, near-flat over its middle
-# and bevelled toward its lower edge. Here the rim's upper half meets the near-flat face; on the bevel a
-# squeeze pushes the plate down and a few mm of palm error let the palms ride up off the rim at the lift.
-# Lower, the palms' bottom edges would meet the plate below when setting down (here they stay ~1 cm above it).
-GRASP_ABOVE_M = 0.036
+# Palm centres this high above the plate's centre. The palm link is 88 mm tall, flat for |z| < 24 mm in
+# its frame and bevelled toward its lower edge. Here most of the rim meets the flat face; higher, the rim
+# sits on the bevel, a squeeze pushes the plate down and the palms ride up off the rim at the lift (at
+# 36 mm, half the episodes failed with the palms 5 mm too high). At 31 mm the expert succeeds with its hands
+# misplaced by up to +-10 mm in x or z (``grasp_tolerance``), which a learned policy needs. Setting down,
+# the palms' bottom edges stay ~0.5 cm above the plate below.
+GRASP_ABOVE_M = 0.031
 
 
 def _pose(xyz, R=np.eye(3)) -> np.ndarray:
