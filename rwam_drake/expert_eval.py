@@ -19,7 +19,8 @@ from rwam_drake.cli import (add_threads_arg, add_time_step_arg, parse_seeds, pos
                             set_threads)
 
 
-def _episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, offset_m, progress: bool, threads: int):
+def judged_episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, offset_m, progress: bool,
+                   threads: int):
     """One judged episode -> (its result line, its JSON row)."""
     from rwam_drake.episode import run_episode
     from rwam_drake.scenario import Scenario, WorldConfig
@@ -67,7 +68,7 @@ def main(argv=None) -> int:
         rows.append(row)
 
     progress = args.workers is None  # a bar per episode only in this process
-    run_jobs(_episode, [(args.task, seed, *job, progress, args.threads) for seed in args.seeds], args.workers, report)
+    run_jobs(judged_episode, [(args.task, seed, *job, progress, args.threads) for seed in args.seeds], args.workers, report)
     rows.sort(key=lambda r: r["seed"])
     n_ok = sum(r["success"] for r in rows)
     sim, wall = sum(r["sim_s"] for r in rows), sum(r["wall_s"] for r in rows)

@@ -29,12 +29,12 @@ def _name(offset_mm: tuple, seed: int) -> str:
 
 def probe(out: str, task: str, seed: int, policy: str, offset_mm: tuple, time_step_s: float, threads: int) -> dict:
     """One expert episode planned with ``offset_mm``; its row is written to ``out/episodes/``."""
-    from rwam_drake.expert_eval import _episode
+    from rwam_drake.expert_eval import judged_episode
     from rwam_drake.io import atomic_write_json
     import numpy as np
 
     from rwam_drake.tasks import make_task
-    _, row = _episode(task, seed, policy, time_step_s, None, tuple(v / 1000 for v in offset_mm), False, threads)
+    _, row = judged_episode(task, seed, policy, time_step_s, None, tuple(v / 1000 for v in offset_mm), False, threads)
     poses = {k: np.asarray(v) for k, v in row["final_object_poses"].items()}
     row = {"offset_mm": list(offset_mm), "seed": seed, "success": row["success"], "reason": row["reason"],
            "sim_s": row["sim_s"], "progress": make_task(task, seed).progress(poses)}  # how far a failure got
