@@ -349,6 +349,31 @@ def load_episodes(root) -> list[EpisodeData]:
     return out
 
 
+def split_data_spec(spec: str) -> tuple[Path, tuple[str, ...] | None]:
+    """``DIR`` or ``DIR@task,task``: a dataset directory and, optionally, the tasks to take from it."""
+    root, sep, names = str(spec).rpartition("@")
+    if not sep:
+        return Path(spec), None
+    tasks = tuple(t for t in names.split(",") if t)
+    if not root or not tasks:
+        raise ValueError(f"{spec!r}: expected DIR or DIR@TASK[,TASK...]")
+    return Path(root), tasks
+
+
+def select_tasks(root, episodes: list[EpisodeData], tasks: tuple[str, ...] | None) -> list[EpisodeData]:
+    """The episodes of ``tasks`` (their ``task_name`` column); all of them for None. Errors name the
+    dataset, and the tasks it holds when a named one is absent."""
+    if tasks is None:
+        return episodes
+    have = sorted({str(e.meta.get("task_name")) for e in episodes})
+    if any("task_name" not in e.meta for e in episodes):
+        raise ValueError(f"{root}: its episodes table has no 'task_name' column, so it cannot be split by task")
+    missing = [t for t in tasks if t not in have]
+    if missing:
+        raise ValueError(f"{root}: no episodes of task {', '.join(missing)}; it holds {', '.join(have)}")
+    return [e for e in episodes if e.meta["task_name"] in tasks]
+
+
 def object_positions(root, episode: EpisodeData) -> tuple[list[str], np.ndarray]:
     """The task objects' world positions at each frame of a collected episode, (names, (N, objects, 3)):
     privileged information recorded beside the dataset, for probes and evaluation, never for a policy."""

@@ -183,7 +183,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.train", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--data", required=True, nargs="+", metavar="DIR",
-                   help="LeRobotDataset v3.0 directories of G1 demonstrations (several are trained on together)")
+                   help="LeRobotDataset v3.0 directories of G1 demonstrations (several are trained on together); "
+                        "DIR@TASK[,TASK...] takes only those tasks' episodes from DIR")
     p.add_argument("--method", required=True, choices=METHODS)
     p.add_argument("--out", required=True, help="run directory (an existing one is resumed)")
     p.add_argument("--size", default="small", choices=sorted(SIZES))
@@ -256,16 +257,19 @@ def main(argv=None) -> int:
     run.mkdir(parents=True, exist_ok=True)
 
     try:
-        per_root = [dataset.load_episodes(root) for root in args.data]
+        specs = [dataset.split_data_spec(spec) for spec in args.data]
+        per_root = [dataset.select_tasks(root, dataset.load_episodes(root), tasks) for root, tasks in specs]
     except (FileNotFoundError, ValueError) as e:
-        p.error(str(e))
+        p.error(f"--data: {e}")
+    roots = [root for root, _ in specs]
     vision, _ = load_vision(args.vision)
     vision_key = vision_weights_digest(args.vision)
     episodes, latents, sources = [], [], []
-    for root, eps in zip(args.data, per_root):
+    for (root, tasks), eps in zip(specs, per_root):
         episodes += eps
         latents += frame_latents(root, eps, vision, vision_key, progress=rank == 0 and not args.no_progress)
-        sources.append({"path": str(root), "sha256": dataset_digest(root), "episodes": len(eps)})
+        sources.append({"path": str(root), "sha256": dataset_digest(root), "episodes": len(eps),
+                        **({"tasks": list(tasks)} if tasks else {})})
     Tv, Dv = latents[0].shape[1:]
     shape = dict(video_tokens=int(Tv), video_dim=int(Dv), state_adaln=args.state_adaln, a2a_bidirectional=args.a2a,
                  noise_mix=args.noise_mix, noise_mix_p=args.noise_mix_p)
@@ -292,7 +296,7 @@ def main(argv=None) -> int:
     objects = None
     if args.object_aux > 0:
         try:
-            objects = object_targets(zip(args.data, per_root))
+            objects = object_targets(zip(roots, per_root))
         except ValueError as e:
             p.error(f"--object-aux: {e}")
     try:
@@ -345,10 +349,11 @@ def main(argv=None) -> int:
 
     extra = {"method": args.method, "window": W, "num_steps": cfg.num_steps, "chunk_len": cfg.chunk_len,
              "normalization": data.norm.to_dict(),
-             "dataset": {"path": ",".join(str(r) for r in args.data), "episodes": len(episodes), "frames": len(data),
-                         "sha256": sources[0]["sha256"] if len(sources) == 1 else
-                         hashlib.sha256("".join(s["sha256"] for s in sources).encode()).hexdigest(),
-                         **({"sources": sources} if len(sources) > 1 else {})},
+             "dataset": {"path": ",".join(map(str, args.data)), "episodes": len(episodes), "frames": len(data),
+                         "sha256": sources[0]["sha256"] if len(sources) == 1 and "tasks" not in sources[0] else
+                         hashlib.sha256("".join(s["sha256"] + "@".join(s.get("tasks", [])) for s in sources)
+                                        .encode()).hexdigest(),
+                         **({"sources": sources} if len(sources) > 1 or "tasks" in sources[0] else {})},
              "vision_sha256": vision_key, "seed": args.seed, "smooth_actions": args.smooth_actions, "ema": args.ema,
              "train_windows": None if args.windows is None else list(args.windows),
              "on_plan_labels": not args.recorded_labels and any(e.on_plan_actions is not None for e in episodes),

@@ -375,3 +375,15 @@ def test_a_model_with_shorter_chunks_trains_and_replans_once_per_chunk(demos, tm
                           "--no-progress", "--json", str(js)]) == 0
     rec = json.loads(js.read_text())
     assert [r["t"] for r in rec["replans"]] == [0.0, 0.2, 0.4]  # 10 Hz actions, two per chunk: a cycle every 0.2 s
+
+
+def test_data_dir_at_tasks_trains_on_those_tasks_only_and_records_the_choice(demos, tmp_path, capsys):
+    run = tmp_path / "bead_only"
+    assert train.main(["--data", f"{demos}@bead_pour", "--out", str(run), "--steps", "2"] + TRAIN[:4] + TRAIN[6:]) == 0
+    ds = json.loads((run / "config.json").read_text())["extra"]["dataset"]
+    assert ds["episodes"] == 1
+    assert ds["sources"] == [{"path": str(demos), "sha256": ds["sources"][0]["sha256"], "episodes": 1, "tasks": ["bead_pour"]}]
+    assert ds["sha256"] != ds["sources"][0]["sha256"]  # the task filter is part of the training set's digest
+    with pytest.raises(SystemExit):  # a task the dataset does not hold: the error names what it holds
+        train.main(["--data", f"{demos}@doll_place", "--out", str(tmp_path / "x")] + TRAIN)
+    assert "no episodes of task doll_place; it holds bead_pour, plate_stack" in capsys.readouterr().err
