@@ -282,8 +282,8 @@ class WamPolicy:
     # ------------------------------------------------------------------ the pure core
     def _cycle(self, s: PolicyState, t: float, observe) -> tuple[PolicyState, np.ndarray]:
         """One sampler cycle on the observation ``observe()`` returns -> (state after it, its (K, A) chunk)."""
-        t0 = time.perf_counter()
-        obs = observe()
+        obs = observe()  # reading the sensors is not planning: in simulation it renders the camera frame
+        t0 = time.perf_counter()  # the compute time: encoding the frame and the sampler cycle
         obs = obs if isinstance(obs, Observation) else self.encode(obs)
         out = self.sampler.cycle(s.window, obs, s.cycle, s.seed)
         compute_ms = (time.perf_counter() - t0) * 1000.0

@@ -157,3 +157,20 @@ def test_latency_is_one_convention_in_milliseconds():
 def test_the_runtime_and_the_planner_import_no_pydrake():
     code = "import sys, rwam_drake.policy, rwam_drake.planner, rwam_drake.g1, rwam_drake.io; assert 'pydrake' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_the_compute_time_is_the_policys_work_not_reading_the_sensors(parts, monkeypatch):
+    """In simulation, reading the observation renders the camera: that is the simulator's cost, not the
+    planner's. A fake clock that only observe() advances must show zero compute time."""
+    import rwam_drake.policy as policy_module
+    clock = [100.0]
+    monkeypatch.setattr(policy_module.time, "perf_counter", lambda: clock[0])
+    model, vision = parts
+    policy = WamPolicy(model, vision, "stack the plates")
+
+    def observe():
+        clock[0] += 5.0  # a slow camera
+        return observation()
+
+    policy.select_action(observe)
+    assert [r.compute_ms for r in policy.replans] == [0.0]
