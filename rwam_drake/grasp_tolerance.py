@@ -17,6 +17,8 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
 import rwam_drake  # noqa: F401
 from rwam_drake.cli import add_threads_arg, add_time_step_arg, parse_seeds, positive_int, run_jobs
 
@@ -31,8 +33,6 @@ def probe(out: str, task: str, seed: int, policy: str, offset_mm: tuple, time_st
     """One expert episode planned with ``offset_mm``; its row is written to ``out/episodes/``."""
     from rwam_drake.expert_eval import judged_episode
     from rwam_drake.io import atomic_write_json
-    import numpy as np
-
     from rwam_drake.tasks import make_task
     _, row = judged_episode(task, seed, policy, time_step_s, None, tuple(v / 1000 for v in offset_mm), False, threads)
     poses = {k: np.asarray(v) for k, v in row["final_object_poses"].items()}
