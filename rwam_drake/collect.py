@@ -36,7 +36,7 @@ def plan_episodes(tasks: list[str], episodes: int, seed_start: int) -> list[tupl
 
 
 def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: float, duration_s, threads: int,
-                    perturb_rad: tuple = (0.0, 0.0, 0.0)) -> dict:
+                    perturb_rad: tuple = (0.0, 0.0, 0.0), layout_scale: float = 1.0) -> dict:
     """Run one expert_latent episode with the camera recording and stage it under ``root``."""
     from rwam_drake import dataset
     from rwam_drake.episode import demonstration, run_episode
@@ -45,11 +45,12 @@ def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: floa
     arms, waist, legs = perturb_rad
     scenario = Scenario(task=task, seed=seed, commander="expert_latent",
                         world=WorldConfig(keep_frames=True, time_step_s=time_step_s),
-                        perturbation=MotionPerturbation(arms_rad=arms, waist_rad=waist, legs_rad=legs))
+                        perturbation=MotionPerturbation(arms_rad=arms, waist_rad=waist, legs_rad=legs),
+                        layout_scale=layout_scale)
     ep = run_episode(scenario, duration_s, progress=False)
     record = {"pos": pos, "task": task, "seed": seed, "instruction": ep.world.task.instruction,
               "success": ep.result.success, "end_reason": ep.result.reason, "sim_s": ep.result.sim_s,
-              "wall_s": round(ep.result.wall_s, 2), "scenario": scenario.to_yaml()}
+              "wall_s": round(ep.result.wall_s, 2), "layout_scale": layout_scale, "scenario": scenario.to_yaml()}
     dataset.stage_episode(root, record, demonstration(ep))
     return record
 
@@ -92,6 +93,9 @@ def main(argv=None) -> int:
     p.add_argument("--perturb", type=_parse_perturb, default=(0.0, 0.0, 0.0), metavar="ARMS,WAIST,LEGS",
                    help="recovery data: execute the plan plus smooth joint noise of these amplitudes (rad, std), "
                         "record the clean expert action (default: none)")
+    p.add_argument("--layout-scale", type=float, default=1.0, metavar="S",
+                   help="widen the objects' position jitter S times (default 1 = the evaluation layouts' ranges; "
+                        "a wider spread teaches a cloned policy to follow where the objects are)")
     p.add_argument("--keep-failed", action="store_true", help="keep unsuccessful episodes in the training data")
     p.add_argument("--no-progress", action="store_true")
     add_threads_arg(p)
@@ -104,10 +108,14 @@ def main(argv=None) -> int:
     if args.seed_start < dataset.TRAIN_SEED_START:
         p.error(f"--seed-start {args.seed_start}: training seeds must be >= {dataset.TRAIN_SEED_START} "
                 f"(seeds below are evaluation seeds)")
+    from rwam_drake.tasks.base import MAX_LAYOUT_SCALE
+    if not 0.0 < args.layout_scale <= MAX_LAYOUT_SCALE:
+        p.error(f"--layout-scale {args.layout_scale}: expected a factor in (0, {MAX_LAYOUT_SCALE}]")
     root = Path(args.out)
     plan = plan_episodes(tasks, args.episodes, args.seed_start)
     try:
-        dataset.init_collection(root, plan, keep_failed=args.keep_failed, perturb_rad=args.perturb)
+        dataset.init_collection(root, plan, keep_failed=args.keep_failed, perturb_rad=args.perturb,
+                                layout_scale=args.layout_scale)
     except ValueError as e:
         p.error(str(e))
     shard_i, shard_n = args.shard
@@ -125,7 +133,8 @@ def main(argv=None) -> int:
                   f"sim_s={rec['sim_s']:.1f} wall_s={rec['wall_s']:.0f}")  # a line per episode, bar or not
         sys.stdout.flush()
 
-    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb) for pos, task, seed in todo]
+    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb, args.layout_scale)
+            for pos, task, seed in todo]
     run_jobs(collect_episode, jobs, args.workers, report)
     bar.close()
     summary = dataset.publish(root)

@@ -108,22 +108,26 @@ def _locked(root: Path):
 
 
 def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = False,
-                    perturb_rad: tuple = (0.0, 0.0, 0.0)) -> None:
+                    perturb_rad: tuple = (0.0, 0.0, 0.0), layout_scale: float = 1.0) -> None:
     """Create ``root`` for ``plan`` [(position, task, seed)], or check that an existing collection there
-    has the same plan and motion perturbation (a resumed run must not mix them)."""
+    has the same plan, motion perturbation and layout scale (a resumed run must not mix them)."""
     root = Path(root)
     rec = {"plan": [list(e) for e in plan], "keep_failed": bool(keep_failed),
            "train_seed_start": TRAIN_SEED_START, "eval_seeds": [EVAL_SEEDS.start, EVAL_SEEDS.stop - 1]}
     if any(perturb_rad):
         rec["perturb_rad"] = {"arms": perturb_rad[0], "waist": perturb_rad[1], "legs": perturb_rad[2]}
+    if layout_scale != 1.0:
+        rec["layout_scale"] = float(layout_scale)
     with _locked(root):
         path = root / COLLECTION
         if path.exists():
             old = json.loads(path.read_text())
             if (old["plan"] != rec["plan"] or old["keep_failed"] != rec["keep_failed"]
-                    or old.get("perturb_rad") != rec.get("perturb_rad")):
+                    or old.get("perturb_rad") != rec.get("perturb_rad")
+                    or old.get("layout_scale", 1.0) != rec.get("layout_scale", 1.0)):
                 raise ValueError(f"{root}: holds a collection with another plan ({len(old['plan'])} episodes, "
-                                 f"keep_failed={old['keep_failed']}, perturb_rad={old.get('perturb_rad')}); "
+                                 f"keep_failed={old['keep_failed']}, perturb_rad={old.get('perturb_rad')}, "
+                                 f"layout_scale={old.get('layout_scale', 1.0)}); "
                                  f"choose another --out or the same options")
             return
         atomic_write_json(path, {**rec, "episodes": []})
@@ -248,7 +252,8 @@ def publish(root) -> dict:
                    "dataset_from_index": start, "dataset_to_index": start + n,
                    f"videos/{IMAGE_KEY}/chunk_index": cf["chunk_index"], f"videos/{IMAGE_KEY}/file_index": cf["file_index"],
                    f"videos/{IMAGE_KEY}/from_timestamp": 0.0, f"videos/{IMAGE_KEY}/to_timestamp": n / FPS,
-                   "task_name": r["task"], "seed": r["seed"], "success": r["success"], "end_reason": r["end_reason"]}
+                   "task_name": r["task"], "seed": r["seed"], "success": r["success"], "end_reason": r["end_reason"],
+                   "layout_scale": float(r.get("layout_scale", 1.0))}
             for stat, v in _image_stats(px, min(8, n)).items():
                 row[f"stats/{IMAGE_KEY}/{stat}"] = v
             for key, x in cols.items():

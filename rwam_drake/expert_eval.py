@@ -20,12 +20,12 @@ from rwam_drake.cli import (add_threads_arg, add_time_step_arg, parse_seeds, pos
 
 
 def judged_episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, offset_m, progress: bool,
-                   threads: int):
+                   threads: int, layout_scale: float = 1.0):
     """One judged episode -> (its result line, its JSON row)."""
     from rwam_drake.episode import run_episode
     from rwam_drake.scenario import Scenario, WorldConfig
     set_threads(threads)
-    scenario = Scenario(task=task, seed=seed, commander=policy, expert_plan_offset_m=list(offset_m),
+    scenario = Scenario(task=task, seed=seed, commander=policy, expert_plan_offset_m=list(offset_m), layout_scale=layout_scale,
                         world=WorldConfig(keep_frames=False, time_step_s=time_step_s))
     result = run_episode(scenario, duration_s, progress=progress).result
     return f"{result.line()} rtf={result.realtime_factor:.2f}", result.to_json()
@@ -54,9 +54,14 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=positive_seconds, default=None, help="stop each episode after this many simulated seconds")
     p.add_argument("--plan-offset-mm", type=_offset_mm, default=(0.0, 0.0, 0.0), metavar="X,Y,Z",
                    help="the expert plans as if every object lay this far (world x, y, z, mm) from where it is")
+    p.add_argument("--layout-scale", type=float, default=1.0, metavar="S",
+                   help="widen the objects' position jitter S times (as collect --layout-scale; default 1)")
     add_threads_arg(p)
     add_time_step_arg(p)
     args = p.parse_args(argv)
+    from rwam_drake.tasks.base import MAX_LAYOUT_SCALE
+    if not 0.0 < args.layout_scale <= MAX_LAYOUT_SCALE:
+        p.error(f"--layout-scale {args.layout_scale}: expected a factor in (0, {MAX_LAYOUT_SCALE}]")
     step_s = args.time_step_ms / 1000
     job = (args.policy, step_s, args.duration, tuple(v / 1000 for v in args.plan_offset_mm))
 
@@ -68,12 +73,12 @@ def main(argv=None) -> int:
         rows.append(row)
 
     progress = args.workers is None  # a bar per episode only in this process
-    run_jobs(judged_episode, [(args.task, seed, *job, progress, args.threads) for seed in args.seeds], args.workers, report)
+    run_jobs(judged_episode, [(args.task, seed, *job, progress, args.threads, args.layout_scale) for seed in args.seeds], args.workers, report)
     rows.sort(key=lambda r: r["seed"])
     n_ok = sum(r["success"] for r in rows)
     sim, wall = sum(r["sim_s"] for r in rows), sum(r["wall_s"] for r in rows)
     summary = {"task": args.task, "policy": args.policy, "time_step_ms": args.time_step_ms, "workers": args.workers,
-               "plan_offset_mm": list(args.plan_offset_mm),
+               "plan_offset_mm": list(args.plan_offset_mm), "layout_scale": args.layout_scale,
                "seeds": args.seeds, "successes": n_ok, "episodes": len(rows),
                "success_rate": n_ok / max(len(rows), 1), "realtime_factor": sim / max(wall, 1e-9),
                "reasons": {k: sum(r["reason"] == k for r in rows) for k in sorted({r["reason"] for r in rows})}}

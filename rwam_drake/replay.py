@@ -23,6 +23,7 @@ def replay_episode(data: str, episode: int, smooth_actions: int, noise_std: floa
     set_threads(threads)
     meta = dataset.load_episodes(data)[episode].meta
     scenario = Scenario(task=meta["task_name"], seed=int(meta["seed"]), commander="replay",
+                        layout_scale=float(meta.get("layout_scale", 1.0)),  # the scene it was recorded in
                         world=WorldConfig(camera=False, keep_frames=False),
                         replay=ReplayConfig(data=str(data), episode=episode, smooth_actions=smooth_actions,
                                             noise_std=noise_std))

@@ -104,11 +104,15 @@ class Scenario:
     # The scripted expert plans as if every object lay this far [m] from where it is (world x, y, z): a
     # probe of how much localization error its grasps tolerate (``expert_eval --plan-offset-mm``).
     expert_plan_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Widen the task's object position jitter by this factor (training demonstrations only: the
+    # evaluation layouts are scale 1). ``collect --layout-scale``.
+    layout_scale: float = 1.0
 
     def validate(self) -> "Scenario":
         """Raise a ValueError naming the field that cannot work."""
         from rwam_drake.policy import parse_latency_ms
         from rwam_drake.tasks import TASKS
+        from rwam_drake.tasks.base import MAX_LAYOUT_SCALE
         if self.task not in TASKS:
             raise ValueError(f"scenario field 'task': unknown task {self.task!r}; valid tasks: {', '.join(sorted(TASKS))}")
         if self.commander not in POLICIES:
@@ -140,6 +144,10 @@ class Scenario:
         off = self.expert_plan_offset_m
         if len(off) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in off):
             raise ValueError(f"scenario field 'expert_plan_offset_m' must be 3 finite numbers (x, y, z in m), got {off!r}")
+        ls = self.layout_scale
+        if isinstance(ls, bool) or not isinstance(ls, (int, float)) or not 0.0 < ls <= MAX_LAYOUT_SCALE:
+            raise ValueError(f"scenario field 'layout_scale' must lie in (0, {MAX_LAYOUT_SCALE}] (1 = the evaluation "
+                             f"layouts), got {ls!r}")
         if any(off) and self.commander not in ("expert", "expert_latent"):
             raise ValueError(f"scenario field 'expert_plan_offset_m' applies to the expert commanders only, "
                              f"not {self.commander!r}")

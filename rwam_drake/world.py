@@ -234,10 +234,10 @@ assert tuple(COMMANDERS) == POLICIES
 
 def build_world(scenario: Scenario, task: Task | None = None) -> World:
     """The diagram of ``scenario``. ``task``: a ``Task`` object to use instead of the registry's
-    ``make_task(scenario.task, scenario.seed)`` (a task defined outside the package)."""
+    ``make_task(scenario.task, scenario.seed, scenario.layout_scale)`` (a task defined outside the package)."""
     scenario.validate()
     config: WorldConfig = scenario.world
-    task = make_task(scenario.task, scenario.seed) if task is None else task
+    task = make_task(scenario.task, scenario.seed, scenario.layout_scale) if task is None else task
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(time_step=config.time_step_s, discrete_contact_approximation="sap"), builder)

@@ -92,6 +92,11 @@ def pose_yaw(xyz, yaw: float = 0.0) -> np.ndarray:
     return T
 
 
+# Training demonstrations may spread the objects wider than the evaluation layouts (``collect
+# --layout-scale``) so that a cloned policy learns to follow them; beyond 3x objects leave the reach.
+MAX_LAYOUT_SCALE = 3.0
+
+
 class Task(ABC):
     """One manipulation task. Subclasses set ``name``, ``instruction`` (or ``instructions``, one
     wording of which the seeded layout picks as ``layout["instruction"]``), ``time_limit_s``."""
@@ -103,8 +108,12 @@ class Task(ABC):
     # success must hold this long (at the 10 Hz monitor) before an episode ends early as a success
     settle_s: float = 1.0
 
-    def __init__(self, seed: int):
+    def __init__(self, seed: int, layout_scale: float = 1.0):
+        if isinstance(layout_scale, bool) or not isinstance(layout_scale, (int, float)) \
+                or not 0.0 < layout_scale <= MAX_LAYOUT_SCALE:
+            raise ValueError(f"layout_scale must lie in (0, {MAX_LAYOUT_SCALE}], got {layout_scale!r}")
         self.seed = int(seed)
+        self.layout_scale = float(layout_scale)
         self.rng = np.random.default_rng(self.seed)
         self.layout = self.sample_layout(self.rng)
         if self.instructions:
@@ -112,7 +121,14 @@ class Task(ABC):
 
     @abstractmethod
     def sample_layout(self, rng: np.random.Generator) -> dict:
-        """Seeded randomization of the scene (object poses, sizes): plain numbers only."""
+        """Seeded randomization of the scene (object poses, sizes): plain numbers only. Position
+        jitter is drawn with ``self.jitter`` so that ``layout_scale`` widens it."""
+
+    def jitter(self, rng: np.random.Generator, half_width_m: float, size=None):
+        """A uniform position offset in +-``half_width_m`` x ``layout_scale``. The draw is the same
+        for every scale (only its product changes), so scale 1 gives today's layouts bit for bit and
+        a wider scale moves each seed's objects further along the same directions."""
+        return rng.uniform(-half_width_m, half_width_m, size) * self.layout_scale
 
     @abstractmethod
     def add_to_plant(self, plant) -> None:

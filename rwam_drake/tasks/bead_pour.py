@@ -108,8 +108,8 @@ class BeadPour(Task):
 
     def sample_layout(self, rng):
         side = 1.0 if rng.uniform() < 0.5 else -1.0   # +1: bottle on the left (y > 0)
-        bottle = (0.28 + rng.uniform(-0.01, 0.01), side * 0.12 + rng.uniform(-0.01, 0.01))
-        glass = (0.36 + rng.uniform(-0.01, 0.01), -side * 0.03 + rng.uniform(-0.01, 0.01))
+        bottle = (0.28 + self.jitter(rng, 0.01), side * 0.12 + self.jitter(rng, 0.01))
+        glass = (0.36 + self.jitter(rng, 0.01), -side * 0.03 + self.jitter(rng, 0.01))
         jitter = rng.uniform(-0.0004, 0.0004, size=(N_BEADS, 2))  # beads start 1 mm apart: never overlapping
         return {"bottle_xy": bottle, "glass_xy": glass, "bead_mass": float(rng.uniform(*BEAD_MASS_RANGE)),
                 "bead_jitter": jitter.tolist(), "instruction": int(rng.integers(len(INSTRUCTIONS)))}

@@ -55,8 +55,8 @@ class DollPlace(Task):
 
     def sample_layout(self, rng):
         side = 1.0 if rng.uniform() < 0.5 else -1.0   # +1: doll on the left (y > 0), box on the right
-        doll = (0.30 + rng.uniform(-0.01, 0.01), side * 0.14 + rng.uniform(-0.01, 0.01))
-        box = (0.33 + rng.uniform(-0.01, 0.01), -side * 0.11 + rng.uniform(-0.01, 0.01))
+        doll = (0.30 + self.jitter(rng, 0.01), side * 0.14 + self.jitter(rng, 0.01))
+        box = (0.33 + self.jitter(rng, 0.01), -side * 0.11 + self.jitter(rng, 0.01))
         return {"doll_xy": doll, "doll_yaw": float(rng.uniform(-0.26, 0.26)),
                 "doll_mass": float(rng.uniform(*DOLL_MASS_RANGE)),
                 "box_xy": box, "box_yaw": float(rng.uniform(-0.09, 0.09)),

@@ -61,9 +61,9 @@ class PlateStack(Task):
     time_limit_s = 40.0
 
     def sample_layout(self, rng):
-        mx, my = 0.30 + rng.uniform(-0.015, 0.015), rng.uniform(-0.015, 0.015)
-        left = (0.30 + rng.uniform(-0.015, 0.015), my + 0.17 + rng.uniform(-0.008, 0.008))
-        right = (0.30 + rng.uniform(-0.015, 0.015), my - 0.17 + rng.uniform(-0.008, 0.008))
+        mx, my = 0.30 + self.jitter(rng, 0.015), self.jitter(rng, 0.015)
+        left = (0.30 + self.jitter(rng, 0.015), my + 0.17 + self.jitter(rng, 0.008))
+        right = (0.30 + self.jitter(rng, 0.015), my - 0.17 + self.jitter(rng, 0.008))
         yaw = rng.uniform(-np.pi, np.pi, size=3)
         return {"stands": {"plate_left": left, "plate_middle": (mx, my), "plate_right": right},
                 "yaw": dict(zip(PLATES, yaw.tolist()))}
