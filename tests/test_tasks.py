@@ -108,3 +108,24 @@ def test_layouts_are_seeded_and_differ_between_seeds():
 def test_unknown_task_lists_valid_tasks():
     with pytest.raises(KeyError, match="plate_stack"):
         make_task("stack_everything", 0)
+
+
+def _positions(task):
+    return np.array([T[:2, 3] for _, T in sorted(task.initial_object_poses().items())])
+
+
+@pytest.mark.parametrize("name", ["plate_stack", "doll_place", "bead_pour"])
+def test_layout_scale_one_is_the_evaluation_layout_and_wider_scales_spread_the_same_draws(name):
+    assert make_task(name, 1100, layout_scale=1.0).layout == make_task(name, 1100).layout  # bit for bit
+    p1, p2, p3 = (_positions(make_task(name, 1100, layout_scale=s)) for s in (1.0, 2.0, 3.0))
+    step = p2 - p1
+    assert np.abs(step).max() > 1e-3  # the objects moved ...
+    np.testing.assert_allclose(p3 - p2, step, atol=1e-12)  # ... along the same offsets, linearly in the scale
+    a, b = make_task(name, 1100, layout_scale=2.0).layout, make_task(name, 1100).layout
+    assert a.get("instruction") == b.get("instruction") and a.get("yaw") == b.get("yaw")  # only positions widen
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, 3.5, True])
+def test_a_layout_scale_outside_its_range_is_refused(bad):
+    with pytest.raises(ValueError, match="layout_scale"):
+        make_task("plate_stack", 0, layout_scale=bad)
