@@ -33,6 +33,15 @@ PLATES = ("plate_left", "plate_middle", "plate_right")
 # misplaced by up to +-10 mm in x or z (``grasp_tolerance``), which a learned policy needs. Setting down,
 # the palms' bottom edges stay ~0.5 cm above the plate below.
 GRASP_ABOVE_M = 0.031
+# Both palms squeeze one plate, each 4 cm thick with its face at half_width from the plate's centre, so
+# at the open width (r + 2 cm) a palm spans 7.5-11.5 cm from the centre. Where the second plate stands
+# within ~16 cm of the middle one that span reaches over its rim twice: when the hands open to release
+# the first plate on the stack (the palm then knocked the waiting plate off its stand: every such layout
+# failed at --layout-scale 2), and when they come down beside the second plate, next to the stack that is
+# now as high as its stand. The first release opens only this far beyond the rim, and the second plate is
+# approached off-centre, away from the stack (the near palm 8 mm from its rim), then squeezed to its centre.
+FIRST_RELEASE_CLEARANCE_M = 0.006
+STACK_SIDE_SHIFT_M = 0.012
 
 
 def _pose(xyz, R=np.eye(3)) -> np.ndarray:
@@ -134,17 +143,20 @@ class PlateStack(Task):
             place_z = base[2] + level * h + 0.005
             carry_z = max(p[2] + 0.015, base[2] + (level + 0.5) * h + 0.035)
             above = [base[0], base[1], carry_z]
+            away = np.sign(p[1] - base[1]) * STACK_SIDE_SHIFT_M if level >= 2 else 0.0
+            approach = p + [0.0, away, 0.0]
+            release_w = r + FIRST_RELEASE_CLEARANCE_M if level == 1 else open_w
             plan += [
-                W(2.0, squeeze_palms(p + [0, 0, 0.07], open_w)),   # above the plate, hands open
-                W(1.5, squeeze_palms(p, open_w), contact=True),  # down beside its rim
+                W(2.0, squeeze_palms(approach + [0, 0, 0.07], open_w)),   # above the plate, hands open
+                W(1.5, squeeze_palms(approach, open_w), contact=True),  # down beside its rim
                 W(1.0, squeeze_palms(p, grip_w), contact=True),  # squeeze
                 W(0.5, squeeze_palms(p, grip_w), contact=True),
                 W(1.0, squeeze_palms([p[0], p[1], carry_z], grip_w), contact=True),  # lift off the stand
                 W(2.5, squeeze_palms(above, grip_w), contact=True),  # carry over the stack
                 W(1.5, squeeze_palms([base[0], base[1], place_z], grip_w), contact=True),  # lower onto it
                 W(0.5, squeeze_palms([base[0], base[1], place_z], grip_w), contact=True),
-                W(1.0, squeeze_palms([base[0], base[1], place_z], open_w), contact=True),  # release
-                W(1.0, squeeze_palms([base[0], base[1], place_z + 0.08], open_w)),  # withdraw up
+                W(1.0, squeeze_palms([base[0], base[1], place_z], release_w), contact=True),  # release
+                W(1.0, squeeze_palms([base[0], base[1], place_z + 0.08], release_w)),  # withdraw up
             ]
         plan += [W(1.5, ready), W(1.5, lifted), Waypoint(2.0, None, joint_space=True)]  # back to standing
         return plan
