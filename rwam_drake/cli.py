@@ -132,6 +132,21 @@ def positive_int(text: str) -> int:
     return int(text)
 
 
+def add_layout_scale_arg(p: argparse.ArgumentParser, help: str) -> None:
+    """``--layout-scale S``: a factor in (0, MAX_LAYOUT_SCALE] for the objects' position jitter."""
+    from rwam_drake.tasks.base import MAX_LAYOUT_SCALE
+
+    def factor(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            v = -1.0
+        if not 0.0 < v <= MAX_LAYOUT_SCALE:
+            raise argparse.ArgumentTypeError(f"{text!r}: expected a factor in (0, {MAX_LAYOUT_SCALE}]")
+        return v
+    p.add_argument("--layout-scale", type=factor, default=1.0, metavar="S", help=help)
+
+
 def run_jobs(fn, jobs: list[tuple], workers: int | None, on_result) -> None:
     """``on_result(fn(*job))`` for every job: in this process, or with ``workers`` each job in a fresh
     spawned process (pydrake never frees Python LeafSystems, ~250 MB per episode), results in completion order."""

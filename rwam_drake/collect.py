@@ -27,7 +27,8 @@ import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
-from rwam_drake.cli import add_threads_arg, add_time_step_arg, positive_int, positive_seconds, run_jobs, set_threads
+from rwam_drake.cli import (add_layout_scale_arg, add_threads_arg, add_time_step_arg, positive_int, positive_seconds,
+                            run_jobs, set_threads)
 
 
 def plan_episodes(tasks: list[str], episodes: int, seed_start: int) -> list[tuple[int, str, int]]:
@@ -93,8 +94,7 @@ def main(argv=None) -> int:
     p.add_argument("--perturb", type=_parse_perturb, default=(0.0, 0.0, 0.0), metavar="ARMS,WAIST,LEGS",
                    help="recovery data: execute the plan plus smooth joint noise of these amplitudes (rad, std), "
                         "record the clean expert action (default: none)")
-    p.add_argument("--layout-scale", type=float, default=1.0, metavar="S",
-                   help="widen the objects' position jitter S times (default 1 = the evaluation layouts' ranges; "
+    add_layout_scale_arg(p, help="widen the objects' position jitter S times (default 1 = the evaluation layouts' ranges; "
                         "a wider spread teaches a cloned policy to follow where the objects are)")
     p.add_argument("--keep-failed", action="store_true", help="keep unsuccessful episodes in the training data")
     p.add_argument("--no-progress", action="store_true")
@@ -108,9 +108,6 @@ def main(argv=None) -> int:
     if args.seed_start < dataset.TRAIN_SEED_START:
         p.error(f"--seed-start {args.seed_start}: training seeds must be >= {dataset.TRAIN_SEED_START} "
                 f"(seeds below are evaluation seeds)")
-    from rwam_drake.tasks.base import MAX_LAYOUT_SCALE
-    if not 0.0 < args.layout_scale <= MAX_LAYOUT_SCALE:
-        p.error(f"--layout-scale {args.layout_scale}: expected a factor in (0, {MAX_LAYOUT_SCALE}]")
     root = Path(args.out)
     plan = plan_episodes(tasks, args.episodes, args.seed_start)
     try:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import (add_threads_arg, add_time_step_arg, parse_seeds, positive_int, positive_seconds, run_jobs,
+from rwam_drake.cli import (add_layout_scale_arg, add_threads_arg, add_time_step_arg, parse_seeds, positive_int, positive_seconds, run_jobs,
                             set_threads)
 
 
@@ -54,14 +54,10 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=positive_seconds, default=None, help="stop each episode after this many simulated seconds")
     p.add_argument("--plan-offset-mm", type=_offset_mm, default=(0.0, 0.0, 0.0), metavar="X,Y,Z",
                    help="the expert plans as if every object lay this far (world x, y, z, mm) from where it is")
-    p.add_argument("--layout-scale", type=float, default=1.0, metavar="S",
-                   help="widen the objects' position jitter S times (as collect --layout-scale; default 1)")
+    add_layout_scale_arg(p, help="widen the objects' position jitter S times (as collect --layout-scale; default 1)")
     add_threads_arg(p)
     add_time_step_arg(p)
     args = p.parse_args(argv)
-    from rwam_drake.tasks.base import MAX_LAYOUT_SCALE
-    if not 0.0 < args.layout_scale <= MAX_LAYOUT_SCALE:
-        p.error(f"--layout-scale {args.layout_scale}: expected a factor in (0, {MAX_LAYOUT_SCALE}]")
     step_s = args.time_step_ms / 1000
     job = (args.policy, step_s, args.duration, tuple(v / 1000 for v in args.plan_offset_mm))
 
