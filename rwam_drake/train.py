@@ -17,7 +17,8 @@ reaches the same weights as an uninterrupted one. ``--init-from RUN`` fine-tunes
 RUN's weights and normalization (same architecture and frame encoder) with a fresh optimizer and schedule.
 ``--object-aux WEIGHT`` (beyond the paper) adds a training-only loss: a linear head on the action tokens
 predicts the episode's initial object layout, recorded beside the collection (``windows.object_targets``);
-the head is not part of the written model. Under ``torchrun --nproc_per_node N`` it trains with
+the head is not part of the written model. ``--task-weights equal|TASK=W,...`` draws each task in
+proportion to its weight (its frames uniformly) instead of uniformly over all frames. Under ``torchrun --nproc_per_node N`` it trains with
 DistributedDataParallel (gloo on CPU, NCCL on GPUs); each rank draws its own batches.
 
 Writes ``RUN/model.safetensors`` + ``RUN/config.json`` (the model config, the normalization, a digest of
@@ -91,6 +92,23 @@ def window_for_step(windows: tuple[int, ...], seed: int, step: int) -> int:
     import torch
     g = cycle_generator(seed * 1009 + 104729, step)  # apart from every rank's batch stream
     return windows[int(torch.randint(len(windows), (1,), generator=g))]
+
+
+def task_weights_arg(text: str) -> dict[str, float] | str:
+    """``--task-weights``: "equal" or "TASK=W,TASK=W,..." with every W > 0 (argparse ``type=``)."""
+    if text == "equal":
+        return text
+    out = {}
+    for part in text.split(","):
+        name, _, w = part.partition("=")
+        try:
+            out[name.strip()] = float(w)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"--task-weights {text!r}: expected 'equal' or TASK=W,TASK=W,... "
+                                             f"({part!r} has no number after '=')") from None
+        if not out[name.strip()] > 0 or not name.strip():
+            raise argparse.ArgumentTypeError(f"--task-weights {text!r}: every TASK=W needs a task name and W > 0")
+    return out
 
 
 def model_config(method: str, size: str, data_cfg: dict):
@@ -217,6 +235,9 @@ def main(argv=None) -> int:
     p.add_argument("--object-aux", type=float, default=0.0, metavar="WEIGHT",
                    help="beyond the paper: add WEIGHT x the error of a training-only head that reads the episode's initial "
                         "object layout from the action tokens (needs collect's object records; 0 = off)")
+    p.add_argument("--task-weights", type=task_weights_arg, default=None, metavar="equal|TASK=W,...",
+                   help="draw each task's samples in proportion to W (its frames uniformly), whatever its share of "
+                        "the frames: 'equal' gives every task the same share (default: uniform over all frames)")
     p.add_argument("--ema", type=float, default=0.0, metavar="DECAY",
                    help="write the exponential moving average of the weights with this decay, e.g. 0.999 (0 = off)")
     p.add_argument("--seed", type=int, default=0)
@@ -307,6 +328,19 @@ def main(argv=None) -> int:
     except ValueError as e:
         p.error(f"--data {' '.join(map(str, args.data))}: {e}")
 
+    frames = data.frames_per_task()
+    weights = ({t: 1.0 for t in frames} if args.task_weights == "equal" else args.task_weights)
+    try:
+        data.draw(1, torch.Generator(), weights)  # checks the names against the data's tasks
+    except ValueError as e:
+        p.error(f"--task-weights: {e}")
+    if rank == 0:
+        total_w = sum(weights.values()) if weights else None
+        print("[train] tasks: " + ", ".join(
+            f"{t} {n} frames ({100 * n / len(data):.0f}%" + ("" if weights is None else
+                                                            f", drawn {100 * weights[t] / total_w:.0f}%") + ")"
+            for t, n in frames.items()), flush=True)
+
     with torch.random.fork_rng():
         torch.manual_seed(args.seed)
         model = MoTDenoiser(cfg)
@@ -356,6 +390,7 @@ def main(argv=None) -> int:
                          **({"sources": sources} if len(sources) > 1 or "tasks" in sources[0] else {})},
              "vision_sha256": vision_key, "seed": args.seed, "smooth_actions": args.smooth_actions, "ema": args.ema,
              "train_windows": None if args.windows is None else list(args.windows),
+             "task_frames": frames, "task_weights": weights,
              "on_plan_labels": not args.recorded_labels and any(e.on_plan_actions is not None for e in episodes),
              "code_version": code_version(),
              **({"init_from": init["provenance"]} if init is not None else {}),
@@ -375,7 +410,7 @@ def main(argv=None) -> int:
         for group in opt.param_groups:
             group["lr"] = lr_at(step, args.steps, args.lr)
         gen = step_generator(args.seed, rank, step)
-        idx = torch.randint(len(data), (args.batch,), generator=gen)
+        idx = data.draw(args.batch, gen, weights)
         w_step = None if args.windows is None else window_for_step(args.windows, args.seed, step)
         batch = {k: v.to(device) for k, v in data.batch(idx.tolist(), w_step).items()}
         loss, stats = flow_matching_loss(net, batch, gen, cfg, object_weight=args.object_aux)

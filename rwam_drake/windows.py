@@ -206,9 +206,36 @@ class WindowData:
         if objects is not None and len(objects.targets) != len(episodes):
             raise ValueError(f"objects: {len(objects.targets)} episodes of targets for {len(episodes)} episodes")
         self.objects = objects
+        self.task_of = [str(e.meta.get("task_name", e.instruction)) for e in episodes]
 
     def __len__(self) -> int:
         return len(self.episode_of)
+
+    def frames_per_task(self) -> dict[str, int]:
+        """{task: training frames}, in the order the tasks first appear."""
+        out: dict[str, int] = {}
+        for e, task in enumerate(self.task_of):
+            out[task] = out.get(task, 0) + len(self.actions[e])
+        return out
+
+    def draw(self, n: int, generator, task_weights: dict[str, float] | None = None):
+        """``n`` sample indices from ``generator``: uniform over frames, or, with ``task_weights``, each task
+        drawn in proportion to its weight (whatever its frame count) and its frames uniformly, so that adding
+        one task's data does not dilute the others. Every task of the data needs a positive weight."""
+        if task_weights is None:
+            return torch.randint(len(self), (n,), generator=generator)
+        frames = self.frames_per_task()
+        missing = [t for t in frames if t not in task_weights]
+        extra = [t for t in task_weights if t not in frames]
+        if missing or extra:
+            raise ValueError(f"task_weights {task_weights} must name exactly the data's tasks "
+                             f"({', '.join(frames)}): {'missing ' + ', '.join(missing) if missing else ''}"
+                             f"{'; ' if missing and extra else ''}{'not in the data ' + ', '.join(extra) if extra else ''}")
+        bad = [t for t, w in task_weights.items() if not w > 0]
+        if bad:
+            raise ValueError(f"task_weights: every weight must be > 0, got {', '.join(f'{t}={task_weights[t]}' for t in bad)}")
+        per_frame = np.array([task_weights[self.task_of[e]] / frames[self.task_of[e]] for e in self.episode_of])
+        return torch.multinomial(torch.from_numpy(per_frame), n, replacement=True, generator=generator)
 
     def sample(self, i: int) -> dict:
         e, k = int(self.episode_of[i]), int(self.frame_of[i])

@@ -387,3 +387,36 @@ def test_data_dir_at_tasks_trains_on_those_tasks_only_and_records_the_choice(dem
     with pytest.raises(SystemExit):  # a task the dataset does not hold: the error names what it holds
         train.main(["--data", f"{demos}@doll_place", "--out", str(tmp_path / "x")] + TRAIN)
     assert "no episodes of task doll_place; it holds bead_pour, plate_stack" in capsys.readouterr().err
+
+
+def test_task_weights_draw_each_task_in_proportion_whatever_its_frame_count(demos, tmp_path, capsys):
+    from rwam_drake import dataset
+    eps = dataset.load_episodes(demos)  # one plate_stack and one bead_pour episode
+    eps = eps + [e for e in eps if e.meta["task_name"] == "bead_pour"] * 2  # bead_pour now holds 3x plate's frames
+    lat = [np.zeros((len(e.states), 2, 2), np.float32) for e in eps]
+    data = WindowData(eps, lat, chunk_len=2, window=2, text_vocab=64, text_len=6)
+    frames = data.frames_per_task()
+    assert frames["bead_pour"] == 3 * frames["plate_stack"]
+    plate = lambda idx: np.mean([data.task_of[data.episode_of[i]] == "plate_stack" for i in idx.tolist()])  # noqa: E731
+    uniform = data.draw(4000, torch.Generator().manual_seed(0))
+    equal = data.draw(4000, torch.Generator().manual_seed(0), {"plate_stack": 1.0, "bead_pour": 1.0})
+    assert abs(plate(uniform) - 0.25) < 0.03 and abs(plate(equal) - 0.5) < 0.03
+    assert torch.equal(equal, data.draw(4000, torch.Generator().manual_seed(0), {"plate_stack": 1.0, "bead_pour": 1.0}))
+    with pytest.raises(ValueError, match="missing bead_pour"):
+        data.draw(1, torch.Generator(), {"plate_stack": 1.0})
+    with pytest.raises(ValueError, match="not in the data doll_place"):
+        data.draw(1, torch.Generator(), {"plate_stack": 1.0, "bead_pour": 1.0, "doll_place": 1.0})
+
+    args = ["--data", str(demos), "--task-weights", "plate_stack=3,bead_pour=1"] + TRAIN
+    whole, _, _ = trained_whole_and_resumed(args, tmp_path)  # weighted draws resume exactly too
+    extra = json.loads((whole / "config.json").read_text())["extra"]
+    assert extra["task_weights"] == {"plate_stack": 3.0, "bead_pour": 1.0}
+    assert set(extra["task_frames"]) == {"plate_stack", "bead_pour"}
+    assert "plate_stack 8 frames (50%, drawn 75%)" in capsys.readouterr().out
+    for bad, says in (("plate_stack=x", "has no number"), ("plate_stack=0", "W > 0")):
+        with pytest.raises(SystemExit):
+            train.main(["--data", str(demos), "--out", str(tmp_path / "bad"), "--task-weights", bad] + TRAIN)
+        assert says in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        train.main(["--data", str(demos), "--out", str(tmp_path / "bad"), "--task-weights", "doll_place=1"] + TRAIN)
+    assert "--task-weights: task_weights" in capsys.readouterr().err
