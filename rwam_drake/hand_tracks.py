@@ -36,8 +36,9 @@ SIDES = ("left", "right")
 
 def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, threads: int,
           noise_seed: int | None = None, noise_scale: float = 1.0) -> dict:
-    """One episode: {"commander", "seed", "noise_seed", "t", "palms" {side: (T, 3)}, "objects" {name: (T, 3)},
-    "reason"} (lists). ``noise_seed``: a learned policy's sampling noise (None: the episode seed)."""
+    """One episode: {"commander", "seed", "noise_seed", "t", "palms" {side: (T, 3)}, "palm_rpy" {side: (T, 3),
+    roll-pitch-yaw in the world frame, rad}, "objects" {name: (T, 3)}, "reason"} (lists). ``noise_seed``: a
+    learned policy's sampling noise (None: the episode seed)."""
     from rwam_drake import g1
     from rwam_drake.episode import run_episode
     from rwam_drake.scenario import LEARNED_POLICIES, PolicyConfig, Scenario, WorldConfig
@@ -48,7 +49,8 @@ def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, t
                                             noise_seed=noise_seed if learned else None,
                                             noise_scale=noise_scale if learned else 1.0),
                         world=WorldConfig(camera=learned, keep_frames=False))
-    rows = {"t": [], "palms": {s: [] for s in SIDES}, "objects": {}}
+    from pydrake.math import RollPitchYaw
+    rows = {"t": [], "palms": {s: [] for s in SIDES}, "palm_rpy": {s: [] for s in SIDES}, "objects": {}}
 
     def on_tick(world, context):
         plant_context = world.plant.GetMyContextFromRoot(context)
@@ -56,6 +58,7 @@ def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, t
         for side, body in zip(SIDES, g1.PALMS):
             X = world.plant.EvalBodyPoseInWorld(plant_context, world.plant.GetBodyByName(body, world.instance))
             rows["palms"][side].append(X.translation().tolist())
+            rows["palm_rpy"][side].append(RollPitchYaw(X.rotation()).vector().tolist())  # a grasp fails turned, too
         for name, T in world.object_poses(context).items():
             rows["objects"].setdefault(name, []).append(T[:3, 3].tolist())
 

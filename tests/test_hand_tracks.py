@@ -15,6 +15,8 @@ def test_two_commanders_tracks_are_recorded_compared_and_drawn(tmp_path, capsys)
     run, ref = rec["tracks"]
     assert (run["commander"], ref["commander"]) == ("expert", "expert_latent")
     assert len(run["t"]) == 5 and np.asarray(run["palms"]["left"]).shape == (5, 3)
+    # the palms' orientation too; the two commanders stand the same way for the first second
+    np.testing.assert_allclose(run["palm_rpy"]["right"], ref["palm_rpy"]["right"], atol=0.02)
     assert set(run["objects"]) == {"plate_left", "plate_middle", "plate_right"}
     # both stand still for the plan's first second: the palms have not parted
     s = rec["summary"]["0"]
