@@ -20,12 +20,13 @@ from rwam_drake.cli import (add_layout_scale_arg, add_threads_arg, add_time_step
 
 
 def judged_episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, offset_m, progress: bool,
-                   threads: int, layout_scale: float = 1.0):
+                   threads: int, layout_scale: float = 1.0, grip_slack_m: float = 0.0, grip_yaw_rad: float = 0.0):
     """One judged episode -> (its result line, its JSON row)."""
     from rwam_drake.episode import run_episode
     from rwam_drake.scenario import Scenario, WorldConfig
     set_threads(threads)
     scenario = Scenario(task=task, seed=seed, commander=policy, expert_plan_offset_m=list(offset_m), layout_scale=layout_scale,
+                        expert_grip_slack_m=grip_slack_m, expert_grip_yaw_rad=grip_yaw_rad,
                         world=WorldConfig(keep_frames=False, time_step_s=time_step_s))
     result = run_episode(scenario, duration_s, progress=progress).result
     return f"{result.line()} rtf={result.realtime_factor:.2f}", result.to_json()

@@ -1,12 +1,19 @@
-"""How much localization error a task's scripted expert tolerates: success against a plan offset.
+"""How much localization and grasp error a task's scripted expert tolerates: success against an offset.
 
     python -m rwam_drake.grasp_tolerance --task plate_stack [--offsets-mm 5,10] [--axes xyz] [--seeds 0-1]
                                          [--policy expert_latent] [--workers 2] --out DIR
 
-For each axis and each signed offset the expert plans as if every object lay that far from where it is
-(``Scenario.expert_plan_offset_m``; the scene stays put), on the same seeds, plus the unshifted plan once.
-A learned policy that imitates the expert misplaces its hands by some millimetres; this tells which of
-its errors the task forgives. Each episode's row is written atomically to ``DIR/episodes/`` as it
+For each axis and each signed offset, on the same seeds, plus the unoffset plan once:
+
+* x, y, z: the expert plans as if every object lay that far [mm] from where it is
+  (``Scenario.expert_plan_offset_m``; the scene stays put);
+* w: at every contact waypoint each palm stands that far [mm] further out than planned, a looser
+  squeeze (negative: deeper; ``Scenario.expert_grip_slack_m``);
+* r: at every contact waypoint both palms are turned by that many degrees about the vertical through
+  their midpoint (``Scenario.expert_grip_yaw_rad``; ``--offsets-mm`` read as degrees).
+
+A learned policy that imitates the expert misplaces its hands by some millimetres and squeezes less
+firmly; this tells which of its errors the task forgives. Each episode's row is written atomically to ``DIR/episodes/`` as it
 finishes (a rerun resumes); ``DIR/tolerance.json``, ``DIR/tolerance.md`` (success per axis and offset)
 and ``DIR/tolerance.png`` hold the summary. The default policy is ``expert_latent``, the path the
 demonstrations are recorded through."""
@@ -22,33 +29,54 @@ import numpy as np
 import rwam_drake  # noqa: F401
 from rwam_drake.cli import add_threads_arg, add_time_step_arg, parse_seeds, positive_int, run_jobs
 
-AXES = "xyz"
+# x, y, z: the plan shifted along a world axis [mm]; w: each palm further out than planned at every
+# contact waypoint [mm] (a looser squeeze); r: both palms turned about the vertical through their midpoint
+# [deg]. An offset is the vector (x, y, z, w, r).
+AXES = "xyzwr"
+UNITS = {"x": "mm", "y": "mm", "z": "mm", "w": "mm", "r": "deg"}
 
 
-def _name(offset_mm: tuple, seed: int) -> str:
-    return "offset_" + "_".join(f"{v:+g}" for v in offset_mm) + f"_seed{seed:03d}"
+def _vec(offset) -> tuple:
+    return tuple(float(v) for v in offset) + (0.0,) * (len(AXES) - len(offset))
 
 
-def probe(out: str, task: str, seed: int, policy: str, offset_mm: tuple, time_step_s: float, threads: int) -> dict:
-    """One expert episode planned with ``offset_mm``; its row is written to ``out/episodes/``."""
+def _name(offset, seed: int) -> str:
+    v = _vec(offset)
+    extra = "".join(f"_{a}{x:+g}" for a, x in zip("wr", v[3:]) if x)  # plan-shift-only names as before
+    return "offset_" + "_".join(f"{x:+g}" for x in v[:3]) + extra + f"_seed{seed:03d}"
+
+
+def _row_vec(row: dict) -> tuple:
+    return _vec(list(row["offset_mm"]) + [row.get("grip_slack_mm", 0.0), row.get("grip_yaw_deg", 0.0)])
+
+
+def probe(out: str, task: str, seed: int, policy: str, offset, time_step_s: float, threads: int) -> dict:
+    """One expert episode planned with ``offset`` (x, y, z, w mm, r deg); its row is written to
+    ``out/episodes/``."""
     from rwam_drake.expert_eval import judged_episode
     from rwam_drake.io import atomic_write_json
     from rwam_drake.tasks import make_task
-    _, row = judged_episode(task, seed, policy, time_step_s, None, tuple(v / 1000 for v in offset_mm), False, threads)
-    poses = {k: np.asarray(v) for k, v in row["final_object_poses"].items()}
-    row = {"offset_mm": list(offset_mm), "seed": seed, "success": row["success"], "reason": row["reason"],
+    v = _vec(offset)
+    _, row = judged_episode(task, seed, policy, time_step_s, None, tuple(x / 1000 for x in v[:3]), False, threads,
+                            grip_slack_m=v[3] / 1000, grip_yaw_rad=float(np.deg2rad(v[4])))
+    poses = {k: np.asarray(x) for k, x in row["final_object_poses"].items()}
+    row = {"offset_mm": list(v[:3]), "seed": seed, "success": row["success"], "reason": row["reason"],
            "sim_s": row["sim_s"], "progress": make_task(task, seed).progress(poses)}  # how far a failure got
-    atomic_write_json(Path(out) / "episodes" / f"{_name(offset_mm, seed)}.json", row)
+    if v[3] or v[4]:
+        row.update(grip_slack_mm=v[3], grip_yaw_deg=v[4])
+    atomic_write_json(Path(out) / "episodes" / f"{_name(v, seed)}.json", row)
     return row
 
 
 def offsets(magnitudes_mm: list[float], axes: str) -> list[tuple]:
-    """The zero offset, then -m and +m along each axis for each magnitude."""
-    out = [(0.0, 0.0, 0.0)]
+    """The zero offset, then -m and +m along each axis for each magnitude (read as degrees along r).
+    Offsets along x, y, z only are 3-vectors, as before the grip axes."""
+    n = 3 if set(axes) <= set("xyz") else len(AXES)
+    out = [(0.0,) * n]
     for axis in axes:
         for m in sorted(magnitudes_mm):
             for sign in (-1.0, 1.0):
-                v = [0.0, 0.0, 0.0]
+                v = [0.0] * n
                 v[AXES.index(axis)] = sign * m
                 out.append(tuple(v))
     return out
@@ -61,8 +89,8 @@ def summarize(rows: list[dict], axes: str) -> dict:
         i = AXES.index(axis)
         cells = {}
         for r in rows:
-            v = r["offset_mm"]
-            if all(v[j] == 0 for j in range(3) if j != i):
+            v = _row_vec(r)
+            if all(v[j] == 0 for j in range(len(AXES)) if j != i):
                 c = cells.setdefault(float(v[i]), [0, 0])
                 c[0] += bool(r["success"])
                 c[1] += 1
@@ -72,10 +100,10 @@ def summarize(rows: list[dict], axes: str) -> dict:
 
 def markdown(summary: dict, task: str) -> str:
     cols = sorted({v for cells in summary.values() for v in cells})
-    lines = [f"| {task}: plan offset (mm) | " + " | ".join(f"{v:+g}" for v in cols) + " |",
+    lines = [f"| {task}: offset | " + " | ".join(f"{v:+g}" for v in cols) + " |",
              "|---|" + "---|" * len(cols)]
     for axis, cells in summary.items():
-        lines.append(f"| {axis} | " + " | ".join(f"{cells[v][0]}/{cells[v][1]}" if v in cells else ""
+        lines.append(f"| {axis} ({UNITS[axis]}) | " + " | ".join(f"{cells[v][0]}/{cells[v][1]}" if v in cells else ""
                                                for v in cols) + " |")
     return "\n".join(lines) + "\n"
 
@@ -86,8 +114,8 @@ def plot(summary: dict, task: str, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(5.5, 3.4))
     for axis, cells in summary.items():
         xs = list(cells)
-        ax.plot(xs, [cells[v][0] / cells[v][1] for v in xs], "o-", label=f"{axis} (world)")
-    ax.set_xlabel("plan offset [mm]")
+        ax.plot(xs, [cells[v][0] / cells[v][1] for v in xs], "o-", label=f"{axis} [{UNITS[axis]}]")
+    ax.set_xlabel("offset: plan shift x, y, z / palms apart w [mm]; palm yaw r [deg]")
     ax.set_ylabel("expert success")
     ax.set_ylim(-0.05, 1.05)
     ax.set_title(f"{task}: the expert's tolerance of localization error", fontsize=9)
@@ -109,7 +137,7 @@ def _magnitudes(text: str) -> list[float]:
 
 def _axes(text: str) -> str:
     if not text or any(a not in AXES for a in text) or len(set(text)) != len(text):
-        raise argparse.ArgumentTypeError(f"expected some of the axes x, y, z once each (e.g. xyz or z), got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected some of the axes x, y, z, w, r once each (e.g. xyz or wr), got {text!r}")
     return "".join(a for a in AXES if a in text)
 
 
@@ -121,7 +149,10 @@ def main(argv=None) -> int:
     p.add_argument("--task", required=True, choices=sorted(TASKS))
     p.add_argument("--offsets-mm", type=_magnitudes, default=[5.0, 10.0], metavar="M,M,...",
                    help="offset magnitudes in mm, each tried with both signs along each axis (default 5,10)")
-    p.add_argument("--axes", type=_axes, default=AXES, help="world axes to shift along (default xyz)")
+    p.add_argument("--axes", type=_axes, default="xyz",
+                   help="x, y, z: shift the plan along a world axis; w: each palm further out at every contact "
+                        "waypoint (a looser squeeze); r: the palms turned about their midpoint's vertical, in "
+                        "degrees (default xyz)")
     p.add_argument("--seeds", type=parse_seeds, default=[0, 1], help="task seeds (default 0-1)")
     p.add_argument("--policy", default="expert_latent", choices=("expert", "expert_latent"))
     p.add_argument("--workers", type=positive_int, default=None, help="episodes in fresh processes, this many at a time")
@@ -141,7 +172,7 @@ def main(argv=None) -> int:
 
     def report(row):
         bar.update(1)
-        bar.write(f"[grasp_tolerance] offset {row['offset_mm']} mm seed {row['seed']}: "
+        bar.write(f"[grasp_tolerance] offset {list(_row_vec(row))} (x y z w mm, r deg) seed {row['seed']}: "
                   f"success={row['success']} reason={row['reason']}")
         sys.stdout.flush()
 

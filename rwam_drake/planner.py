@@ -108,6 +108,31 @@ def pitched_squeeze_palms(center, half_width: float, pitch: float, grip_x: float
 
 
 # ------------------------------------------------------------------ the planner
+def loosen_grip(plan: list[Waypoint], slack_m: float = 0.0, yaw_rad: float = 0.0) -> list[Waypoint]:
+    """``plan`` with each contact waypoint's two palms moved ``slack_m`` further apart each, along the
+    line between them (negative: a deeper squeeze), and turned by ``yaw_rad`` about the vertical through
+    their midpoint: the grasp errors of a learned policy (``grasp_tolerance`` axes w and r)."""
+    if not slack_m and not yaw_rad:
+        return plan
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    out = []
+    for wp in plan:
+        if wp.contact and wp.palms is not None and len(wp.palms) == 2:
+            (fa, Ta), (fb, Tb) = wp.palms.items()
+            mid = (Ta[:3, 3] + Tb[:3, 3]) / 2
+            apart = (Ta[:3, 3] - Tb[:3, 3]) / max(np.linalg.norm(Ta[:3, 3] - Tb[:3, 3]), 1e-9)
+            palms = {}
+            for frame, T, side in ((fa, Ta, 1.0), (fb, Tb, -1.0)):
+                T = T.copy()
+                T[:3, 3] = mid + Rz @ (T[:3, 3] - mid + side * slack_m * apart)
+                T[:3, :3] = Rz @ T[:3, :3]
+                palms[frame] = T
+            wp = Waypoint(wp.duration_s, palms, wp.hands, wp.joint_space, wp.contact)
+        out.append(wp)
+    return out
+
+
 class ExpertPlanner:
     """Joint targets along a plan (see the module docstring). ``knots`` is a (waypoints, 43) array
     from ``solve_knots``; callers keep it (a Drake system keeps it in its Context)."""

@@ -104,6 +104,11 @@ class Scenario:
     # The scripted expert plans as if every object lay this far [m] from where it is (world x, y, z): a
     # probe of how much localization error its grasps tolerate (``expert_eval --plan-offset-mm``).
     expert_plan_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # ... and grasps with each palm this far [m] further out than planned (negative: deeper) and both
+    # palms turned by this yaw [rad] about their midpoint: the grasp errors seen in learned policies
+    # (``grasp_tolerance --axes wr``). Zero by default.
+    expert_grip_slack_m: float = 0.0
+    expert_grip_yaw_rad: float = 0.0
     # Widen the task's object position jitter by this factor (training demonstrations only: the
     # evaluation layouts are scale 1). ``collect --layout-scale``.
     layout_scale: float = 1.0
@@ -148,9 +153,15 @@ class Scenario:
         if isinstance(ls, bool) or not isinstance(ls, (int, float)) or not 0.0 < ls <= MAX_LAYOUT_SCALE:
             raise ValueError(f"scenario field 'layout_scale' must lie in (0, {MAX_LAYOUT_SCALE}] (1 = the evaluation "
                              f"layouts), got {ls!r}")
-        if any(off) and self.commander not in ("expert", "expert_latent"):
-            raise ValueError(f"scenario field 'expert_plan_offset_m' applies to the expert commanders only, "
-                             f"not {self.commander!r}")
+        for name, bound in (("expert_grip_slack_m", 0.05), ("expert_grip_yaw_rad", math.pi / 2)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not abs(v) < bound:
+                raise ValueError(f"scenario field {name!r} must be a number of magnitude below {bound:.3g}, got {v!r}")
+        for name in ("expert_plan_offset_m", "expert_grip_slack_m", "expert_grip_yaw_rad"):
+            v = getattr(self, name)
+            if (any(v) if isinstance(v, list) else v) and self.commander not in ("expert", "expert_latent"):
+                raise ValueError(f"scenario field {name!r} applies to the expert commanders only, "
+                                 f"not {self.commander!r}")
         return self
 
     @property

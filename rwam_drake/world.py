@@ -102,15 +102,17 @@ def _robot_state(st: Station):
 
 def _planner(st: Station):
     """The expert's plan from the objects' initial poses, shifted by ``scenario.expert_plan_offset_m``
-    (zero by default): a probe of how much localization error the expert's grasps tolerate."""
-    from rwam_drake.planner import ExpertPlanner
+    and its grasps loosened by ``expert_grip_slack_m`` / ``expert_grip_yaw_rad`` (zero by default): probes
+    of how much localization and grasp error the expert tolerates."""
+    from rwam_drake.planner import ExpertPlanner, loosen_grip
     poses = st.task.initial_object_poses()
     offset = np.asarray(st.scenario.expert_plan_offset_m, float)
     if offset.any():
         poses = {name: T.copy() for name, T in poses.items()}
         for T in poses.values():
             T[:3, 3] += offset
-    return ExpertPlanner(st.task.make_expert_plan(poses))
+    sc = st.scenario
+    return ExpertPlanner(loosen_grip(st.task.make_expert_plan(poses), sc.expert_grip_slack_m, sc.expert_grip_yaw_rad))
 
 
 def add_decoder(st: Station, action_source: LeafSystem, codec) -> tuple[LeafSystem, VectorLogSink, VectorLogSink]:

@@ -26,19 +26,50 @@ def test_a_rerun_summarizes_the_rows_on_disk_per_axis_and_offset(tmp_path, capsy
     assert "6 episodes (6 already done)" in capsys.readouterr().out
     res = json.loads((out / "tolerance.json").read_text())
     assert res["summary"] == {"y": {"-5": [2, 2], "+0": [2, 2], "+5": [1, 2]}}
-    assert "| y | 2/2 | 2/2 | 1/2 |" in (out / "tolerance.md").read_text()
+    assert "| y (mm) | 2/2 | 2/2 | 1/2 |" in (out / "tolerance.md").read_text()
     assert (out / "tolerance.png").stat().st_size > 1000
 
 
 @pytest.mark.parametrize("argv, needle", [
     (["--offsets-mm", "0"], "--offsets-mm"),
-    (["--axes", "xw"], "--axes"),
+    (["--axes", "xq"], "--axes"),
+    (["--axes", "ww"], "--axes"),
     (["--seeds", "a"], "--seeds"),
 ])
 def test_bad_arguments_name_the_option(argv, needle, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         gt.main(["--task", "plate_stack", "--out", str(tmp_path / "t")] + argv)
     assert e.value.code == 2 and needle in capsys.readouterr().err
+
+
+def test_the_grip_axes_loosen_or_turn_the_squeeze_and_keep_plan_shift_names():
+    v = gt.offsets([10.0], "wr")
+    assert v == [(0.0,) * 5, (0, 0, 0, -10.0, 0), (0, 0, 0, 10.0, 0), (0, 0, 0, 0, -10.0), (0, 0, 0, 0, 10.0)]
+    assert gt._name((0.0, 1.0, 0.0), 2) == gt._name((0.0, 1.0, 0.0, 0.0, 0.0), 2) == "offset_+0_+1_+0_seed002"
+    assert gt._name(v[2], 0) == "offset_+0_+0_+0_w+10_seed000"
+    rows = [{"offset_mm": [0, 0, 0], "seed": 0, "success": True},
+            {"offset_mm": [0, 0, 0], "grip_slack_mm": 10.0, "grip_yaw_deg": 0.0, "seed": 0, "success": False},
+            {"offset_mm": [0, 0, 0], "grip_slack_mm": 0.0, "grip_yaw_deg": -10.0, "seed": 0, "success": True}]
+    assert gt.summarize(rows, "wr") == {"w": {0.0: [1, 1], 10.0: [0, 1]}, "r": {-10.0: [1, 1], 0.0: [1, 1]}}
+    assert "| r (deg) | 1/1 | 1/1 |" in gt.markdown(gt.summarize(rows, "wr"), "plate_stack")
+
+
+def test_a_probe_passes_the_grip_offset_to_the_expert_and_writes_its_row(tmp_path, monkeypatch):
+    from rwam_drake import expert_eval
+    from rwam_drake.tasks import make_task
+    seen = {}
+
+    def episode(task, seed, policy, step_s, duration, offset_m, progress, threads, **grip):
+        seen.update(offset_m=offset_m, **grip)
+        poses = {k: T.tolist() for k, T in make_task(task, seed).initial_object_poses().items()}
+        return "", {"success": False, "reason": "timeout", "sim_s": 40.0, "final_object_poses": poses}
+    monkeypatch.setattr(expert_eval, "judged_episode", episode)
+    row = gt.probe(str(tmp_path), "plate_stack", 1, "expert_latent", (0.0, 0.0, 0.0, 10.0, -15.0), 0.005, 1)
+    assert seen["offset_m"] == (0.0, 0.0, 0.0) and seen["grip_slack_m"] == pytest.approx(0.01)
+    assert seen["grip_yaw_rad"] == pytest.approx(-0.2618, abs=1e-4)
+    assert row["grip_slack_mm"] == 10.0 and row["grip_yaw_deg"] == -15.0 and row["progress"] == {"plates_on_middle": 0}
+    path = tmp_path / "episodes" / "offset_+0_+0_+0_w+10_r-15_seed001.json"
+    assert json.loads(path.read_text()) == row
 
 
 @pytest.mark.slow

@@ -32,6 +32,8 @@ def test_a_scenario_round_trips_through_yaml_and_a_file(tmp_path):
     ("commander: expert\nperturbation: {arms_rad: 0.03}", "expert_latent"),  # only that commander perturbs
     ("expert_plan_offset_m: [0.0, 0.01]", "3 finite numbers"),
     ("commander: rolling\nexpert_plan_offset_m: [0.0, 0.0, 0.01]", "expert commanders only"),
+    ("expert_grip_slack_m: 0.2", "expert_grip_slack_m"),
+    ("commander: rolling\nexpert_grip_yaw_rad: 0.2", "expert_grip_yaw_rad.*expert commanders only"),
 ])
 def test_a_bad_scenario_names_the_field(text, needle):
     with pytest.raises(ValueError, match=needle):
@@ -54,6 +56,30 @@ def test_the_expert_plans_from_object_poses_shifted_by_the_plan_offset(monkeypat
         for name, T in true.items():
             assert np.allclose(planned[name][:3, 3] - T[:3, 3], offset) and np.allclose(planned[name][:3, :3], T[:3, :3])
     assert np.allclose(task.initial_object_poses()["plate_left"], true["plate_left"])  # the scene is not moved
+
+
+def test_a_loosened_grip_moves_each_palm_out_and_turns_both_only_where_the_hands_touch(monkeypatch):
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from rwam_drake import planner, world
+    from rwam_drake.tasks import make_task
+    monkeypatch.setattr(planner, "ExpertPlanner", lambda plan: plan)
+    task = make_task("plate_stack", 3)
+    plain = world._planner(SimpleNamespace(task=task, scenario=Scenario()))
+    loose = world._planner(SimpleNamespace(task=task, scenario=Scenario(expert_grip_slack_m=0.01)))
+    turned = world._planner(SimpleNamespace(task=task, scenario=Scenario(expert_grip_yaw_rad=np.deg2rad(90 - 1e-9))))
+    gap = lambda wp: np.linalg.norm(np.subtract(*[T[:3, 3] for T in wp.palms.values()]))  # noqa: E731
+    touching = [i for i, wp in enumerate(plain) if wp.contact]
+    assert touching and all(np.isclose(gap(loose[i]) - gap(plain[i]), 0.02) for i in touching)
+    for i in touching:  # a quarter turn: the palms, once across y, now lie across x about the same midpoint
+        a, b = [T[:3, 3] for T in turned[i].palms.values()]
+        assert np.isclose(abs(a[0] - b[0]), gap(plain[i]), atol=1e-6) and np.isclose(a[1], b[1], atol=1e-6)
+        assert np.allclose((a + b) / 2, sum(T[:3, 3] for T in plain[i].palms.values()) / 2)
+    for i, wp in enumerate(plain):
+        if not wp.contact and wp.palms is not None:
+            assert all(np.array_equal(loose[i].palms[f], T) for f, T in wp.palms.items())
 
 
 def test_simulate_runs_a_saved_scenario_and_records_it(tmp_path, capsys):
