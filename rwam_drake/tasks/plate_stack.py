@@ -42,6 +42,11 @@ GRASP_ABOVE_M = 0.031
 # approached off-centre, away from the stack (the near palm 8 mm from its rim), then squeezed to its centre.
 FIRST_RELEASE_CLEARANCE_M = 0.006
 STACK_SIDE_SHIFT_M = 0.012
+# The squeeze commands each palm face this far inside the plate's rim; the arms' PD gains turn it into
+# the grip force. At 16 mm the expert lost the plate in 1 of 2 episodes with its palms 1 cm further out
+# (``grasp_tolerance --axes w``), the error learned policies make (their palm gap 2-3 cm wider than the
+# expert's). Deeper, that error still leaves a firm squeeze.
+GRASP_SQUEEZE_M = 0.028
 
 
 def _pose(xyz, R=np.eye(3)) -> np.ndarray:
@@ -137,7 +142,7 @@ class PlateStack(Task):
         lifted = squeeze_palms([0.02, 0.0, TABLE_TOP_Z + 0.12], r + 0.10)
         ready = squeeze_palms([0.22, 0.0, TABLE_TOP_Z + 0.20], r + 0.08)
         plan = [Waypoint(1.0, None), W(2.0, lifted, joint_space=True), W(1.5, ready)]
-        open_w, grip_w = r + 0.02, r - 0.016
+        open_w, grip_w = r + 0.02, r - GRASP_SQUEEZE_M
         for level, name in enumerate(("plate_left", "plate_right"), start=1):
             p = poses[name][:3, 3]
             place_z = base[2] + level * h + 0.005
