@@ -61,7 +61,9 @@ def test_output_shapes_are_one_velocity_per_video_token_and_per_action():
 @pytest.mark.parametrize("chunks,with_video,state_adaln", [(W, True, False), (1, True, False), (1, False, False),
                                                           (W, True, True), (1, False, True)])
 def test_cached_context_path_matches_single_pass(chunks, with_video, state_adaln):
-    """encode_context + denoise (the per-cycle K/V cache) equals the uncached forward to 1e-5."""
+    """encode_context + denoise (the per-cycle K/V cache) equals the uncached forward up to float32 rounding:
+    within 2e-4 of the output's scale (the summation order differs between CPUs: 3e-5 of it on an AVX2 EPYC)."""
+    close = lambda u, ref: (u - ref).abs().max() <= 2e-4 * ref.abs().max()  # noqa: E731
     model = make_model(state_adaln=state_adaln)
     x = make_inputs(model.config, chunks=chunks)
     video = x["video"] if with_video else None
@@ -70,9 +72,9 @@ def test_cached_context_path_matches_single_pass(chunks, with_video, state_adaln
         ctx = model.encode_context(x["obs_latent"], x["text_ids"], x["state"])
         for _ in range(2):  # the same cache serves several denoising steps
             v, a = model.denoise(ctx, video, x["actions"], x["sigma"])
-            torch.testing.assert_close(a, a_ref, atol=1e-5, rtol=0)
+            assert close(a, a_ref)
             if with_video:
-                torch.testing.assert_close(v, v_ref, atol=1e-5, rtol=0)
+                assert close(v, v_ref)
             else:
                 assert v is None and v_ref is None
 
