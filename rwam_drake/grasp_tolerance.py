@@ -118,7 +118,7 @@ def plot(summary: dict, task: str, path: Path) -> None:
     ax.set_xlabel("offset: plan shift x, y, z / palms apart w [mm]; palm yaw r [deg]")
     ax.set_ylabel("expert success")
     ax.set_ylim(-0.05, 1.05)
-    ax.set_title(f"{task}: the expert's tolerance of localization error", fontsize=9)
+    ax.set_title(f"{task}: the expert's tolerance of localization and grasp error", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
