@@ -234,8 +234,12 @@ class WindowData:
         bad = [t for t, w in task_weights.items() if not w > 0]
         if bad:
             raise ValueError(f"task_weights: every weight must be > 0, got {', '.join(f'{t}={task_weights[t]}' for t in bad)}")
-        per_frame = np.array([task_weights[self.task_of[e]] / frames[self.task_of[e]] for e in self.episode_of])
-        return torch.multinomial(torch.from_numpy(per_frame), n, replacement=True, generator=generator)
+        key = tuple(sorted(task_weights.items()))
+        if getattr(self, "_draw_key", None) != key:  # built once per weighting, not on every training step
+            per_task = {t: task_weights[t] / frames[t] for t in frames}
+            self._draw_probs = torch.from_numpy(np.array([per_task[self.task_of[e]] for e in self.episode_of]))
+            self._draw_key = key
+        return torch.multinomial(self._draw_probs, n, replacement=True, generator=generator)
 
     def sample(self, i: int) -> dict:
         e, k = int(self.episode_of[i]), int(self.frame_of[i])
