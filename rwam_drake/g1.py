@@ -63,6 +63,20 @@ LATENT_SIZE = LATENT_TOKENS * LATENT_DIM  # 64
 ACTION_SIZE = LATENT_SIZE + NUM_HAND      # 78
 ACTION_LATENT = slice(0, LATENT_SIZE)
 ACTION_HANDS = slice(LATENT_SIZE, ACTION_SIZE)
+# What a policy's action head predicts (``WamConfig.action_space``): the 78-d action itself ("latent", the
+# paper's), or the decoder's 29 body targets [rad] 0.1 s ahead plus the 14 hand commands ("joint_targets",
+# 43-d), which the policy runtime encodes into the 78-d action with the codec every 0.1 s (as the expert does).
+ACTION_SPACES = ("latent", "joint_targets")
+TARGET_ACTION_SIZE = NUM_BODY + NUM_HAND  # 43
+TARGET_BODY = slice(0, NUM_BODY)
+TARGET_HANDS = slice(NUM_BODY, TARGET_ACTION_SIZE)
+
+
+def action_size(action_space: str) -> int:
+    """The action head's width for ``action_space`` (78 or 43)."""
+    if action_space not in ACTION_SPACES:
+        raise ValueError(f"action_space must be one of {ACTION_SPACES}, got {action_space!r}")
+    return ACTION_SIZE if action_space == "latent" else TARGET_ACTION_SIZE
 
 # Head camera (RGB).
 IMAGE_WIDTH, IMAGE_HEIGHT = 320, 224

@@ -14,7 +14,9 @@ so the same policy runs in a plain loop, in a notebook, in another simulator or 
 Observations: ``observation.images.head`` is the head camera's RGB (224, 320, 3) uint8,
 ``observation.state`` the 43 joint positions (``rwam_drake.g1``); a model trained with the decoder's
 command (``train --command-state``, a 72-d state) also needs ``observation.command``, the decoder's 29
-body targets before this tick's update; an optional ``task`` replaces the instruction. ``select_action`` also takes a zero-argument callable that returns the observation: it is
+body targets before this tick's update (a ``joint_targets`` model, ``train --action-space joint_targets``,
+reads it at every tick: it encodes each predicted body target into the 78-d action with the codec, relative
+to that command, as the expert does); an optional ``task`` replaces the instruction. ``select_action`` also takes a zero-argument callable that returns the observation: it is
 called only when the policy replans, so a simulator renders the camera only then.
 
 Execution. Every control period (0.1 s) ``select_action`` emits the chunk's next action; when the chunk
@@ -45,8 +47,10 @@ from rwam_drake.vision import FrameAutoencoder
 from rwam_drake.wam import MoTDenoiser, Observation, WamConfig, WindowSampler, WindowState, load_checkpoint
 from rwam_drake.wam.text import tokenize
 
-# The fields a policy checkpoint must agree on with the G1 interface (the error names the field).
-INTERFACE = {"action_dim": (g1.ACTION_SIZE,), "state_dim": g1.STATE_DIMS, "video_tokens": (16,), "video_dim": (16,)}
+# The fields a policy checkpoint must agree on with the G1 interface (the error names the field);
+# action_dim must also match the config's action_space (78 for "latent", 43 for "joint_targets").
+INTERFACE = {"action_dim": (g1.ACTION_SIZE, g1.TARGET_ACTION_SIZE), "state_dim": g1.STATE_DIMS,
+             "video_tokens": (16,), "video_dim": (16,)}
 
 
 def check_interface(config: WamConfig, source: str = "checkpoint") -> None:
@@ -55,6 +59,10 @@ def check_interface(config: WamConfig, source: str = "checkpoint") -> None:
         if got not in allowed:
             want = allowed[0] if len(allowed) == 1 else " or ".join(map(str, allowed))
             raise ValueError(f"{source}: config field '{name}' is {got!r}, the G1 diagram needs {want}")
+    want = g1.action_size(config.action_space)
+    if config.action_dim != want:
+        raise ValueError(f"{source}: config field 'action_dim' is {config.action_dim}, but action_space "
+                         f"{config.action_space!r} needs {want}")
 
 
 def load_policy_model(checkpoint=None, untrained: bool = False, seed: int = 0,
@@ -147,9 +155,15 @@ class WamPolicy:
     def __init__(self, model: MoTDenoiser, vision: FrameAutoencoder, instruction: str, method: str = "rolling",
                  seed: int = 0, latency_ms=None, period_s: float = g1.CONTROL_PERIOD_S,
                  latency_tick_s: float = g1.DECODER_PERIOD_S, normalization=None, asynchronous: bool = False,
-                 window: int | None = None, num_steps: int | None = None, noise_scale: float = 1.0):
+                 window: int | None = None, num_steps: int | None = None, noise_scale: float = 1.0, codec=None):
         cfg = model.config
         check_interface(cfg, "model")
+        # a joint_targets model's rows are body targets: the codec's encoder turns each into the 78-d action
+        self.encodes_targets = cfg.action_space == "joint_targets"
+        if self.encodes_targets and codec is None:
+            from rwam_drake.codec import load_codec
+            codec, _ = load_codec()
+        self.codec = codec if self.encodes_targets else None
         if window is not None and num_steps is None:  # the baselines take the same budget (the paper's sweep)
             from rwam_drake.wam.schedule import steps_for_window
             num_steps = steps_for_window(window, cfg.num_steps)
@@ -170,7 +184,7 @@ class WamPolicy:
         self.K, self.A, self.W = cfg.chunk_len, cfg.action_dim, self.sampler.W
         self.video_shape = self.sampler.video_shape
         self.latent_shape = (cfg.video_tokens, cfg.video_dim)
-        self._sizes = {"chunk": self.K * self.A, "pending": self.K * self.A, "action": self.A,
+        self._sizes = {"chunk": self.K * self.A, "pending": self.K * self.A, "action": g1.ACTION_SIZE,
                        "sigma_window": self.W, "sigma_before": self.W, "sigma_after": self.W,
                        "predicted_video": int(np.prod(self.video_shape)),
                        "observation_latent": int(np.prod(self.latent_shape))}
@@ -191,7 +205,7 @@ class WamPolicy:
         K, A, W = self.K, self.A, self.W
         return PolicyState(window=self.sampler.blank_window(), cycle=0, seed=self.seed if seed is None else int(seed),
                            chunk=np.zeros((K, A)), cursor=K, next_emit_s=0.0, stamp=0, has_pending=False,
-                           pending=np.zeros((K, A)), pending_ready_s=0.0, action=np.zeros(A),
+                           pending=np.zeros((K, A)), pending_ready_s=0.0, action=np.zeros(g1.ACTION_SIZE),
                            replan_t_s=np.nan, replan_compute_ms=0.0, replan_latency_ms=0.0,
                            sigma_window=np.ones(W), sigma_before=np.ones(W), sigma_after=np.ones(W),
                            predicted_video=np.zeros(self.video_shape), observation_latent=np.zeros(self.latent_shape))
@@ -279,6 +293,25 @@ class WamPolicy:
         state = state if self.normalization is None else self.normalization.state(state)
         return Observation(latent=latent, state=state, instruction=self.instruction, text_ids=self.text_ids)
 
+    def target_action(self, row: np.ndarray, command_rad: np.ndarray) -> np.ndarray:
+        """A joint_targets row (43: body targets [rad] 0.1 s ahead, hand commands) -> the 78-d action: the
+        latent of the straight line from the decoder's current command to the target over its next five
+        ticks (encoded relative to where the decoder is, as the expert's are), then the hand commands."""
+        cmd = np.asarray(command_rad, np.float64)
+        if cmd.shape != (g1.NUM_BODY,) or not np.all(np.isfinite(cmd)):
+            raise ValueError(f"WamPolicy: the body command must hold {g1.NUM_BODY} finite targets [rad], "
+                             f"got shape {cmd.shape}")
+        frac = np.arange(1, g1.DECODER_TICKS_PER_ACTION + 1, dtype=np.float64)[:, None] / g1.DECODER_TICKS_PER_ACTION
+        future = cmd + (np.asarray(row[g1.TARGET_BODY], np.float64) - cmd) * frac
+        return np.r_[self.codec.encode(future, cmd), row[g1.TARGET_HANDS]].astype(np.float64)
+
+    def _command_of(self, observe) -> np.ndarray:
+        obs = observe()
+        if isinstance(obs, Observation) or not hasattr(obs, "keys") or COMMAND_KEY not in obs:
+            raise ValueError(f"WamPolicy: a joint_targets model encodes its targets against the decoder's "
+                             f"command: pass step(..., command=...) or an observation mapping {COMMAND_KEY!r}")
+        return np.asarray(obs[COMMAND_KEY], np.float64)
+
     # ------------------------------------------------------------------ the pure core
     def _cycle(self, s: PolicyState, t: float, observe) -> tuple[PolicyState, np.ndarray]:
         """One sampler cycle on the observation ``observe()`` returns -> (state after it, its (K, A) chunk)."""
@@ -311,10 +344,12 @@ class WamPolicy:
         s.replan_latency_ms = (ready - t) * 1000.0
         s.pending, s.has_pending = chunk, True
 
-    def step(self, s: PolicyState, t: float, observe) -> PolicyState:
+    def step(self, s: PolicyState, t: float, observe, command=None) -> PolicyState:
         """One tick at time ``t`` (every ``tick_s``): the state afterwards; its ``action`` is the command.
         ``observe()`` returns the observation (a mapping or an encoded ``Observation``); it is called
-        only when the policy replans. Pure: ``s`` is not modified."""
+        only when the policy replans. ``command``: the decoder's 29 body targets now [rad], which a
+        joint_targets model encodes its next target against (None: read from ``observe()`` when needed).
+        Pure: ``s`` is not modified."""
         eps = 1e-9
         s = s.copy()
         if s.has_pending and t + eps >= s.pending_ready_s:
@@ -335,7 +370,11 @@ class WamPolicy:
             else:
                 self._hold_back(s, t, new_chunk)
                 return s
-        s.action = s.chunk[s.cursor].copy()
+        row = s.chunk[s.cursor]
+        if self.encodes_targets:
+            s.action = self.target_action(row, self._command_of(observe) if command is None else command)
+        else:
+            s.action = row.copy()
         s.cursor, s.next_emit_s, s.stamp = s.cursor + 1, t + self.period_s, s.stamp + 1
         return s
 

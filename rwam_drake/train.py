@@ -227,6 +227,10 @@ def main(argv=None) -> int:
     p.add_argument("--command-state", action="store_true",
                    help="condition on the decoder's body command too (a 72-d state: the joints and the command's "
                         "lead over them; needs data with observation.command)")
+    p.add_argument("--action-space", default="latent", choices=("latent", "joint_targets"),
+                   help="what the action head predicts: the 78-d action (latent, the paper's) or, beyond the paper, "
+                        "the decoder's body targets 0.1 s ahead and the hand commands (joint_targets, 43-d; needs "
+                        "data with observation.command; the policy encodes them into the latent every 0.1 s)")
     p.add_argument("--a2a", action="store_true",
                    help="ablation: action tokens attend across chunks (WamConfig.a2a_bidirectional)")
     p.add_argument("--noise-mix", default="none", choices=("none", "constant", "random"),
@@ -263,6 +267,9 @@ def main(argv=None) -> int:
         p.error("--snapshot-every must be >= 0 and --action-width >= 1")
     if args.chunk_len is not None and args.chunk_len < 1:
         p.error(f"--chunk-len must be >= 1, got {args.chunk_len}")
+    if args.action_space == "joint_targets" and args.smooth_actions != 1:
+        p.error(f"--smooth-actions {args.smooth_actions} applies to --action-space latent only (joint targets "
+                f"carry no quantization dither)")
 
     import hashlib
 
@@ -298,8 +305,9 @@ def main(argv=None) -> int:
         shape["action_width"] = args.action_width
     if args.chunk_len is not None:
         shape["chunk_len"] = args.chunk_len
+    from rwam_drake import g1
+    shape["action_space"], shape["action_dim"] = args.action_space, g1.action_size(args.action_space)
     if args.command_state:
-        from rwam_drake import g1
         shape["state_dim"] = g1.COMMAND_STATE_DIM
     try:
         cfg = model_config(args.method, args.size, shape)
@@ -324,7 +332,8 @@ def main(argv=None) -> int:
         data = WindowData(episodes, latents, cfg.chunk_len, W if args.windows is None else max(args.windows),
                           cfg.text_vocab, cfg.text_len, norm=None if init is None else init["norm"],
                           smooth_actions=args.smooth_actions,
-                          on_plan_labels=not args.recorded_labels, command_state=args.command_state, objects=objects)
+                          on_plan_labels=not args.recorded_labels, command_state=args.command_state, objects=objects,
+                          action_space=args.action_space)
     except ValueError as e:
         p.error(f"--data {' '.join(map(str, args.data))}: {e}")
 
@@ -381,7 +390,7 @@ def main(argv=None) -> int:
         from torch.nn.parallel import DistributedDataParallel
         net = DistributedDataParallel(trained, device_ids=[device.index] if device.type == "cuda" else None)
 
-    extra = {"method": args.method, "window": W, "num_steps": cfg.num_steps, "chunk_len": cfg.chunk_len,
+    extra = {"method": args.method, "action_space": args.action_space, "window": W, "num_steps": cfg.num_steps, "chunk_len": cfg.chunk_len,
              "normalization": data.norm.to_dict(),
              "dataset": {"path": ",".join(map(str, args.data)), "episodes": len(episodes), "frames": len(data),
                          "sha256": sources[0]["sha256"] if len(sources) == 1 and "tasks" not in sources[0] else

@@ -85,6 +85,20 @@ def smooth_latents(actions: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
+def target_labels(episode: dataset.EpisodeData) -> np.ndarray:
+    """(T, 43) ``joint_targets`` labels of an episode: at frame t, the decoder's body command recorded at
+    frame t + 1 (where frame t's latent took it, 0.1 s later; the last frame's repeats) and frame t's 14
+    hand commands. Unlike the latent, these are absolute and free of the codec's quantization dither, so
+    where an object lies shows up in them directly (the encoder re-derives the latent, closed loop)."""
+    from rwam_drake import g1
+    if episode.commands is None:
+        raise ValueError(f"episode {episode.episode_index} lacks the {dataset.COMMAND_KEY!r} feature that "
+                         f"joint_targets labels are made of; record it with the current collect")
+    cmd = np.asarray(episode.commands, np.float32)
+    nxt = cmd[np.minimum(np.arange(len(cmd)) + 1, len(cmd) - 1)]
+    return np.concatenate([nxt, np.asarray(episode.actions, np.float32)[:, g1.ACTION_HANDS]], axis=1)
+
+
 def chunk_labels(labels: np.ndarray, on_plan: np.ndarray | None, start: int, length: int) -> np.ndarray:
     """The (length, A) action labels from frame ``start``: the expert's action there, then its on-plan
     actions (``on_plan`` None, as in unperturbed episodes: the recorded labels throughout). Past the
@@ -181,10 +195,15 @@ class WindowData:
 
     def __init__(self, episodes: list[dataset.EpisodeData], latents: list[np.ndarray], chunk_len: int, window: int,
                  text_vocab: int, text_len: int, norm: Normalization | None = None, smooth_actions: int = 1,
-                 on_plan_labels: bool = True, command_state: bool = False, objects: ObjectTargets | None = None):
+                 on_plan_labels: bool = True, command_state: bool = False, objects: ObjectTargets | None = None,
+                 action_space: str = "latent"):
         if not episodes:
             raise ValueError("the dataset holds no episodes")
         from rwam_drake import g1
+        g1.action_size(action_space)  # checks the name
+        if action_space == "joint_targets" and smooth_actions != 1:
+            raise ValueError(f"smooth_actions={smooth_actions}: joint_targets labels carry no quantization dither "
+                             f"to average away; use 1")
         if command_state:
             missing = [e.episode_index for e in episodes if e.commands is None]
             if missing:
@@ -192,11 +211,14 @@ class WindowData:
                                  f"{dataset.COMMAND_KEY!r} feature; record them with the current collect")
         states = [g1.policy_state(e.states, e.commands if command_state else None) for e in episodes]
         self.K, self.W = int(chunk_len), int(window)
-        self.norm = norm or Normalization.fit(np.concatenate([e.actions for e in episodes]),
-                                              np.concatenate(states))
-        self.actions = [smooth_latents(self.norm.actions(e.actions), smooth_actions) for e in episodes]
+        labels = ([np.asarray(e.actions, np.float32) for e in episodes] if action_space == "latent"
+                  else [target_labels(e) for e in episodes])
+        self.norm = norm or Normalization.fit(np.concatenate(labels), np.concatenate(states))
+        self.actions = [smooth_latents(self.norm.actions(a), smooth_actions) for a in labels]
+        # on-plan labels exist as latents only (DART episodes); joint_targets train on the recorded commands
         self.on_plan = [smooth_latents(self.norm.actions(e.on_plan_actions), smooth_actions)
-                        if on_plan_labels and e.on_plan_actions is not None else None for e in episodes]
+                        if on_plan_labels and e.on_plan_actions is not None and action_space == "latent" else None
+                        for e in episodes]
         self.states = [self.norm.state(s) for s in states]
         self.latents = latents
         self.text = [tokenize(e.instruction, text_vocab, text_len) for e in episodes]

@@ -8,8 +8,9 @@ Input ports
   ``camera_image`` (abstract ``ImageRgba8U``, 320 x 224): the head camera (rendered only when the
       policy replans);
   ``robot_state``: the G1 instance state of the plant; the policy uses the 43 joint positions;
-  ``body_command_rad`` (29): the decoder's body targets (read only by a model trained with them,
-      ``train --command-state``; ``rwam_drake.world`` connects it from the decoder).
+  ``body_command_rad`` (29): the decoder's body targets (read by a model trained with them,
+      ``train --command-state``, at every replan, and by a ``joint_targets`` model at every tick, to encode
+      its next target; ``rwam_drake.world`` connects it from the decoder).
 Output ports
   ``action`` (78): [64 motion latent | 7 left hand | 7 right hand], the current command;
   ``action_stamp`` (1): incremented with every newly emitted action (0 before the first);
@@ -101,7 +102,14 @@ class RollingWamPolicy(LeafSystem):
 
     def _update(self, context, discrete_state):
         s = self.get_policy_state(context)
-        s = self.runtime.step(s, context.get_time(), lambda: self.observe(context))
+        command = None
+        if self.runtime.encodes_targets:  # read every tick (cheap), unlike the camera
+            port = self.GetInputPort("body_command_rad")
+            if not port.HasValue(context):
+                raise ValueError("RollingWamPolicy: a joint_targets model encodes its targets against the decoder "
+                                 "command: connect input port 'body_command_rad' (the SonicDecoder's 'body_targets_rad')")
+            command = np.asarray(port.Eval(context), float)
+        s = self.runtime.step(s, context.get_time(), lambda: self.observe(context), command=command)
         discrete_state.get_mutable_vector(self._s).set_value(self.runtime.pack_state(s))
 
 

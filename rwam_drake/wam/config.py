@@ -34,6 +34,9 @@ class WamConfig:
 
     # --- data shapes ---
     action_dim: int = 78  # 64 motion latent + 7 + 7 hand commands
+    # what the action head predicts: "latent" (the 78-d action, the paper's) or "joint_targets" (the 29 body
+    # targets 0.1 s ahead + 14 hand commands, encoded into the latent at run time; rwam_drake.g1.ACTION_SPACES)
+    action_space: str = "latent"
     state_dim: int = 43  # 29 body + 14 hand joints
     video_tokens: int = 16  # Tv, latent tokens per video chunk (and per observation)
     video_dim: int = 16  # Dv, channels of one latent token
@@ -83,6 +86,8 @@ class WamConfig:
             raise ValueError(f"WamConfig.method must be one of {METHODS}, got {self.method!r}")
         if self.noise_mix not in NOISE_MIXES:
             raise ValueError(f"WamConfig.noise_mix must be one of {NOISE_MIXES}, got {self.noise_mix!r}")
+        if self.action_space not in ("latent", "joint_targets"):
+            raise ValueError(f"WamConfig.action_space must be 'latent' or 'joint_targets', got {self.action_space!r}")
         if self.weighting not in WEIGHTINGS:
             raise ValueError(f"WamConfig.weighting must be one of {WEIGHTINGS}, got {self.weighting!r}")
         if not 0.0 <= self.beta <= 1.0:
@@ -118,4 +123,4 @@ class WamConfig:
     # Fields that change the network's parameters (a checkpoint must match these exactly).
     ARCH_FIELDS = ("action_dim", "state_dim", "video_tokens", "video_dim", "depth", "heads",
                    "video_width", "action_width", "mlp_ratio", "action_mlp_ratio", "state_tokens",
-                   "text_vocab", "text_len", "chunk_len", "state_adaln")
+                   "text_vocab", "text_len", "chunk_len", "state_adaln", "action_space")
