@@ -47,6 +47,37 @@ def test_runtime_in_a_plain_loop_plays_each_chunk_and_replans_when_it_is_used_up
     np.testing.assert_array_equal(again, actions[:20])
 
 
+def test_a_joint_targets_model_emits_the_codec_latent_of_the_line_to_its_target(parts):
+    from rwam_drake.codec import load_codec
+    from rwam_drake.policy import COMMAND_KEY
+    from rwam_drake.wam import MoTDenoiser, WamConfig
+    vision = parts[1]
+    cfg = parts[0].config.replace(action_space="joint_targets", action_dim=g1.TARGET_ACTION_SIZE)
+    torch = pytest.importorskip("torch")
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        model = MoTDenoiser(cfg).eval()
+    codec, _ = load_codec()
+    policy = WamPolicy(model, vision, "stack the plates", seed=1, codec=codec)
+    command = g1.default_joint_positions()[g1.BODY] + 0.01
+    obs = {**observation(), COMMAND_KEY: command}
+    action = policy.select_action(obs)
+    assert action.shape == (g1.ACTION_SIZE,)
+    row = policy.state.chunk[0]
+    assert row.shape == (g1.TARGET_ACTION_SIZE,)
+    line = command + (row[g1.TARGET_BODY] - command) * (np.arange(1, 6)[:, None] / 5.0)
+    np.testing.assert_array_equal(action[g1.ACTION_LATENT], codec.encode(line, command))
+    np.testing.assert_array_equal(action[g1.ACTION_HANDS], row[g1.TARGET_HANDS])
+    # the latent is relative to the decoder: another command, another latent for the same target
+    other = WamPolicy(model, vision, "stack the plates", seed=1, codec=codec)
+    moved = other.select_action({**observation(), COMMAND_KEY: command + 0.05})
+    assert np.array_equal(other.state.chunk[0], row) and not np.array_equal(moved, action)
+    with pytest.raises(ValueError, match="observation.command"):
+        WamPolicy(model, vision, "stack the plates").select_action(observation())
+    with pytest.raises(ValueError, match="'action_dim' is 78, but action_space 'joint_targets' needs 43"):
+        WamPolicy(parts[0].__class__(cfg.replace(action_dim=78)), vision, "stack")
+
+
 def test_predict_action_chunk_advances_the_window_and_leaves_the_queue(parts):
     model, vision = parts
     policy = WamPolicy(model, vision, "stack the plates")

@@ -108,6 +108,40 @@ def test_a_model_conditioned_on_the_decoder_command_trains_and_drives_the_diagra
     assert "UNTRAINED" not in capsys.readouterr().out
 
 
+def test_joint_target_labels_are_the_next_frames_decoder_command_and_this_frames_hand_commands(demos):
+    from rwam_drake import dataset, g1
+    from rwam_drake.windows import target_labels
+    ep = dataset.load_episodes(demos)[0]
+    y = target_labels(ep)
+    assert y.shape == (len(ep.states), g1.TARGET_ACTION_SIZE)
+    np.testing.assert_array_equal(y[:-1, g1.TARGET_BODY], ep.commands[1:])
+    np.testing.assert_array_equal(y[-1, g1.TARGET_BODY], ep.commands[-1])  # the last frame holds still
+    np.testing.assert_array_equal(y[:, g1.TARGET_HANDS], ep.actions[:, g1.ACTION_HANDS])
+    lat = [np.zeros((len(e.states), 2, 2), np.float32) for e in [ep]]
+    data = WindowData([ep], lat, chunk_len=2, window=2, text_vocab=64, text_len=6, action_space="joint_targets")
+    assert data.sample(0)["actions"].shape == (2, 2, g1.TARGET_ACTION_SIZE)
+    np.testing.assert_allclose(data.norm.actions_back(data.actions[0]), y, atol=1e-5)
+    with pytest.raises(ValueError, match="smooth_actions=5"):
+        WindowData([ep], lat, chunk_len=2, window=2, text_vocab=64, text_len=6, action_space="joint_targets",
+                   smooth_actions=5)
+
+
+def test_a_joint_targets_model_trains_and_drives_the_diagram_through_the_codec(demos, tmp_path, capsys):
+    run = tmp_path / "joint_targets"
+    assert train.main(["--data", str(demos), "--out", str(run), "--action-space", "joint_targets", "--steps", "2"]
+                      + TRAIN[:4] + TRAIN[6:]) == 0
+    meta = json.loads((run / "config.json").read_text())
+    assert meta["config"]["action_space"] == "joint_targets" and meta["config"]["action_dim"] == 43
+    assert meta["extra"]["action_space"] == "joint_targets"
+    assert simulate.main(["--task", "plate_stack", "--policy", "rolling", "--checkpoint", str(run),
+                          "--duration", "0.5", "--no-progress"]) == 0
+    assert "UNTRAINED" not in capsys.readouterr().out
+    with pytest.raises(SystemExit):  # joint targets carry no quantization dither to smooth
+        train.main(["--data", str(demos), "--out", str(tmp_path / "bad"), "--action-space", "joint_targets",
+                    "--smooth-actions", "5"] + TRAIN)
+    assert "--smooth-actions 5 applies to --action-space latent only" in capsys.readouterr().err
+
+
 def test_a_fine_tuned_run_starts_from_the_given_runs_weights_and_normalization(trained, demos, tmp_path, capsys):
     run = tmp_path / "fine_tuned"
     # with a learning rate of 0 (AdamW's decay scales with it too) the weights stay exactly the initial ones
