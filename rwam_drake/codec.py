@@ -170,6 +170,15 @@ class MotionCodec(nn.Module):
         return self.decoder(lat, torch.tensor([int(phase)]), pro)[0].numpy().astype(np.float64)
 
 
+def line_latent(codec: MotionCodec, target_rad: np.ndarray, command_rad: np.ndarray) -> np.ndarray:
+    """The latent (64,) that takes the decoder from its command now (29) [rad] to ``target_rad`` (29) over its
+    next five ticks, on a straight line: how a body target 0.1 s ahead (a ``joint_targets`` action) becomes
+    the 64-d motion latent, relative to where the decoder is, as the expert's latents are."""
+    cmd = np.asarray(command_rad, np.float64)
+    frac = np.arange(1, STEPS + 1, dtype=np.float64)[:, None] / STEPS
+    return codec.encode(cmd + (np.asarray(target_rad, np.float64) - cmd) * frac, cmd)
+
+
 def proprioception(base_ang_vel, joint_q29, joint_v29, last_action29, codec_cfg: CodecConfig) -> np.ndarray:
     """The decoder's 90-d proprioception vector (scaled) from physical quantities (rad, rad/s)."""
     d, s = codec_cfg.arrays()

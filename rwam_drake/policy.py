@@ -297,13 +297,12 @@ class WamPolicy:
         """A joint_targets row (43: body targets [rad] 0.1 s ahead, hand commands) -> the 78-d action: the
         latent of the straight line from the decoder's current command to the target over its next five
         ticks (encoded relative to where the decoder is, as the expert's are), then the hand commands."""
+        from rwam_drake.codec import line_latent
         cmd = np.asarray(command_rad, np.float64)
         if cmd.shape != (g1.NUM_BODY,) or not np.all(np.isfinite(cmd)):
             raise ValueError(f"WamPolicy: the body command must hold {g1.NUM_BODY} finite targets [rad], "
                              f"got shape {cmd.shape}")
-        frac = np.arange(1, g1.DECODER_TICKS_PER_ACTION + 1, dtype=np.float64)[:, None] / g1.DECODER_TICKS_PER_ACTION
-        future = cmd + (np.asarray(row[g1.TARGET_BODY], np.float64) - cmd) * frac
-        return np.r_[self.codec.encode(future, cmd), row[g1.TARGET_HANDS]].astype(np.float64)
+        return np.r_[line_latent(self.codec, row[g1.TARGET_BODY], cmd), row[g1.TARGET_HANDS]].astype(np.float64)
 
     def _command_of(self, observe) -> np.ndarray:
         obs = observe()

@@ -6,7 +6,9 @@ Each episode runs in the scene it was recorded in (its task and seed) with the `
 do they still do the task open loop (a deterministic simulator repeats the recording), and how much
 error can they take: ``--smooth-actions N`` averages the motion latent over N centred frames (what
 ``train --smooth-actions N`` trains on), ``--noise-std S`` adds white noise of S x the dataset's action std
-to it (a policy's error, for scale)."""
+to it (a policy's error, for scale). ``--targets`` plays the episode's joint targets instead (its next-frame
+decoder commands and hand commands, what ``train --action-space joint_targets`` trains on), each encoded
+against the decoder's command: does that path do the task?"""
 from __future__ import annotations
 
 import argparse
@@ -16,7 +18,8 @@ import rwam_drake  # noqa: F401
 from rwam_drake.cli import add_smooth_actions_arg, add_threads_arg, parse_seeds, positive_int, run_jobs, set_threads
 
 
-def replay_episode(data: str, episode: int, smooth_actions: int, noise_std: float, threads: int) -> dict:
+def replay_episode(data: str, episode: int, smooth_actions: int, noise_std: float, threads: int,
+                   targets: bool = False) -> dict:
     from rwam_drake import dataset
     from rwam_drake.episode import run_episode
     from rwam_drake.scenario import ReplayConfig, Scenario, WorldConfig
@@ -26,9 +29,10 @@ def replay_episode(data: str, episode: int, smooth_actions: int, noise_std: floa
                         layout_scale=float(meta.get("layout_scale", 1.0)),  # the scene it was recorded in
                         world=WorldConfig(camera=False, keep_frames=False),
                         replay=ReplayConfig(data=str(data), episode=episode, smooth_actions=smooth_actions,
-                                            noise_std=noise_std))
+                                            noise_std=noise_std, targets=targets))
     result = run_episode(scenario, progress=False).result
-    return {"episode": episode, "task": result.task, "seed": result.seed, "smooth_actions": smooth_actions,
+    return {"episode": episode, "task": result.task, "seed": result.seed, "targets": targets,
+            "smooth_actions": smooth_actions,
             "noise_std": noise_std, "success": result.success, "reason": result.reason, "sim_s": round(result.sim_s, 2)}
 
 
@@ -39,12 +43,16 @@ def main(argv=None) -> int:
     p.add_argument("--episodes", type=parse_seeds, default=[0], help="episode indices, e.g. 0,50,100 or 0-9")
     add_smooth_actions_arg(p, "centred N-frame average of the latent (odd)")
     p.add_argument("--noise-std", type=float, default=0.0, metavar="S", help="white latent noise, S x the action std")
+    p.add_argument("--targets", action="store_true",
+                   help="play the joint targets (next-frame decoder commands) through the codec instead of the latents")
     p.add_argument("--workers", type=positive_int, default=None, help="episodes in fresh processes, this many at a time")
     p.add_argument("--json", default=None, help="write the results here")
     add_threads_arg(p)
     args = p.parse_args(argv)
     if args.noise_std < 0:
         p.error("--noise-std must be >= 0")
+    if args.targets and (args.smooth_actions != 1 or args.noise_std > 0):
+        p.error("--targets plays the joint targets as recorded: drop --smooth-actions and --noise-std")
     from rwam_drake import dataset
     from rwam_drake.io import atomic_write_json
     try:
@@ -61,13 +69,15 @@ def main(argv=None) -> int:
         print(f"[replay] episode {row['episode']} {row['task']} seed {row['seed']}: success={row['success']} "
               f"reason={row['reason']} sim_s={row['sim_s']}", flush=True)
 
-    jobs = [(str(args.data), e, args.smooth_actions, args.noise_std, args.threads) for e in args.episodes]
+    jobs = [(str(args.data), e, args.smooth_actions, args.noise_std, args.threads, args.targets) for e in args.episodes]
     run_jobs(replay_episode, jobs, args.workers, report)
     rows.sort(key=lambda r: r["episode"])
     print(f"[replay] {sum(r['success'] for r in rows)}/{len(rows)} succeed "
-          f"(smooth_actions={args.smooth_actions}, noise_std={args.noise_std})")
+          f"({'joint targets' if args.targets else 'latents'}, smooth_actions={args.smooth_actions}, "
+          f"noise_std={args.noise_std})")
     if args.json:
-        atomic_write_json(args.json, {"data": str(args.data), "smooth_actions": args.smooth_actions,
+        atomic_write_json(args.json, {"data": str(args.data), "targets": args.targets,
+                                      "smooth_actions": args.smooth_actions,
                                       "noise_std": args.noise_std, "episodes": rows})
     return 0
 

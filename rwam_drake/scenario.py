@@ -84,12 +84,14 @@ class ReplayConfig:
     """The ``replay`` commander: episode ``episode`` of the dataset ``data`` played open loop, its motion
     latent optionally averaged over ``smooth_actions`` centred frames and/or given white Gaussian noise of
     ``noise_std`` x the dataset's per-dimension action std (seeded by ``noise_seed``). The scenario's task
-    and seed must be the episode's."""
+    and seed must be the episode's. ``targets``: play its ``joint_targets`` labels instead (next-frame decoder
+    commands and hand commands, ``windows.target_labels``), each encoded against the decoder's command."""
     data: str | None = None
     episode: int = 0
     smooth_actions: int = 1
     noise_std: float = 0.0
     noise_seed: int = 0
+    targets: bool = False
 
 
 @dataclass
@@ -139,6 +141,9 @@ class Scenario:
             raise ValueError("scenario field 'replay.data' must name a dataset for the replay commander")
         if self.replay.noise_std < 0:
             raise ValueError(f"scenario field 'replay.noise_std' must be >= 0, got {self.replay.noise_std!r}")
+        if self.replay.targets and (self.replay.smooth_actions != 1 or self.replay.noise_std > 0):
+            raise ValueError("scenario field 'replay.targets' plays joint targets as recorded: leave "
+                             "'replay.smooth_actions' at 1 and 'replay.noise_std' at 0")
         pt = self.perturbation
         for name in ("arms_rad", "waist_rad", "legs_rad", "ramp_s"):
             if not getattr(pt, name) >= 0.0:

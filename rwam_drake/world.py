@@ -179,6 +179,9 @@ def replay_actions(cfg, task: str, seed: int) -> np.ndarray:
     if want != (task, seed):
         raise ValueError(f"scenario fields 'task'/'seed' ({task}, {seed}) differ from episode {cfg.episode}'s "
                          f"({want[0]}, {want[1]}): a replay runs in the scene it was recorded in")
+    if cfg.targets:
+        from rwam_drake.windows import target_labels
+        return target_labels(ep).astype(np.float64)
     actions = smooth_latents(np.asarray(ep.actions, np.float64), cfg.smooth_actions)
     if cfg.noise_std > 0:
         std = np.concatenate([e.actions for e in episodes]).std(0)
@@ -193,9 +196,13 @@ def add_replay(st: Station) -> Commander:
     from rwam_drake.codec import load_codec
     from rwam_drake.systems.replay import ActionReplay
     sc = st.scenario
-    replay = st.builder.AddSystem(ActionReplay(replay_actions(sc.replay, sc.task, sc.seed)))
+    codec = load_codec(sc.policy.codec_dir)[0]
+    replay = st.builder.AddSystem(ActionReplay(replay_actions(sc.replay, sc.task, sc.seed),
+                                               codec=codec if sc.replay.targets else None))
     replay.set_name("action_replay")
-    decoder, action_logger, target_logger = add_decoder(st, replay, load_codec(sc.policy.codec_dir)[0])
+    decoder, action_logger, target_logger = add_decoder(st, replay, codec)
+    if sc.replay.targets:
+        st.builder.Connect(decoder.GetOutputPort("body_targets_rad"), replay.GetInputPort("body_command_rad"))
     return Commander(replay, decoder, decoder, action_logger=action_logger, target_logger=target_logger)
 
 
@@ -212,15 +219,16 @@ def add_wam_policy(st: Station) -> Commander:
     if trained_with is not None and trained_with != vision_weights_digest(cfg.vision_dir):
         raise ValueError(f"{cfg.checkpoint}: config field 'vision_sha256' names another frame encoder than "
                          f"{cfg.vision_dir or 'weights/vision'}: pass the one the policy was trained with (vision_dir)")
+    codec = load_codec(cfg.codec_dir)[0]
     runtime = WamPolicy(model, load_vision(cfg.vision_dir)[0], cfg.instruction or st.task.instruction,
                         method=sc.commander, seed=noise_seed, latency_ms=cfg.latency_ms, asynchronous=cfg.asynchronous,
                         normalization=info.get("normalization"), window=cfg.window, num_steps=cfg.num_steps,
-                        noise_scale=cfg.noise_scale)
+                        noise_scale=cfg.noise_scale, codec=codec)
     policy = b.AddSystem(RollingWamPolicy(st.plant, st.instance, runtime))
     policy.set_name(f"{sc.commander}_wam_policy")
     b.Connect(st.camera.color_image_output_port(), policy.GetInputPort("camera_image"))
     b.Connect(_robot_state(st), policy.GetInputPort("robot_state"))
-    decoder, action_logger, target_logger = add_decoder(st, policy, load_codec(cfg.codec_dir)[0])
+    decoder, action_logger, target_logger = add_decoder(st, policy, codec)
     b.Connect(decoder.GetOutputPort("body_targets_rad"), policy.GetInputPort("body_command_rad"))
     replan_logger = LogVectorOutput(policy.GetOutputPort("replan"), b, g1.CONTROL_PERIOD_S)
     replan_logger.set_name("replan_logger")

@@ -142,6 +142,26 @@ def test_a_joint_targets_model_trains_and_drives_the_diagram_through_the_codec(d
     assert "--smooth-actions 5 applies to --action-space latent only" in capsys.readouterr().err
 
 
+def test_replayed_joint_targets_reproduce_the_recorded_latents_through_the_codec(demos):
+    from rwam_drake import dataset
+    from rwam_drake.episode import action_log, run_episode
+    from rwam_drake.scenario import ReplayConfig, Scenario, WorldConfig
+    ep = dataset.load_episodes(demos)[0]
+    sc = Scenario(task=ep.meta["task_name"], seed=int(ep.meta["seed"]), commander="replay",
+                  world=WorldConfig(camera=False, keep_frames=False),
+                  replay=ReplayConfig(data=str(demos), episode=0, targets=True))
+    run = run_episode(sc, 0.8, progress=False)
+    n = len(ep.actions) - 1  # the last frame has no next command
+    played = action_log(run.world, run.context)[1:n + 1]
+    np.testing.assert_array_equal(played[:, 64:], ep.actions[:n, 64:])  # hands as recorded
+    # each body target, encoded against the decoder's command, is the expert's latent to within one FSQ level
+    # (the expert encodes its planned ticks, the replay a straight line to the same end)
+    assert np.max(np.abs(played[:, :64] - ep.actions[:n, :64])) <= 2 / 31 + 1e-6
+    with pytest.raises(ValueError, match="replay.targets"):
+        Scenario(task=sc.task, seed=sc.seed, commander="replay",
+                 replay=ReplayConfig(data=str(demos), targets=True, smooth_actions=3)).validate()
+
+
 def test_a_fine_tuned_run_starts_from_the_given_runs_weights_and_normalization(trained, demos, tmp_path, capsys):
     run = tmp_path / "fine_tuned"
     # with a learning rate of 0 (AdamW's decay scales with it too) the weights stay exactly the initial ones

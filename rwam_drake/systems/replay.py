@@ -4,6 +4,12 @@ The action for decision k (time 0.1 k s) is row k of the table; past its end the
 the same outputs as a learned policy, so the ``SonicDecoder`` executes it unchanged: a dataset check (do
 the recorded actions, as they are or smoothed or noised, still do the task?).
 
+Given a ``codec``, the rows are 43-d ``joint_targets`` actions (body targets 0.1 s ahead [rad], hand
+commands) and each is encoded against the decoder's command at its decision (``codec.line_latent``):
+the path a joint_targets policy's actions take, closed loop on the decoder only.
+
+Input ports
+  ``body_command_rad`` (29; with a ``codec`` only): the decoder's body targets now.
 Output ports
   ``action`` (78), ``action_stamp`` (1).
 Discrete state
@@ -15,15 +21,19 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from rwam_drake import g1
+from rwam_drake.codec import line_latent
 
 
 class ActionReplay(LeafSystem):
-    def __init__(self, actions: np.ndarray, period_s: float = g1.CONTROL_PERIOD_S):
+    def __init__(self, actions: np.ndarray, period_s: float = g1.CONTROL_PERIOD_S, codec=None):
         super().__init__()
         actions = np.asarray(actions, np.float64)
-        if actions.ndim != 2 or actions.shape[1] != g1.ACTION_SIZE or len(actions) == 0:
-            raise ValueError(f"ActionReplay: actions must be (T >= 1, {g1.ACTION_SIZE}), got {actions.shape}")
-        self.actions, self.period_s = actions, float(period_s)
+        width = g1.ACTION_SIZE if codec is None else g1.TARGET_ACTION_SIZE
+        if actions.ndim != 2 or actions.shape[1] != width or len(actions) == 0:
+            raise ValueError(f"ActionReplay: actions must be (T >= 1, {width}), got {actions.shape}")
+        self.actions, self.period_s, self.codec = actions, float(period_s), codec
+        if codec is not None:
+            self.DeclareVectorInputPort("body_command_rad", g1.NUM_BODY)
         self._x = self.DeclareDiscreteState(np.zeros(1 + g1.ACTION_SIZE))
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareVectorOutputPort("action", g1.ACTION_SIZE,
@@ -36,4 +46,8 @@ class ActionReplay(LeafSystem):
     def _update(self, context, discrete_state):
         stamp = context.get_discrete_state(self._x).value()[0]
         k = min(int(round(context.get_time() / self.period_s)), len(self.actions) - 1)
-        discrete_state.get_mutable_vector(self._x).set_value(np.r_[stamp + 1.0, self.actions[k]])
+        action = self.actions[k]
+        if self.codec is not None:
+            command = self.get_input_port(0).Eval(context)
+            action = np.r_[line_latent(self.codec, action[g1.TARGET_BODY], command), action[g1.TARGET_HANDS]]
+        discrete_state.get_mutable_vector(self._x).set_value(np.r_[stamp + 1.0, action])
