@@ -215,6 +215,9 @@ def main(argv=None) -> int:
         episodes = dataset.load_episodes(args.data)[::args.every]
     except (FileNotFoundError, ValueError) as e:
         p.error(str(e))
+    if model.config.action_space != "latent":  # its errors are per latent dimension
+        p.error(f"{args.checkpoint}: config field 'action_space' is {model.config.action_space!r}; offline_eval "
+                f"measures latent models only (evaluate and hand_tracks run any model closed loop)")
     norm = info.get("normalization")
     if norm is None:
         norm = Normalization.identity(model.config.action_dim, model.config.state_dim)
