@@ -204,6 +204,11 @@ class WindowData:
         if action_space == "joint_targets" and smooth_actions != 1:
             raise ValueError(f"smooth_actions={smooth_actions}: joint_targets labels carry no quantization dither "
                              f"to average away; use 1")
+        perturbed = [e.episode_index for e in episodes if e.on_plan_actions is not None]
+        if action_space == "joint_targets" and perturbed:
+            raise ValueError(f"joint_targets: {len(perturbed)} perturbed (collect --perturb) episodes (indices "
+                             f"{perturbed[:5]}...): their recorded commands include the injected motion noise, so "
+                             f"they are no targets; train joint_targets on clean collections")
         if command_state:
             missing = [e.episode_index for e in episodes if e.commands is None]
             if missing:
