@@ -124,6 +124,10 @@ def test_joint_target_labels_are_the_next_frames_decoder_command_and_this_frames
     with pytest.raises(ValueError, match="smooth_actions=5"):
         WindowData([ep], lat, chunk_len=2, window=2, text_vocab=64, text_len=6, action_space="joint_targets",
                    smooth_actions=5)
+    from dataclasses import replace
+    perturbed = replace(ep, on_plan_actions=ep.actions)  # a perturbed episode's commands carry the noise
+    with pytest.raises(ValueError, match="perturbed"):
+        WindowData([perturbed], lat, chunk_len=2, window=2, text_vocab=64, text_len=6, action_space="joint_targets")
 
 
 def test_a_joint_targets_model_trains_and_drives_the_diagram_through_the_codec(demos, tmp_path, capsys):
