@@ -23,6 +23,14 @@ def weights_dir(name: str) -> Path:
     return WEIGHTS_ROOT / name
 
 
+def shipped_policy() -> tuple[str, str] | None:
+    """(method, directory) of the trained policy shipped in ``weights/policy``, or None when none is shipped."""
+    shipped = weights_dir("policy")
+    if not (shipped / "config.json").is_file():
+        return None
+    return json.loads((shipped / "config.json").read_text())["config"].get("method", "rolling"), str(shipped)
+
+
 def cache_root() -> Path:
     """Where rebuildable caches live (``$RWAM_CACHE`` or ``<repo>/.cache``)."""
     return Path(os.environ.get("RWAM_CACHE", REPO_ROOT / ".cache"))

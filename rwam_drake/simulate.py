@@ -6,8 +6,8 @@ says so; until one is shipped it runs the scripted expert (and says that). ``--p
 the scripted expert.
 
 Learned policies: ``--policy {rolling,joint,fast} --checkpoint DIR [--latency {none,measured,MS}]``;
-without a checkpoint a learned policy runs only with ``--untrained`` (a seeded random initialisation,
-and the output says so). ``--json`` then adds ``actions_sha256`` (the executed 78-d action log),
+without a checkpoint the shipped policy runs when it was trained for that method, and otherwise a learned
+policy runs only with ``--untrained`` (a seeded random initialisation, and the output says so). ``--json`` then adds ``actions_sha256`` (the executed 78-d action log),
 ``final_state_sha256`` and the replanning latencies.
 
 ``--scenario run.yaml`` runs a scenario file (``--save-scenario`` writes one).
@@ -22,6 +22,7 @@ import sys
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
 from rwam_drake.cli import add_latency_arg, add_threads_arg, add_window_args, add_time_step_arg, positive_seconds, set_threads
+from rwam_drake.io import shipped_policy
 from rwam_drake.scenario import LEARNED_POLICIES, POLICIES, PolicyConfig, Scenario, WorldConfig
 
 
@@ -65,16 +66,14 @@ def default_policy(checkpoint):
     import json
     from pathlib import Path
 
-    from rwam_drake.io import weights_dir
     if checkpoint is not None:  # the method the checkpoint was trained for
         cfg = Path(checkpoint) / "config.json"
         return (json.loads(cfg.read_text())["config"].get("method", "rolling") if cfg.is_file() else "rolling"), checkpoint
-    shipped = weights_dir("policy")
-    if (shipped / "config.json").is_file():
-        method = json.loads((shipped / "config.json").read_text())["config"].get("method", "rolling")
-        print(f"NOTE: running the shipped trained {method} policy ({shipped}); --policy expert runs the scripted expert",
-              file=sys.stderr)
-        return method, str(shipped)
+    shipped = shipped_policy()
+    if shipped is not None:
+        print(f"NOTE: running the shipped trained {shipped[0]} policy ({shipped[1]}); --policy expert runs the scripted "
+              f"expert", file=sys.stderr)
+        return shipped
     print("NOTE: no trained policy is shipped in weights/policy yet: running the scripted expert", file=sys.stderr)
     return "expert", None
 
@@ -99,8 +98,12 @@ def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
         args.policy, args.checkpoint = default_policy(args.checkpoint)
     learned = args.policy in LEARNED_POLICIES
     if learned and args.checkpoint is None and not args.untrained:
-        parser.error(f"--policy {args.policy} needs --checkpoint PATH (no trained policy is shipped yet); "
-                     f"pass --untrained to run a randomly initialised policy")
+        shipped = shipped_policy()
+        if shipped is None or shipped[0] != args.policy:
+            have = f"the shipped policy is {shipped[0]}" if shipped else "no trained policy is shipped"
+            parser.error(f"--policy {args.policy} needs --checkpoint PATH ({have}); "
+                         f"pass --untrained to run a randomly initialised policy")
+        args.checkpoint = shipped[1]
     if args.asynchronous and args.latency is None:
         parser.error("--async needs --latency (measured or milliseconds)")
     if not learned and (args.checkpoint or args.untrained or args.latency is not None

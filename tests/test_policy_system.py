@@ -149,9 +149,10 @@ def test_same_seed_gives_identical_actions_and_state_in_one_process_and_in_anoth
     assert run_digest(seed=2)["actions_sha256"] != a["actions_sha256"]
 
 
-def test_cli_learned_policy_needs_a_checkpoint_or_untrained_and_json_has_the_digests(tmp_path, capsys):
-    with pytest.raises(SystemExit) as e:
-        simulate.main(["--task", "plate_stack", "--policy", "rolling"])
+def test_cli_learned_policy_without_a_shipped_model_needs_a_checkpoint_or_untrained_and_json_has_the_digests(
+        tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:  # the shipped policy is a Rolling-WAM: no joint one ships
+        simulate.main(["--task", "plate_stack", "--policy", "joint"])
     assert e.value.code == 2 and "--untrained" in capsys.readouterr().err
     js = tmp_path / "out.json"
     assert simulate.main(["--task", "plate_stack", "--policy", "fast", "--untrained", "--latency", "30",
