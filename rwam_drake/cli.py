@@ -147,6 +147,17 @@ def add_layout_scale_arg(p: argparse.ArgumentParser, help: str) -> None:
     p.add_argument("--layout-scale", type=factor, default=1.0, metavar="S", help=help)
 
 
+def shipped_checkpoint(p: argparse.ArgumentParser, method: str, hint: str = "pass --checkpoint") -> str:
+    """The shipped weights/policy directory for a learned ``method`` without --checkpoint; a parser error
+    naming what is shipped when it was trained for another method, or when none is."""
+    from rwam_drake.io import shipped_policy
+    shipped = shipped_policy()
+    if shipped is None or shipped[0] != method:
+        have = f"the shipped policy is {shipped[0]}" if shipped else "no trained policy is shipped in weights/policy"
+        p.error(f"no checkpoint for {method}: {hint} ({have})")
+    return shipped[1]
+
+
 def run_jobs(fn, jobs: list[tuple], workers: int | None, on_result) -> None:
     """``on_result(fn(*job))`` for every job: in this process, or with ``workers`` each job in a fresh
     spawned process (pydrake never frees Python LeafSystems, ~250 MB per episode), results in completion order."""

@@ -248,7 +248,7 @@ def plot_latency(records: list[dict], methods, out: Path) -> bool:
 
 
 def _checkpoints(p, values: list[str], methods: list[str], untrained: bool) -> dict:
-    from rwam_drake.io import shipped_policy
+    from rwam_drake.cli import shipped_checkpoint
     if untrained:
         if values:
             p.error("--untrained and --checkpoint exclude each other")
@@ -262,11 +262,7 @@ def _checkpoints(p, values: list[str], methods: list[str], untrained: bool) -> d
     for m in methods:
         path = named.get(m) or (plain[0] if plain else None)
         if path is None:
-            shipped = shipped_policy()
-            if shipped is None or shipped[0] != m:
-                have = f"the shipped policy is {shipped[0]}" if shipped else "no trained policy is shipped in weights/policy"
-                p.error(f"no checkpoint for {m}: pass --checkpoint ({have})")
-            path = shipped[1]
+            path = shipped_checkpoint(p, m)
         if not (Path(path) / "config.json").is_file():
             p.error(f"--checkpoint {path!r}: not a checkpoint directory (config.json missing)")
         out[m] = path

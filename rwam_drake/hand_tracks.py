@@ -29,7 +29,8 @@ import sys
 import numpy as np
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_threads_arg, noise_scale, parse_seeds, positive_seconds, run_jobs, set_threads
+from rwam_drake.cli import (add_threads_arg, noise_scale, parse_seeds, positive_seconds, run_jobs, set_threads,
+                            shipped_checkpoint)
 
 SIDES = ("left", "right")
 
@@ -145,7 +146,7 @@ def plot(run: dict, reference: dict, title: str, out) -> None:
 
 
 def main(argv=None) -> int:
-    from rwam_drake.scenario import POLICIES
+    from rwam_drake.scenario import LEARNED_POLICIES, POLICIES
     from rwam_drake.tasks import TASKS
     p = argparse.ArgumentParser(prog="python -m rwam_drake.hand_tracks", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -176,6 +177,9 @@ def main(argv=None) -> int:
         p.error(f"--workers must be >= 1, got {args.workers}")
     if args.object is not None and args.at is None:
         p.error("--object needs --at")
+    learned = [c for c in (args.policy, args.against) if c in LEARNED_POLICIES]
+    if learned and args.checkpoint is None:  # the shipped policy, when it was trained for that method
+        args.checkpoint = shipped_checkpoint(p, learned[0])
     if args.noise_seeds is not None:
         if args.at is None or len(args.noise_seeds) < 2:
             p.error("--noise-seeds needs --at T and at least 2 noise seeds")
