@@ -7,8 +7,9 @@ the scripted expert.
 
 Learned policies: ``--policy {rolling,joint,fast} --checkpoint DIR [--latency {none,measured,MS}]``;
 without a checkpoint the shipped policy runs when it was trained for that method, and otherwise a learned
-policy runs only with ``--untrained`` (a seeded random initialisation, and the output says so). ``--json`` then adds ``actions_sha256`` (the executed 78-d action log),
-``final_state_sha256`` and the replanning latencies.
+policy runs only with ``--untrained`` (a seeded random initialisation, and the output says so).
+``--json`` then adds ``actions_sha256`` (the executed 78-d action log), ``final_state_sha256`` and the
+replanning latencies.
 
 ``--scenario run.yaml`` runs a scenario file (``--save-scenario`` writes one).
 
@@ -21,7 +22,8 @@ import os
 import sys
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
-from rwam_drake.cli import add_latency_arg, add_threads_arg, add_window_args, add_time_step_arg, positive_seconds, set_threads
+from rwam_drake.cli import (add_latency_arg, add_threads_arg, add_window_args, add_time_step_arg, positive_seconds, set_threads,
+                            shipped_checkpoint)
 from rwam_drake.io import shipped_policy
 from rwam_drake.scenario import LEARNED_POLICIES, POLICIES, PolicyConfig, Scenario, WorldConfig
 
@@ -98,12 +100,8 @@ def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
         args.policy, args.checkpoint = default_policy(args.checkpoint)
     learned = args.policy in LEARNED_POLICIES
     if learned and args.checkpoint is None and not args.untrained:
-        shipped = shipped_policy()
-        if shipped is None or shipped[0] != args.policy:
-            have = f"the shipped policy is {shipped[0]}" if shipped else "no trained policy is shipped"
-            parser.error(f"--policy {args.policy} needs --checkpoint PATH ({have}); "
-                         f"pass --untrained to run a randomly initialised policy")
-        args.checkpoint = shipped[1]
+        args.checkpoint = shipped_checkpoint(parser, args.policy, "pass --checkpoint PATH, or --untrained to run a "
+                                                                  "randomly initialised policy")
     if args.asynchronous and args.latency is None:
         parser.error("--async needs --latency (measured or milliseconds)")
     if not learned and (args.checkpoint or args.untrained or args.latency is not None
