@@ -85,20 +85,18 @@ def main(argv=None) -> int:
     add_threads_arg(p)
     args = p.parse_args(argv)
     set_threads(args.threads)
-    from pathlib import Path
 
     from rwam_drake import g1
     from rwam_drake.episode import run_episode
-    from rwam_drake.io import atomic_write, atomic_write_json, weights_dir
+    from rwam_drake.cli import shipped_checkpoint
+    from rwam_drake.io import atomic_write, atomic_write_json
     from rwam_drake.scenario import PolicyConfig, Scenario, WorldConfig
     from rwam_drake.systems.camera import write_mp4
     from rwam_drake.vision import load_vision
 
     checkpoint = args.checkpoint
     if checkpoint is None and not args.untrained:
-        checkpoint = str(weights_dir("policy"))
-        if not (Path(checkpoint) / "config.json").is_file():
-            p.error("no trained policy is shipped in weights/policy: pass --checkpoint RUN (or --untrained)")
+        checkpoint = shipped_checkpoint(p, args.method, "pass --checkpoint RUN (or --untrained)")
     if checkpoint is not None and args.untrained:
         p.error("--untrained and --checkpoint exclude each other")
     scenario = Scenario(task=args.task, seed=args.seed, commander=args.method,

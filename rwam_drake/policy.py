@@ -42,6 +42,7 @@ import numpy as np
 import torch
 
 from rwam_drake import g1
+from rwam_drake.codec import line_latent, load_codec
 from rwam_drake.dataset import COMMAND_KEY, IMAGE_KEY, STATE_KEY  # the observation keys are the dataset's features
 from rwam_drake.vision import FrameAutoencoder
 from rwam_drake.wam import MoTDenoiser, Observation, WamConfig, WindowSampler, WindowState, load_checkpoint
@@ -161,7 +162,6 @@ class WamPolicy:
         # a joint_targets model's rows are body targets: the codec's encoder turns each into the 78-d action
         self.encodes_targets = cfg.action_space == "joint_targets"
         if self.encodes_targets and codec is None:
-            from rwam_drake.codec import load_codec
             codec, _ = load_codec()
         self.codec = codec if self.encodes_targets else None
         if window is not None and num_steps is None:  # the baselines take the same budget (the paper's sweep)
@@ -297,7 +297,6 @@ class WamPolicy:
         """A joint_targets row (43: body targets [rad] 0.1 s ahead, hand commands) -> the 78-d action: the
         latent of the straight line from the decoder's current command to the target over its next five
         ticks (encoded relative to where the decoder is, as the expert's are), then the hand commands."""
-        from rwam_drake.codec import line_latent
         cmd = np.asarray(command_rad, np.float64)
         if cmd.shape != (g1.NUM_BODY,) or not np.all(np.isfinite(cmd)):
             raise ValueError(f"WamPolicy: the body command must hold {g1.NUM_BODY} finite targets [rad], "
