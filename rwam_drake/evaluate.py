@@ -135,6 +135,26 @@ def denoiser_evals(checkpoint, window: int | None = None, num_steps: int | None 
     return {"init": N, "steady": N}
 
 
+def cycle_flops(checkpoint, window: int | None = None, num_steps: int | None = None) -> int | None:
+    """Analytic FLOPs of one steady replanning cycle (``bench.flops_per_cycle``) at the W and N sampled
+    (``denoiser_evals``' rule); None without a checkpoint."""
+    if checkpoint is None:
+        return None
+    from rwam_drake.bench import flops_per_cycle
+    from rwam_drake.wam.config import WamConfig
+    cfg = WamConfig.from_dict(json.loads((Path(checkpoint) / "config.json").read_text())["config"])
+    evals = denoiser_evals(checkpoint, window, num_steps)
+    W = (window or cfg.window) if cfg.method == "rolling" else 1
+    return flops_per_cycle(cfg, cfg.method, W, evals["init"])[1]
+
+
+def machine() -> str:
+    """The CPU this evaluation ran on and its core count, for the table's caption."""
+    import os
+    from rwam_drake.bench import _cpu_name
+    return f"{_cpu_name()}, {os.cpu_count()} cores"
+
+
 def failure_progress(records: list[dict]) -> dict:
     """How far the failed rollouts got (``Task.progress``): per key, counts of each value for whole
     numbers and flags, the median for measurements. Records from before progress was kept count as none."""
@@ -174,8 +194,15 @@ def summarize(records: list[dict], methods, tasks) -> dict:
                   # pooled over tasks (equal rollouts per task, so it brackets the average)
                   "average_success_ci95": wilson_interval(sum(v["successes"] for v in per_task.values()), n_all),
                   "median_steady_replan_ms": float(np.median(steady)) if steady else None,
-                  "median_init_replan_ms": float(np.median(first)) if first else None}
+                  "median_init_replan_ms": float(np.median(first)) if first else None,
+                  "median_realtime_factor": _median([r.get("realtime_factor") for r in records if r["method"] == m])}
     return out
+
+
+def _median(values):
+    import numpy as np
+    vals = [v for v in values if v is not None]
+    return float(np.median(vals)) if vals else None
 
 
 def _pct(x) -> str:
@@ -207,18 +234,30 @@ def markdown(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def paper_table(summary: dict, evals: dict) -> str:
-    """Methods as rows, tasks as columns (the paper's G1 table), with latency and denoiser evaluations."""
+def paper_table(summary: dict, evals: dict, flops: dict | None = None, caption: str = "") -> str:
+    """Methods as rows, tasks as columns (the paper's G1 table), with latency and denoiser evaluations;
+    beside them each method's latency and analytic FLOPs per steady cycle over Rolling-WAM's (when it is in
+    the table), and the median real-time factor of its episodes."""
+    flops = flops or {}
     tasks = sorted({t for s in summary.values() for t in s["tasks"]})
-    head = ["method"] + tasks + ["average (95% CI)", "steady replan ms (median)", "init cycle ms", "denoiser evals / cycle"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    head = ["method"] + tasks + ["average (95% CI)", "steady replan ms (median)", "init cycle ms", "denoiser evals / cycle",
+                                 "MFLOP / cycle", "latency / rolling", "FLOPs / rolling", "real-time factor"]
+    lines = ([caption, ""] if caption else []) + ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    ref = summary.get("rolling", {}).get("median_steady_replan_ms")
+    ref_flops = flops.get("rolling")
+    fmt = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
     for m, s in summary.items():
         cells = [m] + [_pct(s["tasks"][t]["success_rate"]) if t in s["tasks"] else "-" for t in tasks]
         cells.append(f"{_pct(s['average_success_rate'])} {_ci(s['average_success_ci95'])}")
-        ms = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
-        cells += [ms(s["median_steady_replan_ms"]), ms(s["median_init_replan_ms"])]
+        cells += [fmt(s["median_steady_replan_ms"], ".1f"), fmt(s["median_init_replan_ms"], ".1f")]
         e = evals.get(m)
         cells.append("-" if e is None else (f"{e['steady']} ({e['init']} at start)" if e["init"] != e["steady"] else str(e["steady"])))
+        f = flops.get(m)
+        cells.append(fmt(None if f is None else f / 1e6, ".1f"))
+        lat = s["median_steady_replan_ms"]
+        cells.append(fmt(lat / ref if lat and ref else None, ".2f") + ("x" if lat and ref else ""))
+        cells.append(fmt(f / ref_flops if f and ref_flops else None, ".2f") + ("x" if f and ref_flops else ""))
+        cells.append(fmt(s.get("median_realtime_factor"), ".2f"))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -348,13 +387,18 @@ def main(argv=None) -> int:
                 (out / "videos" / f"{m}_{t}_seed{s:03d}.mp4").unlink(missing_ok=True)
     summary = summarize(records, methods, tasks)
     evals = {m: denoiser_evals(ckpts.get(m), args.window, args.num_steps) for m in methods}
+    flops = {m: cycle_flops(ckpts.get(m), args.window, args.num_steps) for m in methods}
+    workers = args.workers or 1
+    where = (f"Ran on {machine()}, {workers} worker{'s' if workers > 1 else ''} of {args.threads or 1} torch thread(s); "
+             f"latency is each cycle's compute (ms), FLOPs are analytic (`bench.flops_per_cycle`).")
     atomic_write_json(out / "results.json", {"rollouts_per_task": args.rollouts, "seeds": seeds, "checkpoints": ckpts,
                                              "untrained": args.untrained, "latency_ms": args.latency,
                                              "asynchronous": args.asynchronous, "window": args.window,
                                              "num_steps": args.num_steps, "noise_scale": args.noise_scale,
-                                             "denoiser_evals_per_cycle": evals, "summary": summary, "rollouts": records})
+                                             "denoiser_evals_per_cycle": evals, "flops_per_cycle": flops,
+                                             "machine": where, "summary": summary, "rollouts": records})
     table = markdown(summary)
-    atomic_write_text(out / "results.md", table + "\n" + paper_table(summary, evals))
+    atomic_write_text(out / "results.md", table + "\n" + paper_table(summary, evals, flops, where))
     plot_latency(records, methods, out / "latency.png")
     print(table + f"[evaluate] {len(todo)} rollouts in {time.perf_counter() - t0:.0f} s", flush=True)
     return 0

@@ -80,6 +80,26 @@ def test_denoiser_evaluations_per_cycle_follow_the_method(tmp_path):
         assert evaluate.denoiser_evals(d) == want
 
 
+def test_the_table_puts_latency_and_flop_ratios_over_rolling_beside_success(tmp_path):
+    import dataclasses
+    from rwam_drake.wam import WamConfig
+    recs = [{"method": m, "task": "doll_place", "seed": 0, "success": True, "end_reason": "success", "sim_s": 10.0,
+             "realtime_factor": rtf, "replan_compute_ms": [200.0, ms, ms]} for m, ms, rtf in (("rolling", 40.0, 0.5), ("joint", 100.0, 0.4))]
+    summary = evaluate.summarize(recs, ["rolling", "joint"], ["doll_place"])
+    assert summary["joint"]["median_realtime_factor"] == 0.4
+    flops = {}
+    for m in ("rolling", "joint"):
+        (tmp_path / m).mkdir()
+        (tmp_path / m / "config.json").write_text(json.dumps({"config": dataclasses.asdict(WamConfig(method=m))}))
+        flops[m] = evaluate.cycle_flops(tmp_path / m)
+    # two five-chunk evaluations against ten one-chunk ones: about the same arithmetic
+    assert 0.5 < flops["joint"] / flops["rolling"] < 1.5
+    rows = evaluate.paper_table(summary, {"rolling": None, "joint": None}, flops, "Ran on a test.").split("\n")
+    assert rows[0] == "Ran on a test." and "latency / rolling" in rows[2] and "FLOPs / rolling" in rows[2]
+    joint = rows[5].split(" | ")
+    assert joint[-3] == "2.50x" and joint[-2] == f"{flops['joint'] / flops['rolling']:.2f}x" and joint[-1] == "0.40 |"
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["--methods", "rolling,fast", "--checkpoint", "runs/x"], "METHOD=DIR"),
     (["--methods", "warp"], "warp"),
