@@ -23,12 +23,18 @@ def weights_dir(name: str) -> Path:
     return WEIGHTS_ROOT / name
 
 
+def checkpoint_method(directory) -> str | None:
+    """The method (rolling, joint, fast) a checkpoint directory's config.json was trained for, or None
+    when it has no config.json."""
+    cfg = Path(directory) / "config.json"
+    return json.loads(cfg.read_text())["config"].get("method", "rolling") if cfg.is_file() else None
+
+
 def shipped_policy() -> tuple[str, str] | None:
     """(method, directory) of the trained policy shipped in ``weights/policy``, or None when none is shipped."""
     shipped = weights_dir("policy")
-    if not (shipped / "config.json").is_file():
-        return None
-    return json.loads((shipped / "config.json").read_text())["config"].get("method", "rolling"), str(shipped)
+    method = checkpoint_method(shipped)
+    return None if method is None else (method, str(shipped))
 
 
 def cache_root() -> Path:

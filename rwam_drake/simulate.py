@@ -24,7 +24,7 @@ import sys
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
 from rwam_drake.cli import (add_latency_arg, add_threads_arg, add_window_args, add_time_step_arg, positive_seconds, set_threads,
                             shipped_checkpoint)
-from rwam_drake.io import shipped_policy
+from rwam_drake.io import checkpoint_method, shipped_policy
 from rwam_drake.scenario import LEARNED_POLICIES, POLICIES, PolicyConfig, Scenario, WorldConfig
 
 
@@ -65,12 +65,8 @@ def make_parser() -> argparse.ArgumentParser:
 
 def default_policy(checkpoint):
     """(policy, checkpoint) when --policy is not given: the shipped Rolling-WAM, else the scripted expert."""
-    import json
-    from pathlib import Path
-
-    if checkpoint is not None:  # the method the checkpoint was trained for
-        cfg = Path(checkpoint) / "config.json"
-        return (json.loads(cfg.read_text())["config"].get("method", "rolling") if cfg.is_file() else "rolling"), checkpoint
+    if checkpoint is not None:  # the method the checkpoint was trained for (a missing config fails at load)
+        return checkpoint_method(checkpoint) or "rolling", checkpoint
     shipped = shipped_policy()
     if shipped is not None:
         print(f"NOTE: running the shipped trained {shipped[0]} policy ({shipped[1]}); --policy expert runs the scripted "
