@@ -7,7 +7,8 @@ atomically to ``DIR/rollouts/`` as it finishes, so a rerun resumes (one asking o
 ``--noise-scale`` or ``--window``, is refused rather than mixed in). At the end ``DIR/results.json`` and
 ``DIR/results.md`` hold the success rate per task and on average (with Wilson 95% intervals), the end
 reasons, and a table in the shape of the paper's G1 table: success per task and on average for each method
-beside its median steady-state replanning latency and its denoiser evaluations per cycle;
+beside its median steady-state replanning latency, its denoiser evaluations and analytic FLOPs per cycle
+(with both as ratios over Rolling-WAM's) and its episodes' real-time factor, captioned with the machine;
 ``DIR/latency.png`` shows each method's replanning latency, the initialization cycle against the steady
 ones. ``--video N`` keeps the head-camera video of the first N failures of each task (``DIR/videos/``),
 ``--video-failures`` of every failure.
