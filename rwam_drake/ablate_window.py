@@ -21,16 +21,12 @@ from rwam_drake.cli import add_threads_arg, positive_int
 
 
 def summarize_sweep(out: Path, windows, budget: int | None) -> dict:
+    from rwam_drake.ablate import evaluation_row
     rows = []
     for W in windows:
         res = json.loads((out / f"W{W}" / "results.json").read_text())
-        s = res["summary"]["rolling"]
-        n = sum(v["rollouts"] for v in s["tasks"].values())
         rows.append({"W": W, "num_steps": res["rollouts"][0].get("num_steps") if res["rollouts"] else None,
-                     "success_rate": s["average_success_rate"], "success_ci95": s["average_success_ci95"],
-                     "rollouts": n, "per_task": {t: v["success_rate"] for t, v in s["tasks"].items()},
-                     "median_steady_replan_ms": s["median_steady_replan_ms"],
-                     "median_init_replan_ms": s["median_init_replan_ms"]})
+                     **evaluation_row(res)})
     return {"budget": budget, "windows": rows}
 
 
@@ -60,6 +56,7 @@ def plot_sweep(summary: dict, out: Path) -> bool:
 
 def main(argv=None) -> int:
     from rwam_drake import evaluate
+    from rwam_drake.ablate import check_rolling
     from rwam_drake.train import window_set
     from rwam_drake.wam.schedule import steps_for_window
     p = argparse.ArgumentParser(prog="python -m rwam_drake.ablate_window", description=__doc__,
@@ -75,13 +72,7 @@ def main(argv=None) -> int:
     p.add_argument("--no-progress", action="store_true")
     add_threads_arg(p)
     args = p.parse_args(argv)
-    cfg_path = Path(args.checkpoint) / "config.json"
-    if not cfg_path.is_file():
-        p.error(f"--checkpoint {args.checkpoint!r}: not a checkpoint directory (config.json missing)")
-    meta = json.loads(cfg_path.read_text())
-    if meta["config"]["method"] != "rolling":
-        p.error(f"--checkpoint {args.checkpoint}: config field 'method' is {meta['config']['method']!r}; "
-                "the window sweep is of Rolling-WAM")
+    meta = check_rolling(p, f"--checkpoint {args.checkpoint}", args.checkpoint)
     budget = args.budget or int(meta["config"]["num_steps"])
     out = Path(args.out)
     for W in args.windows:
