@@ -10,7 +10,9 @@ autoencoder and sets them above the camera frames that then came, cycle by cycle
 
 Each cycle's panel is held for the K control periods its chunk runs, so the mp4 plays at simulated time.
 It also reports how far the imagination is from what came: the mean squared error between each imagined
-latent and the frame encoder's latent of the frame that came, per horizon (``--json``). ``--still`` writes
+latent and the frame encoder's latent of the frame that came, per horizon, beside the same error of a
+policy that imagines nothing moves (the current frame's latent held: ``hold`` in ``--json``, the
+baseline imagination has to beat). ``--still`` writes
 one panel as a PNG (``--still-cycle``, default the second cycle: the first rolling one).
 
 The policy is the shipped ``weights/policy`` unless ``--checkpoint`` names a run; Fast-WAM predicts no
@@ -41,8 +43,9 @@ def _tile(rgb: np.ndarray | None, label: str) -> np.ndarray:
 
 
 def panels(cycles: list[dict], frames: list[np.ndarray], times: list[float], vision, chunk_s: float) -> tuple[list, list]:
-    """One (2 x (1 + C)) image per cycle, and per cycle the latent MSE of each horizon (None: not reached)."""
-    images, errors = [], []
+    """One (2 x (1 + C)) image per cycle, and per cycle the latent MSE of each horizon (None: not reached),
+    of the imagined latents and of the current one held (the still-world baseline)."""
+    images, errors, held = [], [], []
     times = np.asarray(times)
 
     def frame_at(t):
@@ -55,17 +58,25 @@ def panels(cycles: list[dict], frames: list[np.ndarray], times: list[float], vis
         imagined = vision.decode(c["predicted_video"])
         top = [_tile(vision.decode(c["observation_latent"]), f"t={t:.1f}s reconstructed")]
         bottom = [_tile(frame_at(t), f"t={t:.1f}s camera")]
-        errs = []
+        errs, hold = [], []
         for j, img in enumerate(imagined):
             due = t + (j + 1) * chunk_s
             seen = frame_at(due)
             top.append(_tile(img, f"imagined +{(j + 1) * chunk_s:.1f}s"))
             bottom.append(_tile(seen, f"observed t={due:.1f}s"))
-            errs.append(None if seen is None else
-                        float(np.mean((vision.encode(seen) - c["predicted_video"][j]) ** 2)))
+            z = None if seen is None else vision.encode(seen)
+            errs.append(None if z is None else float(np.mean((z - c["predicted_video"][j]) ** 2)))
+            hold.append(None if z is None else float(np.mean((z - c["observation_latent"]) ** 2)))
         images.append(np.concatenate([np.concatenate(top, 1), np.concatenate(bottom, 1)], 0))
         errors.append(errs)
-    return images, errors
+        held.append(hold)
+    return images, errors, held
+
+
+def horizon_means(per_cycle: list[list]) -> list:
+    """Mean over cycles of each horizon's error (None where no cycle reached it)."""
+    cols = [[e[j] for e in per_cycle if j < len(e) and e[j] is not None] for j in range(max(map(len, per_cycle)))]
+    return [float(np.mean(v)) if v else None for v in cols]
 
 
 def main(argv=None) -> int:
@@ -118,7 +129,7 @@ def main(argv=None) -> int:
     K = ep.world.policy.runtime.K
     chunk_s = K * g1.CONTROL_PERIOD_S
     vision = load_vision(scenario.policy.vision_dir)[0]
-    images, errors = panels(cycles, ep.world.recorder.frames(ep.context), ep.world.recorder.times(ep.context),
+    images, errors, held = panels(cycles, ep.world.recorder.frames(ep.context), ep.world.recorder.times(ep.context),
                             vision, chunk_s)
     if not images:
         p.error("the rollout ended before the policy's first cycle")
@@ -127,18 +138,20 @@ def main(argv=None) -> int:
         import cv2
         i = min(max(args.still_cycle, 0), len(images) - 1)
         atomic_write(args.still, lambda tmp: cv2.imwrite(tmp, cv2.cvtColor(images[i], cv2.COLOR_RGB2BGR)), suffix=".png")
-    per_horizon = [[e[j] for e in errors if j < len(e) and e[j] is not None] for j in range(max(map(len, errors)))]
-    mse = [float(np.mean(v)) if v else None for v in per_horizon]
+    mse, mse_hold = horizon_means(errors), horizon_means(held)
     print(f"[imagine] {args.task} seed {args.seed}: success={r.success} reason={r.reason} sim_s={r.sim_s:.1f}; "
           f"{len(cycles)} cycles -> {args.out}")
-    print("[imagine] imagined-vs-observed latent MSE per horizon: " +
-          ", ".join(f"+{(j + 1) * chunk_s:.1f}s {m:.3f}" if m is not None else f"+{(j + 1) * chunk_s:.1f}s -"
-                    for j, m in enumerate(mse)))
+    def fmt(m):
+        return ", ".join(f"+{(j + 1) * chunk_s:.1f}s {v:.3f}" if v is not None else f"+{(j + 1) * chunk_s:.1f}s -"
+                         for j, v in enumerate(m))
+    print(f"[imagine] imagined-vs-observed latent MSE per horizon: {fmt(mse)}")
+    print(f"[imagine] the current frame held (nothing moves):     {fmt(mse_hold)}")
     if args.json:
         atomic_write_json(args.json, {"task": args.task, "seed": args.seed, "method": args.method, "checkpoint": checkpoint,
                                       "success": r.success, "end_reason": r.reason, "sim_s": r.sim_s, "cycles": len(cycles),
                                       "chunk_s": chunk_s, "latent_mse_per_horizon": mse,
-                                      "latent_mse_per_cycle": errors})
+                                      "latent_mse_per_cycle": errors, "hold_latent_mse_per_horizon": mse_hold,
+                                      "hold_latent_mse_per_cycle": held})
     return 0
 
 

@@ -15,6 +15,8 @@ def test_each_cycle_shows_its_imagined_frames_above_the_observed_ones(tmp_path):
     res = json.loads(rep.read_text())
     assert res["cycles"] == 2 and res["chunk_s"] == pytest.approx(1.6)  # cycles at 0 and 1.6 s
     assert res["latent_mse_per_cycle"][0][0] > 0 and res["latent_mse_per_cycle"][0][1] is None  # +3.2 s never came
+    assert res["hold_latent_mse_per_cycle"][0][0] > 0 and res["hold_latent_mse_per_cycle"][0][1] is None  # the baseline
+    assert len(res["hold_latent_mse_per_horizon"]) == len(res["latent_mse_per_horizon"]) == 5
     panel = cv2.imread(str(still))
     assert panel.shape == (2 * imagine.TILE[1], 6 * imagine.TILE[0], 3)  # now + W = 5 horizons, two rows
     video = cv2.VideoCapture(str(out))
