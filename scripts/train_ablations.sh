@@ -4,7 +4,7 @@
 # (lr 3e-4, a fresh optimizer and schedule, EMA 0.999), all started at once with one torch thread each.
 # On 2 CPU cores the five 1500-step runs take about 75 min together. Each resumes if rerun.
 # Then: python -m rwam_drake.ablate --variant control=PREFIX_control --variant a2a=PREFIX_a2a ... --out DIR
-# and:  python -m rwam_drake.ablate_window --checkpoint PREFIX_windows --windows 1-8 --out DIR
+# and:  python -m rwam_drake.ablate_window --checkpoint PREFIX_windows --windows 1-8 --budget 16 --out DIR
 # Usage: bash scripts/train_ablations.sh [BASE_RUN] [PREFIX] [STEPS]
 #        (default runs/rolling_jt_v1, runs/abl, 1500; BASE_RUN's own data and flags are the shipped recipe's)
 set -euo pipefail
