@@ -85,7 +85,10 @@ def markdown(summary: dict) -> str:
     tasks = sorted({t for r in rows for t in r["per_task"]})
     head = ["variant", "what its training changed"] + tasks + ["average (95% CI)", f"vs {summary['reference']}",
                                                                "steady replan ms"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    per_task = {r["rollouts"] // max(len(r["per_task"]), 1) for r in rows}
+    caption = (f"{'/'.join(map(str, sorted(per_task)))} rollouts per task and variant, on the same evaluation seeds; "
+               "95% Wilson intervals pooled over the tasks.")
+    lines = [caption, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = [r["variant"], r["training"]] + [f"{100 * r['per_task'][t]:.0f}%" if t in r["per_task"] else "-" for t in tasks]
         cells.append(f"{100 * r['success_rate']:.0f}% [{100 * r['success_ci95'][0]:.0f}, {100 * r['success_ci95'][1]:.0f}] "

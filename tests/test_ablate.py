@@ -48,8 +48,9 @@ def test_the_table_gives_each_variant_against_the_reference(tmp_path):
     assert s["variants"][1]["delta_vs_reference"] == pytest.approx(-0.25)
     assert s["variants"][1]["median_steady_replan_ms"] == pytest.approx(40.5)
     lines = ablate.markdown(s).splitlines()
-    assert lines[0].startswith("| variant | what its training changed | doll_place | average (95% CI) | vs control |")
-    assert lines[3].startswith("| a2a | w/ A2A | 50% |") and "(2/4)" in lines[3] and "-25 pts" in lines[3]
+    assert lines[0].startswith("4 rollouts per task and variant")
+    assert lines[2].startswith("| variant | what its training changed | doll_place | average (95% CI) | vs control |")
+    assert lines[5].startswith("| a2a | w/ A2A | 50% |") and "(2/4)" in lines[5] and "-25 pts" in lines[5]
     assert ablate.plot_variants(s, tmp_path / "a.png") and (tmp_path / "a.png").stat().st_size > 1000
 
 
