@@ -43,7 +43,7 @@ def flops_per_cycle(cfg: WamConfig, method: str, window: int, num_steps: int) ->
     return evals, context_flops(cfg) + evals * denoiser_flops(cfg, chunks, with_video=video)
 
 
-def _cpu_name() -> str:
+def cpu_name() -> str:
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:
@@ -149,7 +149,7 @@ def run_benchmark(cfg: WamConfig, cycles: int = 20, warmup: int = 3, threads: in
     cpu_after = _cpu_times()
     cpu_delta = ({k: cpu_after[k] - cpu_before[k] for k in cpu_after} if cpu_before and cpu_after else None)
     result["machine"] = {
-        "cpu": _cpu_name(), "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
+        "cpu": cpu_name(), "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
         "torch": torch.__version__, "python": platform.python_version(), "platform": platform.platform(),
         "loadavg_before": load_before, "loadavg_after": os.getloadavg() if hasattr(os, "getloadavg") else None,
         "cpu_jiffies_during_run": cpu_delta,  # steal > 0: the VM host ran other work on our cores

@@ -152,8 +152,8 @@ def cycle_flops(checkpoint, window: int | None = None, num_steps: int | None = N
 def machine() -> str:
     """The CPU this evaluation ran on and its core count, for the table's caption."""
     import os
-    from rwam_drake.bench import _cpu_name
-    return f"{_cpu_name()}, {os.cpu_count()} cores"
+    from rwam_drake.bench import cpu_name
+    return f"{cpu_name()}, {os.cpu_count()} cores"
 
 
 def failure_progress(records: list[dict]) -> dict:
