@@ -17,7 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-from rwam_drake.cli import add_threads_arg, positive_int
+from rwam_drake.cli import add_threads_arg, positive_int, window_set
 
 
 def summarize_sweep(out: Path, windows, budget: int | None) -> dict:
@@ -54,11 +54,40 @@ def plot_sweep(summary: dict, out: Path) -> bool:
     return True
 
 
-def main(argv=None) -> int:
+def run_sweep(checkpoint: str, windows, budget: int, runs: Path, out: Path, tasks: str = "all",
+              rollouts: int = 5, evaluate_args: tuple[str, ...] = (), trained_windows=None) -> dict | None:
+    """Evaluate ``checkpoint`` at every W in ``windows`` (into ``runs/W{W}``, resumable), sampling
+    N = W floor(budget / W) steps per chunk, then write ``out/window_ablation.json`` and ``.png``.
+    ``evaluate_args`` are passed to every evaluation (latency, workers, threads ...). None if one failed."""
     from rwam_drake import evaluate
-    from rwam_drake.ablate import check_rolling
-    from rwam_drake.train import window_set
+    from rwam_drake.io import atomic_write_json
     from rwam_drake.wam.schedule import steps_for_window
+    for W in windows:
+        argv_w = ["--tasks", tasks, "--methods", "rolling", "--rollouts", str(rollouts), "--checkpoint", checkpoint,
+                  "--window", str(W), "--num-steps", str(steps_for_window(W, budget)), "--out", str(runs / f"W{W}"),
+                  *evaluate_args]
+        print(f"[ablate_window] W={W}, N={steps_for_window(W, budget)}", flush=True)
+        if evaluate.main(argv_w) != 0:
+            return None
+    summary = summarize_sweep(runs, windows, budget)
+    summary.update(checkpoint=checkpoint, trained_windows=trained_windows)
+    atomic_write_json(out / "window_ablation.json", summary)
+    plotted = plot_sweep(summary, out / "window_ablation.png")
+    for r in summary["windows"]:
+        print(f"[ablate_window] W={r['W']} N={r['num_steps']}: success {100 * r['success_rate']:.0f}% "
+              f"[{100 * r['success_ci95'][0]:.0f}, {100 * r['success_ci95'][1]:.0f}], steady replan "
+              f"{r['median_steady_replan_ms']:.1f} ms", flush=True)
+    print(f"[ablate_window] wrote {out}/window_ablation.json{', window_ablation.png' if plotted else ''}")
+    return summary
+
+
+def trained_windows(meta: dict) -> list[int]:
+    """The windows a checkpoint was trained with (``train --windows``), else its one W."""
+    return meta.get("extra", {}).get("train_windows") or [meta["config"]["window"]]
+
+
+def main(argv=None) -> int:
+    from rwam_drake.ablate import check_rolling
     p = argparse.ArgumentParser(prog="python -m rwam_drake.ablate_window", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", required=True, help="a rolling checkpoint (ideally trained with --windows)")
@@ -73,29 +102,12 @@ def main(argv=None) -> int:
     add_threads_arg(p)
     args = p.parse_args(argv)
     meta = check_rolling(p, f"--checkpoint {args.checkpoint}", args.checkpoint)
-    budget = args.budget or int(meta["config"]["num_steps"])
+    extra = ["--threads", str(args.threads)] + (["--workers", str(args.workers)] if args.workers else []) \
+        + (["--no-progress"] if args.no_progress else [])
     out = Path(args.out)
-    for W in args.windows:
-        argv_w = ["--tasks", args.tasks, "--methods", "rolling", "--rollouts", str(args.rollouts),
-                  "--checkpoint", args.checkpoint, "--window", str(W), "--num-steps", str(steps_for_window(W, budget)),
-                  "--out", str(out / f"W{W}"), "--threads", str(args.threads)]
-        argv_w += ["--workers", str(args.workers)] if args.workers else []
-        argv_w += ["--no-progress"] if args.no_progress else []
-        print(f"[ablate_window] W={W}, N={steps_for_window(W, budget)}", flush=True)
-        if evaluate.main(argv_w) != 0:
-            return 1
-    from rwam_drake.io import atomic_write_json
-    summary = summarize_sweep(out, args.windows, budget)
-    summary.update(checkpoint=args.checkpoint, trained_windows=meta.get("extra", {}).get("train_windows")
-                   or [meta["config"]["window"]])
-    atomic_write_json(out / "window_ablation.json", summary)
-    plotted = plot_sweep(summary, out / "window_ablation.png")
-    for r in summary["windows"]:
-        print(f"[ablate_window] W={r['W']} N={r['num_steps']}: success {100 * r['success_rate']:.0f}% "
-              f"[{100 * r['success_ci95'][0]:.0f}, {100 * r['success_ci95'][1]:.0f}], steady replan "
-              f"{r['median_steady_replan_ms']:.1f} ms", flush=True)
-    print(f"[ablate_window] wrote {out}/window_ablation.json{', window_ablation.png' if plotted else ''}")
-    return 0
+    summary = run_sweep(args.checkpoint, args.windows, args.budget or int(meta["config"]["num_steps"]), out, out,
+                        args.tasks, args.rollouts, tuple(extra), trained_windows(meta))
+    return 0 if summary is not None else 1
 
 
 if __name__ == "__main__":

@@ -113,6 +113,21 @@ def add_time_step_arg(p: argparse.ArgumentParser) -> None:
                    help=f"plant (SAP) time step in ms (default {default_ms:g})")
 
 
+def window_set(text: str) -> tuple[int, ...]:
+    """``--windows``: "1-8" or "3,5,7" -> sorted distinct window sizes >= 1 (argparse ``type=``)."""
+    try:
+        if "-" in text:
+            lo, hi = (int(x) for x in text.split("-"))
+            ws = tuple(range(lo, hi + 1))
+        else:
+            ws = tuple(sorted({int(x) for x in text.split(",") if x.strip()}))
+    except ValueError:
+        ws = ()
+    if not ws or min(ws) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected W1-W2 or W,W,... with every W >= 1")
+    return ws
+
+
 def odd_positive_int(text: str) -> int:
     """An odd whole number >= 1 (argparse ``type=``), e.g. a centred window length."""
     if not text.isdigit() or int(text) < 1 or int(text) % 2 == 0:

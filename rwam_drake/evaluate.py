@@ -13,6 +13,11 @@ beside its median steady-state replanning latency, its denoiser evaluations and 
 ones. ``--video N`` keeps the head-camera video of the first N failures of each task (``DIR/videos/``),
 ``--video-failures`` of every failure.
 
+``--window-sweep 1-8`` adds the paper's window-size ablation for Rolling-WAM (``rwam_drake.ablate_window``):
+its checkpoint at every W, with N = W floor(N_checkpoint / W) steps per chunk and the same latency settings,
+``--window-rollouts`` rollouts per task and W (default 3; each point is a whole evaluation, so this multiplies
+the cost), into ``DIR/window_sweep/W{W}/``; ``DIR/window_ablation.png`` plots success and latency against W.
+
 ``--latency`` makes execution latency-aware: ``measured`` (each chunk takes effect after its own compute
 time), a fixed number of milliseconds, or ``paper``: each method's A100 latency from the paper's G1 table
 (rolling 215 ms, joint 978 ms, fast 548 ms), which shows what those pauses do to success and episode time.
@@ -32,7 +37,7 @@ import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_async_arg, add_threads_arg, add_window_args, add_time_step_arg, latency_ms, positive_int, run_jobs, set_threads
+from rwam_drake.cli import add_async_arg, add_threads_arg, add_window_args, add_time_step_arg, latency_ms, positive_int, run_jobs, set_threads, window_set
 
 
 def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bool, time_step_s: float,
@@ -332,6 +337,11 @@ def main(argv=None) -> int:
                         "a fixed time in ms, or each method's A100 latency in the paper (paper); default none")
     add_async_arg(p)
     add_window_args(p)
+    p.add_argument("--window-sweep", type=window_set, default=None, metavar="W1-W2|W,W,...",
+                   help="also run Rolling-WAM at each of these window sizes and plot success and latency "
+                        "against W (DIR/window_ablation.png)")
+    p.add_argument("--window-rollouts", type=positive_int, default=3, metavar="N",
+                   help="rollouts per task and W for --window-sweep (default 3)")
     add_threads_arg(p)
     add_time_step_arg(p)
     args = p.parse_args(argv)
@@ -344,6 +354,10 @@ def main(argv=None) -> int:
         args.video = args.rollouts
     if not 1 <= args.rollouts <= len(dataset.EVAL_SEEDS):
         p.error(f"--rollouts must lie in 1..{len(dataset.EVAL_SEEDS)}")
+    if args.window_sweep and ("rolling" not in methods or args.untrained):
+        p.error("--window-sweep is Rolling-WAM's ablation: it needs --methods with rolling and a trained checkpoint")
+    if args.window_sweep and (args.window or args.num_steps):
+        p.error("--window-sweep sets W and N at every point: drop --window / --num-steps")
     ckpts = _checkpoints(p, args.checkpoint, methods, args.untrained)
     out = Path(args.out)
     (out / "rollouts").mkdir(parents=True, exist_ok=True)
@@ -402,7 +416,25 @@ def main(argv=None) -> int:
     atomic_write_text(out / "results.md", table + "\n" + paper_table(summary, evals, flops, where))
     plot_latency(records, methods, out / "latency.png")
     print(table + f"[evaluate] {len(todo)} rollouts in {time.perf_counter() - t0:.0f} s", flush=True)
+    if args.window_sweep:
+        return window_sweep(args, ckpts["rolling"], tasks, out)
     return 0
+
+
+def window_sweep(args, checkpoint: str, tasks: list[str], out: Path) -> int:
+    """``--window-sweep``: the window ablation with this evaluation's settings (``ablate_window.run_sweep``)."""
+    from rwam_drake import ablate_window
+    meta = json.loads((Path(checkpoint) / "config.json").read_text())
+    same = ["--threads", str(args.threads), "--time-step-ms", str(args.time_step_ms),
+            "--noise-scale", str(args.noise_scale)]
+    same += ["--workers", str(args.workers)] if args.workers else []
+    same += ["--latency", str(args.latency)] if args.latency is not None else []
+    same += ["--async"] if args.asynchronous else []
+    same += ["--no-progress"] if args.no_progress else []
+    summary = ablate_window.run_sweep(checkpoint, args.window_sweep, int(meta["config"]["num_steps"]),
+                                      out / "window_sweep", out, ",".join(tasks), args.window_rollouts,
+                                      tuple(same), ablate_window.trained_windows(meta))
+    return 0 if summary is not None else 1
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_smooth_actions_arg, add_threads_arg, set_threads
+from rwam_drake.cli import add_smooth_actions_arg, add_threads_arg, set_threads, window_set
 
 SIZES = {
     # the default: what trains in about an hour on 2 CPU cores (README)
@@ -68,21 +68,6 @@ def lr_at(step: int, steps: int, lr: float, warmup_frac: float = 0.05) -> float:
 def step_generator(seed: int, rank: int, step: int):
     from rwam_drake.wam.sampler import cycle_generator
     return cycle_generator(seed * 1009 + rank, step)  # a stateless, well-mixed stream per (seed, rank, step)
-
-
-def window_set(text: str) -> tuple[int, ...]:
-    """``--windows``: "1-8" or "3,5,7" -> sorted distinct window sizes >= 1 (argparse ``type=``)."""
-    try:
-        if "-" in text:
-            lo, hi = (int(x) for x in text.split("-"))
-            ws = tuple(range(lo, hi + 1))
-        else:
-            ws = tuple(sorted({int(x) for x in text.split(",") if x.strip()}))
-    except ValueError:
-        ws = ()
-    if not ws or min(ws) < 1:
-        raise argparse.ArgumentTypeError(f"--windows {text!r}: expected W1-W2 or W,W,... with every W >= 1")
-    return ws
 
 
 def window_for_step(windows: tuple[int, ...], seed: int, step: int) -> int:

@@ -1,6 +1,7 @@
 """Closed-loop evaluation: records per rollout written as they finish, a rerun resumes, results.json and a
 markdown table per task and on average; clear errors (an untrained policy is never a silent default)."""
 import json
+from pathlib import Path
 
 import pytest
 
@@ -161,3 +162,39 @@ def test_records_from_before_settings_were_kept_are_checked_on_the_fields_they_c
     assert evaluate.mismatched_setting(dict(old, noise_scale=0.5), asked) == ("noise_scale", 0.5, 1.0)
     assert evaluate.mismatched_setting(dict(old, checkpoint="runs/b"), asked)[0] == "checkpoint"
     assert evaluate.mismatched_setting({"untrained": False}, evaluate.run_settings({}, 0.005)) is None  # the expert
+
+
+def test_the_window_sweep_runs_each_w_with_the_papers_step_rule_and_the_same_settings(tmp_path, monkeypatch):
+    from rwam_drake import ablate_window
+    calls = []
+
+    def fake_evaluate(argv):  # records what each point was asked, and writes a one-rollout result
+        calls.append(argv)
+        W = int(argv[argv.index("--window") + 1])
+        recs = [{"method": "rolling", "task": "doll_place", "seed": 0, "success": W < 3, "end_reason": "x",
+                 "sim_s": 1.0, "replan_compute_ms": [90.0, 9.0 * W], "num_steps": int(argv[argv.index("--num-steps") + 1])}]
+        out = Path(argv[argv.index("--out") + 1])
+        out.mkdir(parents=True)
+        (out / "results.json").write_text(json.dumps({"summary": evaluate.summarize(recs, ["rolling"], ["doll_place"]),
+                                                      "rollouts": recs}))
+        return 0
+
+    monkeypatch.setattr(evaluate, "main", fake_evaluate)
+    s = ablate_window.run_sweep("ck", (1, 3, 4), 10, tmp_path / "runs", tmp_path, "doll_place", 1,
+                                ("--latency", "paper", "--async"), [5])
+    assert [(c[c.index("--window") + 1], c[c.index("--num-steps") + 1]) for c in calls] == [("1", "10"), ("3", "9"), ("4", "8")]
+    assert all(c[-3:] == ["--latency", "paper", "--async"] for c in calls)
+    assert [r["success_rate"] for r in s["windows"]] == [1.0, 0.0, 0.0] and s["trained_windows"] == [5]
+    assert json.loads((tmp_path / "window_ablation.json").read_text())["budget"] == 10
+    assert (tmp_path / "window_ablation.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--methods", "joint", "--window-sweep", "1-8"], "needs --methods with rolling"),
+    (["--window-sweep", "1-8", "--window", "3"], "drop --window"),
+    (["--window-sweep", "0-2"], "--window-sweep"),
+])
+def test_a_window_sweep_is_refused_where_it_cannot_mean_the_ablation(argv, needle, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        evaluate.main(["--out", str(tmp_path / "e")] + argv)
+    assert e.value.code == 2 and needle in capsys.readouterr().err
