@@ -8,7 +8,8 @@ atomically to ``DIR/rollouts/`` as it finishes, so a rerun resumes (one asking o
 ``DIR/results.md`` hold the success rate per task and on average (with Wilson 95% intervals), the end
 reasons, and a table in the shape of the paper's G1 table: success per task and on average for each method
 beside its median steady-state replanning latency, its denoiser evaluations and analytic FLOPs per cycle
-(with both as ratios over Rolling-WAM's) and its episodes' real-time factor, captioned with the machine;
+(with both as ratios over Rolling-WAM's) and its episodes' real-time factor and median simulated length,
+captioned with the machine (and with what the robot waited for, in a latency-aware run);
 ``DIR/latency.png`` shows each method's replanning latency, the initialization cycle against the steady
 ones. ``--video N`` keeps the head-camera video of the first N failures of each task (``DIR/videos/``),
 ``--video-failures`` of every failure.
@@ -201,7 +202,8 @@ def summarize(records: list[dict], methods, tasks) -> dict:
                   "average_success_ci95": wilson_interval(sum(v["successes"] for v in per_task.values()), n_all),
                   "median_steady_replan_ms": float(np.median(steady)) if steady else None,
                   "median_init_replan_ms": float(np.median(first)) if first else None,
-                  "median_realtime_factor": _median([r.get("realtime_factor") for r in records if r["method"] == m])}
+                  "median_realtime_factor": _median([r.get("realtime_factor") for r in records if r["method"] == m]),
+                  "median_sim_s": _median([r["sim_s"] for r in records if r["method"] == m])}
     return out
 
 
@@ -243,11 +245,12 @@ def markdown(summary: dict) -> str:
 def paper_table(summary: dict, evals: dict, flops: dict | None = None, caption: str = "") -> str:
     """Methods as rows, tasks as columns (the paper's G1 table), with latency and denoiser evaluations;
     beside them each method's latency and analytic FLOPs per steady cycle over Rolling-WAM's (when it is in
-    the table), and the median real-time factor of its episodes."""
+    the table), and the median real-time factor and simulated length of its episodes."""
     flops = flops or {}
     tasks = sorted({t for s in summary.values() for t in s["tasks"]})
     head = ["method"] + tasks + ["average (95% CI)", "steady replan ms (median)", "init cycle ms", "denoiser evals / cycle",
-                                 "MFLOP / cycle", "latency / rolling", "FLOPs / rolling", "real-time factor"]
+                                 "MFLOP / cycle", "latency / rolling", "FLOPs / rolling", "real-time factor",
+                                 "median episode s"]
     lines = ([caption, ""] if caption else []) + ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     ref = summary.get("rolling", {}).get("median_steady_replan_ms")
     ref_flops = flops.get("rolling")
@@ -264,6 +267,7 @@ def paper_table(summary: dict, evals: dict, flops: dict | None = None, caption: 
         cells.append(fmt(lat / ref if lat and ref else None, ".2f") + ("x" if lat and ref else ""))
         cells.append(fmt(f / ref_flops if f and ref_flops else None, ".2f") + ("x" if f and ref_flops else ""))
         cells.append(fmt(s.get("median_realtime_factor"), ".2f"))
+        cells.append(fmt(s.get("median_sim_s"), ".1f"))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -405,7 +409,8 @@ def main(argv=None) -> int:
     flops = {m: cycle_flops(ckpts.get(m), args.window, args.num_steps) for m in methods}
     workers = args.workers or 1
     where = (f"Ran on {machine()}, {workers} worker{'s' if workers > 1 else ''} of {args.threads or 1} torch thread(s); "
-             f"latency is each cycle's compute (ms), FLOPs are analytic (`bench.flops_per_cycle`).")
+             f"latency is each cycle's compute (ms), FLOPs are analytic (`bench.flops_per_cycle`)."
+             + execution_caption(args.latency, args.asynchronous))
     atomic_write_json(out / "results.json", {"rollouts_per_task": args.rollouts, "seeds": seeds, "checkpoints": ckpts,
                                              "untrained": args.untrained, "latency_ms": args.latency,
                                              "asynchronous": args.asynchronous, "window": args.window,
@@ -419,6 +424,19 @@ def main(argv=None) -> int:
     if args.window_sweep:
         return window_sweep(args, ckpts["rolling"], tasks, out)
     return 0
+
+
+def execution_caption(latency, asynchronous: bool) -> str:
+    """What the robot waited for in a latency-aware evaluation, in words (empty when it waited for nothing)."""
+    if latency is None:
+        return ""
+    if latency == "paper":
+        what = "each method's A100 latency in the paper (" + ", ".join(f"{m} {ms:g} ms" for m, ms in PAPER_LATENCY_MS.items()) + ")"
+    else:
+        what = "its own measured compute time" if latency == "measured" else f"{latency:g} ms"
+    how = ("asynchronous: each cycle starts early so that its chunk is ready when the current one is used up" if asynchronous
+           else "blocking: the robot holds its last command until the chunk is ready")
+    return f" Execution is latency-aware: each chunk takes effect after {what}; {how}."
 
 
 def window_sweep(args, checkpoint: str, tasks: list[str], out: Path) -> int:

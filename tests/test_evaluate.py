@@ -98,7 +98,11 @@ def test_the_table_puts_latency_and_flop_ratios_over_rolling_beside_success(tmp_
     rows = evaluate.paper_table(summary, {"rolling": None, "joint": None}, flops, "Ran on a test.").split("\n")
     assert rows[0] == "Ran on a test." and "latency / rolling" in rows[2] and "FLOPs / rolling" in rows[2]
     joint = rows[5].split(" | ")
-    assert joint[-3] == "2.50x" and joint[-2] == f"{flops['joint'] / flops['rolling']:.2f}x" and joint[-1] == "0.40 |"
+    assert joint[-4] == "2.50x" and joint[-3] == f"{flops['joint'] / flops['rolling']:.2f}x" and joint[-2] == "0.40"
+    assert joint[-1] == "10.0 |" and "median episode s" in rows[2]
+    assert evaluate.execution_caption(None, False) == ""
+    assert "rolling 215 ms, joint 978 ms, fast 548 ms); blocking" in evaluate.execution_caption("paper", False)
+    assert "after 50 ms; asynchronous" in evaluate.execution_caption(50.0, True)
 
 
 @pytest.mark.parametrize("argv, needle", [
