@@ -4,8 +4,8 @@
                                        [--workers 2] [--budget N] --out DIR
 
 For every W it runs ``evaluate`` (same evaluation seeds, resumable) with ``--window W`` into ``DIR/W{W}``,
-sampling N = W floor(budget / W) steps per chunk (the paper's rule; the budget defaults to the
-checkpoint's N). One model serves every W when it was trained with ``train --windows 1-8``; a model
+sampling N = W floor(budget / W) steps per chunk (the paper's rule; its budget, 16, is the default:
+large enough that rounding stays small at every W). One model serves every W when it was trained with ``train --windows 1-8``; a model
 trained at one W alone is run out of distribution elsewhere, and the summary says which W it was
 trained with. Writes ``DIR/window_ablation.json`` and ``DIR/window_ablation.png`` (success with its 95%
 interval, and the median steady replanning latency, against W).
@@ -18,6 +18,8 @@ import sys
 from pathlib import Path
 
 from rwam_drake.cli import add_threads_arg, positive_int, window_set
+
+PAPER_STEP_BUDGET = 16  # Sec. IV-D: N = W floor(16 / W) at every W
 
 
 def summarize_sweep(out: Path, windows, budget: int | None) -> dict:
@@ -94,8 +96,8 @@ def main(argv=None) -> int:
     p.add_argument("--windows", type=window_set, default=tuple(range(1, 9)), metavar="W1-W2|W,W,...")
     p.add_argument("--tasks", default="all")
     p.add_argument("--rollouts", type=positive_int, default=5, help="rollouts per task and W (default 5)")
-    p.add_argument("--budget", type=positive_int, default=None,
-                   help="denoising-step budget: N = W floor(budget / W) (default: the checkpoint's N)")
+    p.add_argument("--budget", type=positive_int, default=PAPER_STEP_BUDGET,
+                   help=f"denoising-step budget: N = W floor(budget / W) (default {PAPER_STEP_BUDGET}, the paper's)")
     p.add_argument("--workers", type=positive_int, default=None)
     p.add_argument("--out", required=True)
     p.add_argument("--no-progress", action="store_true")
@@ -105,7 +107,7 @@ def main(argv=None) -> int:
     extra = ["--threads", str(args.threads)] + (["--workers", str(args.workers)] if args.workers else []) \
         + (["--no-progress"] if args.no_progress else [])
     out = Path(args.out)
-    summary = run_sweep(args.checkpoint, args.windows, args.budget or int(meta["config"]["num_steps"]), out, out,
+    summary = run_sweep(args.checkpoint, args.windows, args.budget, out, out,
                         args.tasks, args.rollouts, tuple(extra), trained_windows(meta))
     return 0 if summary is not None else 1
 

@@ -15,7 +15,8 @@ ones. ``--video N`` keeps the head-camera video of the first N failures of each 
 ``--video-failures`` of every failure.
 
 ``--window-sweep 1-8`` adds the paper's window-size ablation for Rolling-WAM (``rwam_drake.ablate_window``):
-its checkpoint at every W, with N = W floor(N_checkpoint / W) steps per chunk and the same latency settings,
+its checkpoint at every W, with N = W floor(16 / W) steps per chunk (the paper's rule; ``--window-budget``)
+and the same latency settings,
 ``--window-rollouts`` rollouts per task and W (default 3; each point is a whole evaluation, so this multiplies
 the cost), into ``DIR/window_sweep/W{W}/``; ``DIR/window_ablation.png`` plots success and latency against W.
 
@@ -346,6 +347,8 @@ def main(argv=None) -> int:
                         "against W (DIR/window_ablation.png)")
     p.add_argument("--window-rollouts", type=positive_int, default=3, metavar="N",
                    help="rollouts per task and W for --window-sweep (default 3)")
+    p.add_argument("--window-budget", type=positive_int, default=16, metavar="N",
+                   help="--window-sweep's denoising-step budget: N = W floor(budget / W) (default 16, the paper's)")
     add_threads_arg(p)
     add_time_step_arg(p)
     args = p.parse_args(argv)
@@ -449,7 +452,7 @@ def window_sweep(args, checkpoint: str, tasks: list[str], out: Path) -> int:
     same += ["--latency", str(args.latency)] if args.latency is not None else []
     same += ["--async"] if args.asynchronous else []
     same += ["--no-progress"] if args.no_progress else []
-    summary = ablate_window.run_sweep(checkpoint, args.window_sweep, int(meta["config"]["num_steps"]),
+    summary = ablate_window.run_sweep(checkpoint, args.window_sweep, args.window_budget,
                                       out / "window_sweep", out, ",".join(tasks), args.window_rollouts,
                                       tuple(same), ablate_window.trained_windows(meta))
     return 0 if summary is not None else 1
