@@ -7,13 +7,15 @@ what it has. Only the (method, task, seed) rollouts present in every run are com
 the same seeds. Per method and run: the execution setting (read from the records: none, a fixed latency
 or the measured one, blocking or ``--async``), success per task and on average with its 95% Wilson
 interval, the median simulated episode time over all rollouts (a timeout counts at the limit) and over
-the successes, and the difference in average success from the first run. Writes ``DIR/compare.json``,
+the successes, the difference in average success from the first run, and the seeds lost and gained
+against it with the exact McNemar p-value of that split (a paired test on the same seeds). Writes ``DIR/compare.json``,
 ``DIR/compare.md`` and ``DIR/compare.png`` (success and episode time per method, one bar per run).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -56,6 +58,16 @@ def common_keys(runs: dict[str, list[dict]], methods) -> set:
     return keys or set()
 
 
+def paired_test(lost: int, gained: int) -> float:
+    """Two-sided exact McNemar p-value: how likely a split this uneven of the rollouts that changed outcome
+    (same seeds, success in one run only) is if neither setting is better."""
+    n = lost + gained
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, k) for k in range(min(lost, gained) + 1)) / 2 ** n
+    return min(1.0, 2 * tail)
+
+
 def summarize_runs(runs: dict[str, list[dict]], methods) -> dict:
     """Rows per (method, run) on the rollouts every run has; the first run is each method's reference."""
     import numpy as np
@@ -63,7 +75,7 @@ def summarize_runs(runs: dict[str, list[dict]], methods) -> dict:
     keys = common_keys(runs, methods)
     rows = []
     for m in methods:
-        ref = None
+        ref = ref_ok = None
         for label, recs in runs.items():
             rs = sorted((r for r in recs if (r["method"], r["task"], r["seed"]) in keys and r["method"] == m),
                         key=lambda r: (r["task"], r["seed"]))
@@ -72,13 +84,18 @@ def summarize_runs(runs: dict[str, list[dict]], methods) -> dict:
             tasks = sorted({r["task"] for r in rs})
             per_task = {t: [r["success"] for r in rs if r["task"] == t] for t in tasks}
             ok = sum(r["success"] for r in rs)
-            rate = float(np.mean([np.mean(v) for v in per_task.values()]))
+            rate = ok / len(rs)  # pooled, as its interval (the per-task average when tasks have equal counts)
             ref = rate if ref is None else ref
+            outcome = {(r["task"], r["seed"]): r["success"] for r in rs}
+            ref_ok = outcome if ref_ok is None else ref_ok
+            lost = sum(ref_ok[k] and not v for k, v in outcome.items())
+            gained = sum(v and not ref_ok[k] for k, v in outcome.items())
             wins = [r["sim_s"] for r in rs if r["success"]]
             rows.append({"method": m, "run": label, "setting": setting(rs), "successes": ok, "rollouts": len(rs),
                          "per_task": {t: f"{sum(v)}/{len(v)}" for t, v in per_task.items()},
                          "success_rate": rate, "success_ci95": wilson_interval(ok, len(rs)),
-                         "delta_vs_first": rate - ref,
+                         "delta_vs_first": rate - ref, "lost_vs_first": lost, "gained_vs_first": gained,
+                         "paired_p_vs_first": paired_test(lost, gained),
                          "median_sim_s": float(np.median([r["sim_s"] for r in rs])),
                          "median_sim_s_successes": float(np.median(wins)) if wins else None})
     return {"runs": list(runs), "compared_rollouts": len(keys), "rows": rows}
@@ -89,15 +106,20 @@ def markdown(summary: dict) -> str:
     rows = summary["rows"]
     tasks = sorted({t for r in rows for t in r["per_task"]})
     first = summary["runs"][0]
-    head = ["method", "run", "execution"] + tasks + ["average (95% CI)", f"vs {first}", "median episode s",
+    head = ["method", "run", "execution"] + tasks + ["average (95% CI)", f"vs {first}", "lost / gained (paired p)",
+                                                    "median episode s",
                                                     "median s of successes"]
     lines = ["Each method on the (task, seed) rollouts that every run has (the cells count them); "
-             "95% Wilson intervals pooled over the tasks; episode time is simulated (a timeout counts at the limit).",
+             "success and its 95% Wilson interval pooled over the tasks; lost / gained: seeds that succeeded in the "
+             f"first run ({first}) and failed here, and the reverse, with the exact McNemar p-value of that split; "
+             "episode time is simulated (a timeout counts at the limit).",
              "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = [r["method"], r["run"], r["setting"]] + [r["per_task"].get(t, "-") for t in tasks]
         cells.append(f"{_pct(r['success_rate'])} {_ci(r['success_ci95'])}")
         cells.append("-" if r["run"] == first else f"{100 * r['delta_vs_first']:+.0f} pts")
+        cells.append("-" if r["run"] == first else
+                     f"{r['lost_vs_first']} / {r['gained_vs_first']} (p = {r['paired_p_vs_first']:.2g})")
         cells.append(f"{r['median_sim_s']:.1f}")
         cells.append("-" if r["median_sim_s_successes"] is None else f"{r['median_sim_s_successes']:.1f}")
         lines.append("| " + " | ".join(cells) + " |")

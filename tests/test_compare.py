@@ -33,7 +33,8 @@ def test_each_setting_is_compared_on_the_same_seeds_with_its_episode_time(tmp_pa
     assert rows["slow"]["median_sim_s"] == pytest.approx(21.5) and rows["slow"]["median_sim_s_successes"] == 18.0
     md = (tmp_path / "c" / "compare.md").read_text().splitlines()
     assert md[2].startswith("| method | run | execution | doll_place | average (95% CI) | vs none |")
-    assert md[5].startswith("| rolling | slow | 215 ms, blocking | 2/4 | 50% [15, 85] | -50 pts | 21.5 | 18.0 |")
+    assert md[5].startswith("| rolling | slow | 215 ms, blocking | 2/4 | 50% [15, 85] | -50 pts | 2 / 0 (p = 0.5) | 21.5 | 18.0 |")
+    assert (rows["meas"]["lost_vs_first"], rows["meas"]["gained_vs_first"]) == (1, 0)
     assert (tmp_path / "c" / "compare.png").stat().st_size > 1000
 
 
@@ -53,3 +54,10 @@ def test_runs_with_no_rollout_in_common_are_refused(tmp_path, capsys):
     with pytest.raises(SystemExit):
         compare.main(["--run", f"a={tmp_path / 'a'}", "--run", f"b={tmp_path / 'b'}", "--out", str(tmp_path / "c")])
     assert "in every run" in capsys.readouterr().err
+
+
+def test_the_paired_test_is_exact_mcnemar():
+    assert compare.paired_test(0, 0) == 1.0
+    assert compare.paired_test(3, 3) == 1.0
+    assert compare.paired_test(6, 0) == pytest.approx(2 / 64)  # six changes, all one way
+    assert compare.paired_test(1, 7) == pytest.approx(2 * 9 / 256)
