@@ -7,7 +7,8 @@ Each variant is a Rolling-WAM run directory. ``evaluate`` runs each one on the s
 (resumable) into ``DIR/NAME``. Every row of the table says what its training changed, read from its
 ``config.json``: cross-chunk action attention (A2A), the noise mixture (Constant(p) / Random(p)), the
 windows drawn per batch, and the run it was fine-tuned from and for how many steps. The first variant is
-the reference: each other row gives its difference in average success from it. Writes
+the reference: each other row gives its difference in average success from it, and the seeds it lost and
+gained against it with the exact McNemar p-value (a paired test on the same seeds). Writes
 ``DIR/ablation.json``, ``DIR/ablation.md`` and ``DIR/ablation.png`` (average success with its 95% interval
 per variant).
 
@@ -70,13 +71,18 @@ def check_rolling(p: argparse.ArgumentParser, given: str, run: str) -> dict:
 
 
 def summarize_variants(out: Path, variants: dict[str, str], metas: dict[str, dict]) -> dict:
-    rows = []
+    from rwam_drake.compare import paired_test
+    rows, outcomes = [], []
     for name, run in variants.items():
         res = json.loads((out / name / "results.json").read_text())
         rows.append({"variant": name, "checkpoint": run, "training": training_variant(metas[name]), **evaluation_row(res)})
-    ref = rows[0]["success_rate"]
-    for r in rows:
+        outcomes.append({(r["task"], r["seed"]): r["success"] for r in res["rollouts"]})
+    ref, ref_ok = rows[0]["success_rate"], outcomes[0]
+    for r, ok in zip(rows, outcomes):  # paired on the seeds both ran
         r["delta_vs_reference"] = r["success_rate"] - ref
+        r["lost_vs_reference"] = sum(ref_ok[k] and not v for k, v in ok.items() if k in ref_ok)
+        r["gained_vs_reference"] = sum(v and not ref_ok[k] for k, v in ok.items() if k in ref_ok)
+        r["paired_p_vs_reference"] = paired_test(r["lost_vs_reference"], r["gained_vs_reference"])
     return {"reference": rows[0]["variant"], "variants": rows}
 
 
@@ -84,16 +90,19 @@ def markdown(summary: dict) -> str:
     rows = summary["variants"]
     tasks = sorted({t for r in rows for t in r["per_task"]})
     head = ["variant", "what its training changed"] + tasks + ["average (95% CI)", f"vs {summary['reference']}",
-                                                               "steady replan ms"]
+                                                               "lost / gained (paired p)", "steady replan ms"]
     per_task = {r["rollouts"] // max(len(r["per_task"]), 1) for r in rows}
     caption = (f"{'/'.join(map(str, sorted(per_task)))} rollouts per task and variant, on the same evaluation seeds; "
-               "95% Wilson intervals pooled over the tasks.")
+               "95% Wilson intervals pooled over the tasks; lost / gained: seeds the reference solved and the "
+               "variant did not, and the reverse, with the exact McNemar p-value of that split.")
     lines = [caption, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = [r["variant"], r["training"]] + [f"{100 * r['per_task'][t]:.0f}%" if t in r["per_task"] else "-" for t in tasks]
         cells.append(f"{100 * r['success_rate']:.0f}% [{100 * r['success_ci95'][0]:.0f}, {100 * r['success_ci95'][1]:.0f}] "
                      f"({r['successes']}/{r['rollouts']})")
         cells.append("-" if r["variant"] == summary["reference"] else f"{100 * r['delta_vs_reference']:+.0f} pts")
+        cells.append("-" if r["variant"] == summary["reference"] else
+                     f"{r['lost_vs_reference']} / {r['gained_vs_reference']} (p = {r['paired_p_vs_reference']:.2g})")
         cells.append("-" if r["median_steady_replan_ms"] is None else f"{r['median_steady_replan_ms']:.1f}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

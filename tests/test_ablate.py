@@ -51,6 +51,7 @@ def test_the_table_gives_each_variant_against_the_reference(tmp_path):
     assert lines[0].startswith("4 rollouts per task and variant")
     assert lines[2].startswith("| variant | what its training changed | doll_place | average (95% CI) | vs control |")
     assert lines[5].startswith("| a2a | w/ A2A | 50% |") and "(2/4)" in lines[5] and "-25 pts" in lines[5]
+    assert "| -25 pts | 1 / 0 (p = 1) |" in lines[5]  # seed 2: solved by the control only
     assert ablate.plot_variants(s, tmp_path / "a.png") and (tmp_path / "a.png").stat().st_size > 1000
 
 
