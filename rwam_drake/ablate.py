@@ -71,7 +71,7 @@ def check_rolling(p: argparse.ArgumentParser, given: str, run: str) -> dict:
 
 
 def summarize_variants(out: Path, variants: dict[str, str], metas: dict[str, dict]) -> dict:
-    from rwam_drake.compare import paired_test
+    from rwam_drake.compare import paired_change
     rows, outcomes = [], []
     for name, run in variants.items():
         res = json.loads((out / name / "results.json").read_text())
@@ -80,9 +80,7 @@ def summarize_variants(out: Path, variants: dict[str, str], metas: dict[str, dic
     ref, ref_ok = rows[0]["success_rate"], outcomes[0]
     for r, ok in zip(rows, outcomes):  # paired on the seeds both ran
         r["delta_vs_reference"] = r["success_rate"] - ref
-        r["lost_vs_reference"] = sum(ref_ok[k] and not v for k, v in ok.items() if k in ref_ok)
-        r["gained_vs_reference"] = sum(v and not ref_ok[k] for k, v in ok.items() if k in ref_ok)
-        r["paired_p_vs_reference"] = paired_test(r["lost_vs_reference"], r["gained_vs_reference"])
+        r["lost_vs_reference"], r["gained_vs_reference"], r["paired_p_vs_reference"] = paired_change(ref_ok, ok)
     return {"reference": rows[0]["variant"], "variants": rows}
 
 

@@ -68,6 +68,15 @@ def paired_test(lost: int, gained: int) -> float:
     return min(1.0, 2 * tail)
 
 
+def paired_change(reference: dict, outcome: dict) -> tuple[int, int, float]:
+    """(lost, gained, McNemar p) of ``outcome`` against ``reference``, both {(task, seed): success}, on the
+    seeds both have."""
+    both = [k for k in outcome if k in reference]
+    lost = sum(reference[k] and not outcome[k] for k in both)
+    gained = sum(outcome[k] and not reference[k] for k in both)
+    return lost, gained, paired_test(lost, gained)
+
+
 def summarize_runs(runs: dict[str, list[dict]], methods) -> dict:
     """Rows per (method, run) on the rollouts every run has; the first run is each method's reference."""
     import numpy as np
@@ -88,14 +97,13 @@ def summarize_runs(runs: dict[str, list[dict]], methods) -> dict:
             ref = rate if ref is None else ref
             outcome = {(r["task"], r["seed"]): r["success"] for r in rs}
             ref_ok = outcome if ref_ok is None else ref_ok
-            lost = sum(ref_ok[k] and not v for k, v in outcome.items())
-            gained = sum(v and not ref_ok[k] for k, v in outcome.items())
+            lost, gained, p_value = paired_change(ref_ok, outcome)
             wins = [r["sim_s"] for r in rs if r["success"]]
             rows.append({"method": m, "run": label, "setting": setting(rs), "successes": ok, "rollouts": len(rs),
                          "per_task": {t: f"{sum(v)}/{len(v)}" for t, v in per_task.items()},
                          "success_rate": rate, "success_ci95": wilson_interval(ok, len(rs)),
                          "delta_vs_first": rate - ref, "lost_vs_first": lost, "gained_vs_first": gained,
-                         "paired_p_vs_first": paired_test(lost, gained),
+                         "paired_p_vs_first": p_value,
                          "median_sim_s": float(np.median([r["sim_s"] for r in rs])),
                          "median_sim_s_successes": float(np.median(wins)) if wins else None})
     return {"runs": list(runs), "compared_rollouts": len(keys), "rows": rows}
