@@ -105,7 +105,10 @@ def summarize_runs(runs: dict[str, list[dict]], methods) -> dict:
                          "delta_vs_first": rate - ref, "lost_vs_first": lost, "gained_vs_first": gained,
                          "paired_p_vs_first": p_value,
                          "median_sim_s": float(np.median([r["sim_s"] for r in rs])),
-                         "median_sim_s_successes": float(np.median(wins)) if wins else None})
+                         "median_sim_s_successes": float(np.median(wins)) if wins else None,
+                         "per_task_median_sim_s_successes": {
+                             t: float(np.median(w)) if (w := [r["sim_s"] for r in rs if r["task"] == t and r["success"]])
+                             else None for t in tasks}})
     return {"runs": list(runs), "compared_rollouts": len(keys), "rows": rows}
 
 
@@ -131,6 +134,13 @@ def markdown(summary: dict) -> str:
         cells.append(f"{r['median_sim_s']:.1f}")
         cells.append("-" if r["median_sim_s_successes"] is None else f"{r['median_sim_s_successes']:.1f}")
         lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Median simulated seconds of the successful rollouts, per task (how much the pauses or the "
+              "older observations slow a success down):", "",
+              "| method | run | " + " | ".join(tasks) + " |", "|" + "---|" * (2 + len(tasks))]
+    for r in rows:
+        times = r.get("per_task_median_sim_s_successes", {})
+        lines.append(f"| {r['method']} | {r['run']} | " + " | ".join(
+            "-" if times.get(t) is None else f"{times[t]:.1f}" for t in tasks) + " |")
     return "\n".join(lines) + "\n"
 
 

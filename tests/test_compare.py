@@ -35,6 +35,8 @@ def test_each_setting_is_compared_on_the_same_seeds_with_its_episode_time(tmp_pa
     assert md[2].startswith("| method | run | execution | doll_place | average (95% CI) | vs none |")
     assert md[5].startswith("| rolling | slow | 215 ms, blocking | 2/4 | 50% [15, 85] | -50 pts | 2 / 0 (p = 0.5) | 21.5 | 18.0 |")
     assert (rows["meas"]["lost_vs_first"], rows["meas"]["gained_vs_first"]) == (1, 0)
+    assert rows["slow"]["per_task_median_sim_s_successes"] == {"doll_place": 18.0}
+    assert "| rolling | slow | 18.0 |" in md
     assert (tmp_path / "c" / "compare.png").stat().st_size > 1000
 
 
