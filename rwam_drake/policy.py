@@ -27,10 +27,12 @@ the 20 ms tick at which the policy is then called; the last command is held mean
 chunk starts from its first action (the robot pauses, as behind a slow planner).
 
 Asynchronous execution (``asynchronous=True``, with a latency; the paper's future work): the next cycle
-starts early, while the current chunk still runs, as soon as the actions left in it last no longer than
-the expected latency (the fixed one, or the last cycle's measured compute time). Its chunk then takes
-effect when the current one is used up, so the robot does not pause unless a cycle takes longer than
-expected; the price is that each chunk was planned from an observation that much older. The cycle
+starts early, while the current chunk still runs, at the last action at which its chunk can still be
+ready in time: when the actions left last no longer than the expected wait (the fixed latency, or the
+last cycle's measured compute time, up to the 20 ms tick) rounded up to whole control periods. Its chunk
+then takes effect when the current one is used up, so the robot does not pause unless a cycle takes
+longer than expected; the price is that each chunk was planned from an observation that much older
+(0.3 s at the paper's 215 ms). The cycle
 cadence stays one per K actions, as the rolling window's schedule requires.
 """
 from __future__ import annotations
@@ -333,11 +335,14 @@ class WamPolicy:
         """The latency of the last cycle of ``s``: the fixed one, or its measured compute time."""
         return self.latency_ms if self.latency_ms != "measured" else s.replan_compute_ms
 
+    def _delay_s(self, latency_ms: float) -> float:
+        """How long a chunk computed at a tick waits: its latency, up to the next latency tick."""
+        return max(1, int(np.ceil(latency_ms / 1000.0 / self.tick_s - 1e-9))) * self.tick_s
+
     def _hold_back(self, s: PolicyState, t: float, chunk: np.ndarray, not_before_s: float = 0.0) -> None:
         """Make ``chunk`` (computed at ``t``) pending: it takes effect at the first tick at or after
         t + latency, and not before ``not_before_s``."""
-        lat = self._latency_ms(s)
-        ready = t + max(1, int(np.ceil(lat / 1000.0 / self.tick_s - 1e-9))) * self.tick_s
+        ready = t + self._delay_s(self._latency_ms(s))
         s.pending_ready_s = max(ready, not_before_s)
         s.replan_latency_ms = (ready - t) * 1000.0
         s.pending, s.has_pending = chunk, True
@@ -355,9 +360,11 @@ class WamPolicy:
         if (s.has_pending and s.cursor >= self.K) or t + eps < s.next_emit_s:
             return s  # holding the last command (the chunk is used up and the next is not ready)
         if self.asynchronous and self.latency_ms is not None and not s.has_pending and 0 < s.cycle and s.cursor < self.K:
-            expected_ms = self._latency_ms(s)  # the next cycle's latency, expected as the last one's
+            # start at the last action at which the chunk can still be ready in time: the expected wait
+            # (the last cycle's latency, up to the latency tick), up to a whole control period
+            lead_s = np.ceil(self._delay_s(self._latency_ms(s)) / self.period_s - 1e-9) * self.period_s
             left_s = (self.K - s.cursor) * self.period_s  # until the current chunk is used up
-            if left_s <= expected_ms / 1000.0 + eps:
+            if left_s <= lead_s + eps:
                 used_up_s = t + left_s
                 s, new_chunk = self._cycle(s, t, observe)
                 self._hold_back(s, t, new_chunk, not_before_s=used_up_s)

@@ -130,6 +130,12 @@ def test_blocking_execution_pauses_for_the_latency_and_asynchronous_execution_do
     assert [round(r.t, 6) for r in eager.replans] == [0.0, 1.6, 3.2, 4.8]  # 0.3 s + 13 actions, then every 16
     assert [r.mode for r in eager.replans] == ["init", "rolling", "rolling", "rolling"]
     assert [round(r.t, 6) for r in blocking.replans] == [0.0, 1.9, 3.8]
+    # at the paper's latencies, which are not whole control periods, the early start rounds up: no pause either
+    for lat_ms, lead in ((215, 3), (978, 10), (548, 6)):
+        paper = WamPolicy(model, vision, "stack the plates", latency_ms=lat_ms, asynchronous=True)
+        t_paper = emission_times(paper, 3.6)
+        assert np.allclose(np.diff(t_paper), 0.1), lat_ms
+        assert round(paper.replans[1].t, 6) == pytest.approx(t_paper[0] + (16 - lead) * 0.1), lat_ms
     with pytest.raises(ValueError, match="asynchronous"):
         from rwam_drake.scenario import PolicyConfig, Scenario
         Scenario(task="plate_stack", commander="rolling", policy=PolicyConfig(untrained=True, asynchronous=True)).validate()
