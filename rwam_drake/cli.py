@@ -65,10 +65,20 @@ def add_latency_arg(p: argparse.ArgumentParser) -> None:
     add_async_arg(p)
 
 
+class _AsyncAligned(argparse.Action):
+    """``--async-align``: asynchronous execution, each chunk started at the action meant for its moment."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        namespace.asynchronous = namespace.align_async = True
+
+
 def add_async_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--async", dest="asynchronous", action="store_true",
                    help="with --latency: start each cycle early so that its chunk is ready when the current one "
                         "is used up (no pauses; the chunk is planned from an older observation)")
+    p.add_argument("--async-align", dest="align_async", action=_AsyncAligned, nargs=0, default=False,
+                   help="--async, and start each such chunk at the action meant for the moment it takes effect "
+                        "(skip those planned for the moments the current chunk ran out; beyond the paper)")
 
 
 def noise_scale(text: str) -> float:

@@ -36,7 +36,7 @@ def load_records(path: Path) -> list[dict]:
 def setting(records: list[dict]) -> str:
     """The execution setting of one method's records, in words (one setting per run and method)."""
     import numpy as np
-    kinds = {(str(r.get("latency_ms")), bool(r.get("asynchronous"))) for r in records}
+    kinds = {(str(r.get("latency_ms")), bool(r.get("asynchronous")), bool(r.get("align_async"))) for r in records}
     if len(kinds) != 1:
         raise ValueError(f"records mix execution settings {sorted(kinds)}")
     lat, asynchronous = records[0].get("latency_ms"), bool(records[0].get("asynchronous"))
@@ -47,7 +47,8 @@ def setting(records: list[dict]) -> str:
         lat_text = f"measured ({np.median(steady):.0f} ms median)" if steady else "measured"
     else:
         lat_text = f"{float(lat):.0f} ms"
-    return f"{lat_text}, {'async' if asynchronous else 'blocking'}"
+    how = ("async, aligned" if records[0].get("align_async") else "async") if asynchronous else "blocking"
+    return f"{lat_text}, {how}"
 
 
 def common_keys(runs: dict[str, list[dict]], methods) -> set:

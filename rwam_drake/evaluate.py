@@ -61,6 +61,7 @@ def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bo
            "sim_s": r.sim_s, "wall_s": round(r.wall_s, 2), "realtime_factor": round(r.realtime_factor, 3),
            "replan_compute_ms": ep.digests.get("replan_compute_ms", []), "checkpoint": cfg.checkpoint,
            "untrained": cfg.untrained, "latency_ms": cfg.latency_ms, "asynchronous": cfg.asynchronous,
+           "align_async": cfg.align_async,
            "sim_error": r.sim_error, "progress": ep.world.task.progress(r.final_object_poses),
            "settings": run_settings(policy, time_step_s)}
     if ep.world.policy is not None:  # the window and steps it sampled with (the checkpoint's or overridden)
@@ -74,7 +75,7 @@ def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bo
 
 EXPERT = "expert"
 PAPER_LATENCY_MS = {"rolling": 215.0, "joint": 978.0, "fast": 548.0}  # the paper's G1 table (A100)
-SETTINGS_DEFAULTS = {"noise_scale": 1.0}  # what records from before a field was kept ran with
+SETTINGS_DEFAULTS = {"noise_scale": 1.0, "align_async": False}  # what records from before a field was kept ran with
 
 
 def run_settings(policy: dict, time_step_s: float) -> dict:
@@ -98,8 +99,9 @@ def mismatched_setting(record: dict, asked: dict):
         if have.get("checkpoint") is not None:
             have["checkpoint"] = str(Path(have["checkpoint"]).resolve())
     for field in sorted(fields):
-        if have.get(field) != asked.get(field):
-            return field, have.get(field), asked.get(field)
+        was, now = have.get(field, SETTINGS_DEFAULTS.get(field)), asked.get(field, SETTINGS_DEFAULTS.get(field))
+        if was != now:
+            return field, was, now
     return None
 
 
@@ -378,7 +380,8 @@ def main(argv=None) -> int:
         if m != EXPERT:
             lat = PAPER_LATENCY_MS.get(m) if args.latency == "paper" else args.latency
             policy = {"checkpoint": ckpts.get(m), "untrained": args.untrained, "latency_ms": lat,
-                      "asynchronous": args.asynchronous and lat is not None, "window": args.window,
+                      "asynchronous": args.asynchronous and lat is not None,
+                      "align_async": args.align_async and lat is not None, "window": args.window,
                       "num_steps": args.num_steps, "noise_scale": args.noise_scale}
         return (str(out), m, t, s, policy, args.video > 0, step_s, args.threads)
 
@@ -413,10 +416,11 @@ def main(argv=None) -> int:
     workers = args.workers or 1
     where = (f"Ran on {machine()}, {workers} worker{'s' if workers > 1 else ''} of {args.threads or 1} torch thread(s); "
              f"latency is each cycle's compute (ms), FLOPs are analytic (`bench.flops_per_cycle`)."
-             + execution_caption(args.latency, args.asynchronous))
+             + execution_caption(args.latency, args.asynchronous, args.align_async))
     atomic_write_json(out / "results.json", {"rollouts_per_task": args.rollouts, "seeds": seeds, "checkpoints": ckpts,
                                              "untrained": args.untrained, "latency_ms": args.latency,
-                                             "asynchronous": args.asynchronous, "window": args.window,
+                                             "asynchronous": args.asynchronous, "align_async": args.align_async,
+                                             "window": args.window,
                                              "num_steps": args.num_steps, "noise_scale": args.noise_scale,
                                              "denoiser_evals_per_cycle": evals, "flops_per_cycle": flops,
                                              "machine": where, "summary": summary, "rollouts": records})
@@ -429,7 +433,7 @@ def main(argv=None) -> int:
     return 0
 
 
-def execution_caption(latency, asynchronous: bool) -> str:
+def execution_caption(latency, asynchronous: bool, aligned: bool = False) -> str:
     """What the robot waited for in a latency-aware evaluation, in words (empty when it waited for nothing)."""
     if latency is None:
         return ""
@@ -439,6 +443,7 @@ def execution_caption(latency, asynchronous: bool) -> str:
         what = "its own measured compute time" if latency == "measured" else f"{latency:g} ms"
     how = ("asynchronous: each cycle starts early so that its chunk is ready when the current one is used up" if asynchronous
            else "blocking: the robot holds its last command until the chunk is ready")
+    how += "; each such chunk starts at the action meant for its moment (--async-align)" if aligned else ""
     return f" Execution is latency-aware: each chunk takes effect after {what}; {how}."
 
 
@@ -451,6 +456,7 @@ def window_sweep(args, checkpoint: str, tasks: list[str], out: Path) -> int:
     same += ["--workers", str(args.workers)] if args.workers else []
     same += ["--latency", str(args.latency)] if args.latency is not None else []
     same += ["--async"] if args.asynchronous else []
+    same += ["--async-align"] if args.align_async else []
     same += ["--no-progress"] if args.no_progress else []
     summary = ablate_window.run_sweep(checkpoint, args.window_sweep, args.window_budget,
                                       out / "window_sweep", out, ",".join(tasks), args.window_rollouts,

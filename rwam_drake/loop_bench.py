@@ -58,7 +58,8 @@ def main(argv=None) -> int:
     set_threads(args.threads)
     scenario = Scenario(task="plate_stack", seed=0, commander=args.policy,
                         policy=PolicyConfig(checkpoint=args.checkpoint, untrained=args.checkpoint is None,
-                                            latency_ms=args.latency, asynchronous=args.asynchronous),
+                                            latency_ms=args.latency, asynchronous=args.asynchronous,
+                                            align_async=args.align_async),
                         world=WorldConfig(keep_frames=False, weld_pelvis=args.weld_pelvis,
                                           time_step_s=args.time_step_ms / 1000))
     world, ctx, wall, _ = run(scenario, args.seconds, False)

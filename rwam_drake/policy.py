@@ -32,7 +32,10 @@ ready in time: when the actions left last no longer than the expected wait (the 
 last cycle's measured compute time, up to the 20 ms tick) rounded up to whole control periods. Its chunk
 then takes effect when the current one is used up, so the robot does not pause unless a cycle takes
 longer than expected; the price is that each chunk was planned from an observation that much older
-(0.3 s at the paper's 215 ms). The cycle
+(0.3 s at the paper's 215 ms). With ``align_async`` (beyond the paper) the new chunk starts at the
+action meant for the moment it takes effect: its first actions, planned for the moments in which the
+robot ran out the current chunk, are skipped, so the robot does not step back to where it was when it
+was observed; the chunk then lasts that many actions less and cycles come as often. The cycle
 cadence stays one per K actions, as the rolling window's schedule requires.
 """
 from __future__ import annotations
@@ -128,6 +131,7 @@ class PolicyState:
     has_pending: bool            # a computed chunk is waiting out its latency
     pending: np.ndarray          # (K, A) that chunk
     pending_ready_s: float       # when it takes effect
+    pending_start: int           # the action it starts at (align_async: those whose time has passed are skipped)
     action: np.ndarray           # (A,) the current command
     replan_t_s: float            # the last cycle: when it ran,
     replan_compute_ms: float     #   its wall-clock compute time,
@@ -158,7 +162,8 @@ class WamPolicy:
     def __init__(self, model: MoTDenoiser, vision: FrameAutoencoder, instruction: str, method: str = "rolling",
                  seed: int = 0, latency_ms=None, period_s: float = g1.CONTROL_PERIOD_S,
                  latency_tick_s: float = g1.DECODER_PERIOD_S, normalization=None, asynchronous: bool = False,
-                 window: int | None = None, num_steps: int | None = None, noise_scale: float = 1.0, codec=None):
+                 window: int | None = None, num_steps: int | None = None, noise_scale: float = 1.0, codec=None,
+                 align_async: bool = False):
         cfg = model.config
         check_interface(cfg, "model")
         # a joint_targets model's rows are body targets: the codec's encoder turns each into the 78-d action
@@ -181,6 +186,9 @@ class WamPolicy:
         lat = parse_latency_ms(latency_ms)
         self.latency_ms = lat
         self.asynchronous = bool(asynchronous)
+        if align_async and not (self.asynchronous and lat is not None):
+            raise ValueError("WamPolicy: parameter 'align_async' needs asynchronous execution with a latency")
+        self.align_async = bool(align_async)
         self.period_s = float(period_s)
         self.tick_s = self.period_s if lat is None else float(latency_tick_s)  # how often to call select_action
         self.K, self.A, self.W = cfg.chunk_len, cfg.action_dim, self.sampler.W
@@ -207,12 +215,12 @@ class WamPolicy:
         K, A, W = self.K, self.A, self.W
         return PolicyState(window=self.sampler.blank_window(), cycle=0, seed=self.seed if seed is None else int(seed),
                            chunk=np.zeros((K, A)), cursor=K, next_emit_s=0.0, stamp=0, has_pending=False,
-                           pending=np.zeros((K, A)), pending_ready_s=0.0, action=np.zeros(g1.ACTION_SIZE),
+                           pending=np.zeros((K, A)), pending_ready_s=0.0, pending_start=0, action=np.zeros(g1.ACTION_SIZE),
                            replan_t_s=np.nan, replan_compute_ms=0.0, replan_latency_ms=0.0,
                            sigma_window=np.ones(W), sigma_before=np.ones(W), sigma_after=np.ones(W),
                            predicted_video=np.zeros(self.video_shape), observation_latent=np.zeros(self.latent_shape))
 
-    _SCALARS = ("cursor", "next_emit_s", "stamp", "has_pending", "pending_ready_s",
+    _SCALARS = ("cursor", "next_emit_s", "stamp", "has_pending", "pending_ready_s", "pending_start",
                 "replan_t_s", "replan_compute_ms", "replan_latency_ms")
 
     @property
@@ -247,7 +255,8 @@ class WamPolicy:
         arrays = {n: vec[sl[n]].reshape(shapes.get(n, (-1,))).copy() for n in self._sizes}
         return PolicyState(window=window, cycle=cycle, seed=seed, cursor=int(sc["cursor"]),
                            next_emit_s=sc["next_emit_s"], stamp=int(sc["stamp"]), has_pending=sc["has_pending"] == 1.0,
-                           pending_ready_s=sc["pending_ready_s"], replan_t_s=sc["replan_t_s"],
+                           pending_ready_s=sc["pending_ready_s"], pending_start=int(sc["pending_start"]),
+                           replan_t_s=sc["replan_t_s"],
                            replan_compute_ms=sc["replan_compute_ms"], replan_latency_ms=sc["replan_latency_ms"], **arrays)
 
     def cycle_mode(self, cycle: int) -> str:
@@ -339,13 +348,13 @@ class WamPolicy:
         """How long a chunk computed at a tick waits: its latency, up to the next latency tick."""
         return max(1, int(np.ceil(latency_ms / 1000.0 / self.tick_s - 1e-9))) * self.tick_s
 
-    def _hold_back(self, s: PolicyState, t: float, chunk: np.ndarray, not_before_s: float = 0.0) -> None:
+    def _hold_back(self, s: PolicyState, t: float, chunk: np.ndarray, not_before_s: float = 0.0, start: int = 0) -> None:
         """Make ``chunk`` (computed at ``t``) pending: it takes effect at the first tick at or after
-        t + latency, and not before ``not_before_s``."""
+        t + latency, and not before ``not_before_s``, from its action ``start``."""
         ready = t + self._delay_s(self._latency_ms(s))
         s.pending_ready_s = max(ready, not_before_s)
         s.replan_latency_ms = (ready - t) * 1000.0
-        s.pending, s.has_pending = chunk, True
+        s.pending, s.has_pending, s.pending_start = chunk, True, int(start)
 
     def step(self, s: PolicyState, t: float, observe, command=None) -> PolicyState:
         """One tick at time ``t`` (every ``tick_s``): the state afterwards; its ``action`` is the command.
@@ -356,7 +365,7 @@ class WamPolicy:
         eps = 1e-9
         s = s.copy()
         if s.has_pending and t + eps >= s.pending_ready_s:
-            s.chunk, s.cursor, s.next_emit_s, s.has_pending = s.pending.copy(), 0, t, False
+            s.chunk, s.cursor, s.next_emit_s, s.has_pending = s.pending.copy(), s.pending_start, t, False
         if (s.has_pending and s.cursor >= self.K) or t + eps < s.next_emit_s:
             return s  # holding the last command (the chunk is used up and the next is not ready)
         if self.asynchronous and self.latency_ms is not None and not s.has_pending and 0 < s.cycle and s.cursor < self.K:
@@ -366,8 +375,11 @@ class WamPolicy:
             left_s = (self.K - s.cursor) * self.period_s  # until the current chunk is used up
             if left_s <= lead_s + eps:
                 used_up_s = t + left_s
+                # aligned: the robot runs the current chunk's last actions meanwhile, so the new chunk's first
+                # as many actions are meant for moments that will have passed
+                skip = min(self.K - s.cursor, self.K - 1) if self.align_async else 0
                 s, new_chunk = self._cycle(s, t, observe)
-                self._hold_back(s, t, new_chunk, not_before_s=used_up_s)
+                self._hold_back(s, t, new_chunk, not_before_s=used_up_s, start=skip)
         if s.cursor >= self.K:  # chunk used up: one sampler cycle on the current observation
             s, new_chunk = self._cycle(s, t, observe)
             if self.latency_ms is None:

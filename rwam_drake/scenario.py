@@ -40,7 +40,8 @@ class PolicyConfig:
     ``checkpoint``: a ``rwam_drake.wam.save_checkpoint`` directory; without one ``untrained`` must be set
     (a seeded random initialisation runs). ``latency_ms``: None (chunks take effect at once),
     ``"measured"`` (their wall-clock compute time) or milliseconds; ``asynchronous``: with a latency, start
-    each cycle early so that its chunk is ready when the current one is used up (``WamPolicy``).
+    each cycle early so that its chunk is ready when the current one is used up (``WamPolicy``);
+    ``align_async`` (with it): start each such chunk at the action meant for the moment it takes effect.
     ``window`` (W) and ``num_steps`` (N) override the checkpoint's at run time (the window-size ablation):
     ``window`` alone takes N = W floor(N_model / W), the paper's rule (``schedule.steps_for_window``).
     ``noise_scale`` multiplies the sampler's fresh noise (a temperature beyond the paper; 1 = the paper's).
@@ -50,6 +51,7 @@ class PolicyConfig:
     untrained: bool = False
     latency_ms: float | str | None = None
     asynchronous: bool = False
+    align_async: bool = False
     instruction: str | None = None
     noise_seed: int | None = None
     codec_dir: str | None = None
@@ -130,6 +132,8 @@ class Scenario:
         if parse_latency_ms(self.policy.latency_ms) is None and self.policy.asynchronous:
             raise ValueError("scenario field 'policy.asynchronous' needs a latency: set 'policy.latency_ms' "
                              "(measured or milliseconds)")
+        if self.policy.align_async and not self.policy.asynchronous:
+            raise ValueError("scenario field 'policy.align_async' needs 'policy.asynchronous' (and a latency)")
         ns = self.policy.noise_scale
         if isinstance(ns, bool) or not isinstance(ns, (int, float)) or not 0.0 <= ns <= 2.0:
             raise ValueError(f"scenario field 'policy.noise_scale' must lie in [0, 2] (1 = the paper's sampler), got {ns!r}")

@@ -79,7 +79,8 @@ def default_policy(checkpoint):
 def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
     if args.scenario is not None:
         changed = [f"--{k.replace('_', '-')}" for k in ("task", "policy", "seed", "meshcat", "checkpoint", "untrained",
-                                                        "latency", "asynchronous", "instruction", "time_step_ms", "window", "num_steps")
+                                                        "latency", "asynchronous", "align_async", "instruction", "time_step_ms", "window",
+                                                        "num_steps")
                    if getattr(args, k) != parser.get_default(k)]
         if changed:
             parser.error(f"--scenario {args.scenario}: it fixes the run; do not also pass {', '.join(changed)}")
@@ -107,7 +108,8 @@ def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
     if args.checkpoint is not None and not os.path.isdir(args.checkpoint):
         parser.error(f"--checkpoint {args.checkpoint!r}: no such directory")
     policy = PolicyConfig(checkpoint=args.checkpoint, untrained=args.untrained and args.checkpoint is None,
-                          latency_ms=args.latency, asynchronous=args.asynchronous, instruction=args.instruction,
+                          latency_ms=args.latency, asynchronous=args.asynchronous, align_async=args.align_async,
+                          instruction=args.instruction,
                           window=args.window, num_steps=args.num_steps, noise_scale=args.noise_scale)
     world = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat, time_step_s=args.time_step_ms / 1000)
     return Scenario(task=args.task, seed=args.seed, commander=args.policy, policy=policy, world=world)

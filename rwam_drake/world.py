@@ -223,7 +223,7 @@ def add_wam_policy(st: Station) -> Commander:
     runtime = WamPolicy(model, load_vision(cfg.vision_dir)[0], cfg.instruction or st.task.instruction,
                         method=sc.commander, seed=noise_seed, latency_ms=cfg.latency_ms, asynchronous=cfg.asynchronous,
                         normalization=info.get("normalization"), window=cfg.window, num_steps=cfg.num_steps,
-                        noise_scale=cfg.noise_scale, codec=codec)
+                        noise_scale=cfg.noise_scale, codec=codec, align_async=cfg.align_async)
     policy = b.AddSystem(RollingWamPolicy(st.plant, st.instance, runtime))
     policy.set_name(f"{sc.commander}_wam_policy")
     b.Connect(st.camera.color_image_output_port(), policy.GetInputPort("camera_image"))

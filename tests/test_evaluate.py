@@ -166,6 +166,12 @@ def test_records_from_before_settings_were_kept_are_checked_on_the_fields_they_c
     assert evaluate.mismatched_setting(dict(old, noise_scale=0.5), asked) == ("noise_scale", 0.5, 1.0)
     assert evaluate.mismatched_setting(dict(old, checkpoint="runs/b"), asked)[0] == "checkpoint"
     assert evaluate.mismatched_setting({"untrained": False}, evaluate.run_settings({}, 0.005)) is None  # the expert
+    # a setting added later reads as its default in the records kept before it
+    kept = {"settings": evaluate.run_settings({"latency_ms": 215.0, "asynchronous": True}, 0.005)}
+    assert evaluate.mismatched_setting(kept, evaluate.run_settings(
+        {"latency_ms": 215.0, "asynchronous": True, "align_async": False}, 0.005)) is None
+    assert evaluate.mismatched_setting(kept, evaluate.run_settings(
+        {"latency_ms": 215.0, "asynchronous": True, "align_async": True}, 0.005)) == ("align_async", False, True)
 
 
 def test_the_window_sweep_runs_each_w_with_the_papers_step_rule_and_the_same_settings(tmp_path, monkeypatch):

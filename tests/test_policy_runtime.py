@@ -139,6 +139,24 @@ def test_blocking_execution_pauses_for_the_latency_and_asynchronous_execution_do
     with pytest.raises(ValueError, match="asynchronous"):
         from rwam_drake.scenario import PolicyConfig, Scenario
         Scenario(task="plate_stack", commander="rolling", policy=PolicyConfig(untrained=True, asynchronous=True)).validate()
+    with pytest.raises(ValueError, match="policy.align_async"):
+        Scenario(task="plate_stack", commander="rolling",
+                 policy=PolicyConfig(untrained=True, latency_ms=300, align_async=True)).validate()
+
+
+def test_aligned_asynchronous_execution_skips_the_actions_whose_moment_has_passed(parts):
+    model, vision = parts
+    aligned = WamPolicy(model, vision, "stack the plates", latency_ms=300, asynchronous=True, align_async=True)
+    cursors = {}
+    for k in range(int(round(5.0 / aligned.tick_s))):
+        aligned.select_action(observation())
+        cursors[round(k * aligned.tick_s, 6)] = aligned.state.cursor
+    # the first early cycle at 1.6 s plans from then; its chunk takes effect at 1.9 s from its fourth action
+    assert cursors[1.9] == 4 and cursors[1.8] == 16
+    # each later chunk lasts 13 actions, so cycles come every 1.3 s, and the robot never pauses
+    assert [round(r.t, 6) for r in aligned.replans] == [0.0, 1.6, 2.9, 4.2]
+    with pytest.raises(ValueError, match="align_async"):
+        WamPolicy(model, vision, "stack the plates", latency_ms=300, align_async=True)
 
 
 def test_state_packs_into_one_vector_and_back_losslessly(parts):
