@@ -136,7 +136,7 @@ def variant_arg(text: str) -> tuple[str, str]:
 
 def main(argv=None) -> int:
     from rwam_drake import evaluate
-    from rwam_drake.io import atomic_write_json, atomic_write_text
+    from rwam_drake.io import write_report
     p = argparse.ArgumentParser(prog="python -m rwam_drake.ablate", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--variant", type=variant_arg, action="append", required=True, metavar="NAME=RUN",
@@ -162,11 +162,7 @@ def main(argv=None) -> int:
         if evaluate.main(argv_v) != 0:
             return 1
     summary = summarize_variants(out, variants, metas)
-    atomic_write_json(out / "ablation.json", summary)
-    atomic_write_text(out / "ablation.md", markdown(summary))
-    plotted = plot_variants(summary, out / "ablation.png")
-    print(markdown(summary), flush=True)
-    print(f"[ablate] wrote {out}/ablation.json, ablation.md{', ablation.png' if plotted else ''}")
+    write_report(out, "ablation", summary, markdown(summary), plot_variants, "ablate")
     return 0
 
 

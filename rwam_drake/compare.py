@@ -172,7 +172,7 @@ def plot_runs(summary: dict, out: Path) -> bool:
 
 
 def main(argv=None) -> int:
-    from rwam_drake.io import atomic_write_json, atomic_write_text
+    from rwam_drake.io import write_report
     from rwam_drake.wam.config import METHODS
     p = argparse.ArgumentParser(prog="python -m rwam_drake.compare", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -197,13 +197,7 @@ def main(argv=None) -> int:
     if not summary["rows"]:
         p.error(f"no (method, task, seed) rollout of {methods} is in every run")
     summary["dirs"] = runs
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(out / "compare.json", summary)
-    atomic_write_text(out / "compare.md", markdown(summary))
-    plotted = plot_runs(summary, out / "compare.png")
-    print(markdown(summary), flush=True)
-    print(f"[compare] wrote {out}/compare.json, compare.md{', compare.png' if plotted else ''}")
+    write_report(args.out, "compare", summary, markdown(summary), plot_runs, "compare")
     return 0
 
 

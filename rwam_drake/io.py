@@ -75,6 +75,19 @@ def atomic_write_json(path, data, **dump_kwargs) -> Path:
     return atomic_write_text(path, json.dumps(data, **dump_kwargs) + "\n")
 
 
+def write_report(out, stem: str, summary: dict, markdown: str, plot: Callable[[dict, Path], bool],
+                 tool: str) -> None:
+    """Write a summary tool's outputs, ``out/{stem}.json``, ``.md`` and ``.png`` (``plot`` returns False
+    where there is nothing to draw or no matplotlib), and print the table and what was written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(out / f"{stem}.json", summary)
+    atomic_write_text(out / f"{stem}.md", markdown)
+    plotted = plot(summary, out / f"{stem}.png")
+    print(markdown, flush=True)
+    print(f"[{tool}] wrote {out}/{stem}.json, {stem}.md{f', {stem}.png' if plotted else ''}")
+
+
 def atomic_save_npy(path, array) -> Path:
     import numpy as np
     def write(tmp):
