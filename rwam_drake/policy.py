@@ -35,8 +35,8 @@ longer than expected; the price is that each chunk was planned from an observati
 (0.3 s at the paper's 215 ms). With ``align_async`` (beyond the paper) the new chunk starts at the
 action meant for the moment it takes effect: its first actions, planned for the moments in which the
 robot ran out the current chunk, are skipped, so the robot does not step back to where it was when it
-was observed; the chunk then lasts that many actions less and cycles come as often. The cycle
-cadence stays one per K actions, as the rolling window's schedule requires.
+was observed; the chunk then lasts that many actions less, so cycles come that much more often (every
+13 actions at 215 ms), while the rolling window still shifts by one K-action chunk per cycle.
 """
 from __future__ import annotations
 
