@@ -2,6 +2,7 @@
 its success against the reference row's, and bad variants are refused with the argument named."""
 import dataclasses
 import json
+from pathlib import Path
 
 import pytest
 
@@ -72,3 +73,40 @@ def test_a_variant_name_is_given_once(tmp_path, capsys):
     with pytest.raises(SystemExit):
         ablate.main(["--variant", f"a={tmp_path / 'r'}", "--variant", f"a={tmp_path / 'r'}", "--out", str(tmp_path / "o")])
     assert "once" in capsys.readouterr().err
+
+
+def test_each_variant_is_evaluated_into_its_own_folder_and_the_report_is_written(tmp_path, monkeypatch, capsys):
+    """``main`` hands each variant's checkpoint to ``evaluate`` with the shared options, then writes the report.
+    ``evaluate.main`` is replaced by a recorder here: the evaluations themselves are tested in test_evaluate."""
+    runs = {"control": tmp_path / "control", "rand05": tmp_path / "rand05"}
+    write_run(runs["control"]); write_run(runs["rand05"], noise_mix="random", noise_mix_p=0.5)
+    calls = []
+
+    def fake_evaluate(argv):
+        calls.append(argv)
+        out = argv[argv.index("--out") + 1]
+        write_results(Path(out), successes=4 if out.endswith("control") else 1)
+        return 0
+
+    monkeypatch.setattr(evaluate, "main", fake_evaluate)
+    out = tmp_path / "abl"
+    assert ablate.main([f"--variant=control={runs['control']}", f"--variant=rand05={runs['rand05']}", "--rollouts", "4",
+                        "--tasks", "doll_place", "--workers", "2", "--out", str(out), "--no-progress"]) == 0
+    assert [c[c.index("--checkpoint") + 1] for c in calls] == [str(runs["control"]), str(runs["rand05"])]
+    assert [c[c.index("--out") + 1] for c in calls] == [str(out / "control"), str(out / "rand05")]
+    assert all(c[c.index("--rollouts") + 1] == "4" and "--no-progress" in c and c[c.index("--workers") + 1] == "2"
+               and c[c.index("--methods") + 1] == "rolling" for c in calls)
+    s = json.loads((out / "ablation.json").read_text())
+    assert [(r["variant"], r["training"], r["successes"]) for r in s["variants"]] == \
+        [("control", "full rolling (w/o A2A)", 4), ("rand05", "Random (p=0.5)", 1)]
+    assert s["variants"][1]["lost_vs_reference"] == 3
+    assert "| rand05 | Random (p=0.5) |" in (out / "ablation.md").read_text()
+    assert (out / "ablation.png").is_file()
+    assert "[ablate] rand05: Random (p=0.5)" in capsys.readouterr().out
+
+
+def test_a_failed_evaluation_stops_the_ablation_without_a_report(tmp_path, monkeypatch):
+    write_run(tmp_path / "control")
+    monkeypatch.setattr(evaluate, "main", lambda argv: 1)
+    assert ablate.main([f"--variant=control={tmp_path / 'control'}", "--out", str(tmp_path / "abl")]) == 1
+    assert not (tmp_path / "abl" / "ablation.json").exists()
