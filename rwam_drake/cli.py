@@ -23,7 +23,7 @@ def add_training_args(p: argparse.ArgumentParser, steps: int, batch: int, lr: fl
     p.add_argument("--batch", type=int, default=batch)
     p.add_argument("--lr", type=float, default=lr)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=1, help="torch threads (1: bitwise reproducible)")
+    add_threads_arg(p)
 
 
 def positive_seconds(text: str) -> float:
@@ -93,16 +93,13 @@ def noise_scale(text: str) -> float:
 
 
 def add_window_args(p: argparse.ArgumentParser) -> None:
-    """``--window W`` / ``--num-steps N`` / ``--noise-scale S``: sample a learned policy with another window,
-    step count or noise scale than its checkpoint's default (the window-size ablation; ``PolicyConfig``)."""
+    """``--window W`` / ``--num-steps N``: sample a learned policy with another window or step count than its
+    checkpoint's default (the window-size ablation; ``PolicyConfig``)."""
     p.add_argument("--window", type=positive_int, default=None, metavar="W",
                    help="rolling window size at run time (default: the checkpoint's); alone it takes "
                         "N = W floor(N_checkpoint / W) denoising steps, the paper's rule")
     p.add_argument("--num-steps", type=positive_int, default=None, metavar="N",
                    help="total denoising steps per chunk at run time (a multiple of W for rolling)")
-    p.add_argument("--noise-scale", type=noise_scale, default=1.0, metavar="S",
-                   help="beyond the paper: multiply the sampler's fresh noise by S in [0, 2], a sampling "
-                        "temperature (default 1, the paper's sampler)")
 
 
 def add_threads_arg(p: argparse.ArgumentParser) -> None:
@@ -111,7 +108,7 @@ def add_threads_arg(p: argparse.ArgumentParser) -> None:
 
 def set_threads(n: int) -> None:
     """Torch intra-op threads for this process (the entry points set them; library code never does)."""
-    from rwam_drake.wam.model import set_torch_threads
+    from rwam_drake.wam import set_torch_threads
     set_torch_threads(n)
 
 

@@ -218,6 +218,6 @@ def load_codec(path_dir=None) -> tuple[MotionCodec, dict]:
     """Load a codec directory (default: the shipped ``weights/codec``). Returns (codec.eval(), extra)."""
     from rwam_drake.wam.checkpoint import config_from_fields, load_state_checked, read_weights_meta
     meta, cfg_path, w_path = read_weights_meta(path_dir if path_dir is not None else WEIGHTS_DIR, "codec.safetensors",
-                                               "codec checkpoint", "run `python -m rwam_drake.train_codec`")
+                                               "codec checkpoint", "run `python -m rwam_drake.tools.train_codec`")
     codec = load_state_checked(MotionCodec(config_from_fields(CodecConfig, meta["config"], cfg_path)), w_path, cfg_path)
     return codec.eval(), meta.get("extra", {})

@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
-from rwam_drake.cli import (add_layout_scale_arg, add_threads_arg, add_time_step_arg, positive_int, positive_seconds,
+from rwam_drake.cli import (add_threads_arg, add_time_step_arg, positive_int, positive_seconds,
                             run_jobs, set_threads)
 
 
@@ -94,8 +94,6 @@ def main(argv=None) -> int:
     p.add_argument("--perturb", type=_parse_perturb, default=(0.0, 0.0, 0.0), metavar="ARMS,WAIST,LEGS",
                    help="recovery data: execute the plan plus smooth joint noise of these amplitudes (rad, std), "
                         "record the clean expert action (default: none)")
-    add_layout_scale_arg(p, help="widen the objects' position jitter S times (default 1 = the evaluation layouts' ranges; "
-                        "a wider spread teaches a cloned policy to follow where the objects are)")
     p.add_argument("--keep-failed", action="store_true", help="keep unsuccessful episodes in the training data")
     p.add_argument("--no-progress", action="store_true")
     add_threads_arg(p)
@@ -111,8 +109,7 @@ def main(argv=None) -> int:
     root = Path(args.out)
     plan = plan_episodes(tasks, args.episodes, args.seed_start)
     try:
-        dataset.init_collection(root, plan, keep_failed=args.keep_failed, perturb_rad=args.perturb,
-                                layout_scale=args.layout_scale)
+        dataset.init_collection(root, plan, keep_failed=args.keep_failed, perturb_rad=args.perturb)
     except ValueError as e:
         p.error(str(e))
     shard_i, shard_n = args.shard
@@ -130,7 +127,7 @@ def main(argv=None) -> int:
                   f"sim_s={rec['sim_s']:.1f} wall_s={rec['wall_s']:.0f}")  # a line per episode, bar or not
         sys.stdout.flush()
 
-    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb, args.layout_scale)
+    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb)
             for pos, task, seed in todo]
     run_jobs(collect_episode, jobs, args.workers, report)
     bar.close()

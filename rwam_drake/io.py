@@ -122,3 +122,16 @@ def progress_bar(enabled: bool = True, iterable=None, **tqdm_kwargs):
     carriage-return updates); ``enabled=False`` turns it off everywhere."""
     from tqdm import tqdm
     return tqdm(iterable, disable=None if enabled else True, **tqdm_kwargs)
+
+
+def cpu_name() -> str:
+    """The CPU's model name (for the captions of timed results)."""
+    import platform
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"

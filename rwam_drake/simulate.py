@@ -102,15 +102,15 @@ def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
     if args.asynchronous and args.latency is None:
         parser.error("--async needs --latency (measured or milliseconds)")
     if not learned and (args.checkpoint or args.untrained or args.latency is not None
-                        or args.window is not None or args.num_steps is not None or args.noise_scale != 1.0):
-        parser.error("--checkpoint/--untrained/--latency/--window/--num-steps/--noise-scale apply to learned policies "
+                        or args.window is not None or args.num_steps is not None):
+        parser.error("--checkpoint/--untrained/--latency/--window/--num-steps apply to learned policies "
                      "(rolling, joint, fast) only")
     if args.checkpoint is not None and not os.path.isdir(args.checkpoint):
         parser.error(f"--checkpoint {args.checkpoint!r}: no such directory")
     policy = PolicyConfig(checkpoint=args.checkpoint, untrained=args.untrained and args.checkpoint is None,
                           latency_ms=args.latency, asynchronous=args.asynchronous, align_async=args.align_async,
                           instruction=args.instruction,
-                          window=args.window, num_steps=args.num_steps, noise_scale=args.noise_scale)
+                          window=args.window, num_steps=args.num_steps)
     world = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat, time_step_s=args.time_step_ms / 1000)
     return Scenario(task=args.task, seed=args.seed, commander=args.policy, policy=policy, world=world)
 

@@ -131,7 +131,7 @@ def load_vision(path_dir=None) -> tuple[FrameAutoencoder, dict]:
     """Load a frame-autoencoder directory (default: the shipped ``weights/vision``)."""
     from rwam_drake.wam.checkpoint import config_from_fields, load_state_checked, read_weights_meta
     meta, cfg_path, w_path = read_weights_meta(path_dir if path_dir is not None else WEIGHTS_DIR, "vision.safetensors",
-                                               "frame-encoder checkpoint", "run `python -m rwam_drake.train_vision`")
+                                               "frame-encoder checkpoint", "run `python -m rwam_drake.tools.train_vision`")
     model = load_state_checked(FrameAutoencoder(config_from_fields(VisionConfig, meta["config"], cfg_path)), w_path, cfg_path)
     return model.eval(), meta.get("extra", {})
 

@@ -12,10 +12,7 @@ variance), which no observation predicts; their local average drives the decoder
 3- and 5-frame averages succeed) and is what a policy can learn. In a perturbed (DART) episode the
 recorded labels are corrections back onto the plan at every step; a chunk is executed open loop, so its
 labels are the correction at its first step followed by the expert's on-plan actions (``chunk_labels``).
-Frame latents are computed once per dataset and
-frame encoder and cached (``.cache/latents``). ``object_targets`` turns the objects' positions recorded
-beside a collection (privileged: a training-only auxiliary target, never a policy input) into each
-episode's standardized initial layout, the target of ``train --object-aux``.
+Frame latents are computed once per dataset and frame encoder and cached (``.cache/latents``).
 """
 from __future__ import annotations
 
@@ -138,65 +135,12 @@ def frame_latents(root, episodes: list[dataset.EpisodeData], vision, vision_key:
     return out
 
 
-LAYOUT_MIN_STD_M = 0.001  # an axis the layout does not vary (a plate's height on its stand) is no target
-
-
-@dataclass
-class ObjectTargets:
-    """Each episode's initial object layout, standardized: ``targets[e]`` (D,) and ``masks[e]`` (D,) with 1
-    at the slots episode e's task varies (3 per object, in recorded order; D = 3 x the most objects of any
-    task). The layout, not the objects' current positions: it varies by about 1 cm between seeds, while a
-    carried object moves by 10 cm, and the expert's plan is a function of it."""
-    targets: list
-    masks: list
-    layout: dict  # task -> {"objects": names, "mean": [...], "std": [...]} (metres; JSON-ready)
-
-
-def object_targets(roots_and_episodes) -> ObjectTargets:
-    """From [(dataset root, its episodes)]: the objects' positions at each episode's first frame
-    (``dataset.object_positions``; bead_pour's beads left out), standardized per task and axis."""
-    per_ep, tasks = [], {}
-    for root, eps in roots_and_episodes:
-        for ep in eps:
-            try:
-                names, pos = dataset.object_positions(root, ep)
-            except FileNotFoundError as e:
-                raise ValueError(f"{root}: episode {ep.episode_index} has no recorded object positions "
-                                 f"({e.filename}); --object-aux needs a collection made by rwam_drake.collect") from None
-            if len(pos) != len(ep.states):
-                raise ValueError(f"{root}: episode {ep.episode_index}: {len(pos)} object-position frames "
-                                 f"for {len(ep.states)} frames")
-            keep = [i for i, n in enumerate(names) if not n.startswith("bead_")]
-            task = ep.meta.get("task_name", ep.instruction)
-            t = tasks.setdefault(task, {"objects": [names[i] for i in keep], "first": []})
-            if t["objects"] != [names[i] for i in keep]:
-                raise ValueError(f"{root}: episode {ep.episode_index} ({task}) records objects "
-                                 f"{[names[i] for i in keep]}, earlier episodes {t['objects']}")
-            first = pos[0, keep].reshape(-1).astype(np.float64)
-            t["first"].append(first)
-            per_ep.append((task, first))
-    D = max(3 * len(t["objects"]) for t in tasks.values())
-    layout = {}
-    for task, t in tasks.items():
-        first = np.stack(t["first"])
-        layout[task] = {"objects": t["objects"], "mean": first.mean(0).tolist(), "std": first.std(0).tolist()}
-    targets, masks = [], []
-    for task, first in per_ep:
-        std = np.asarray(layout[task]["std"])
-        varies = std >= LAYOUT_MIN_STD_M
-        z = np.where(varies, (first - np.asarray(layout[task]["mean"])) / np.maximum(std, LAYOUT_MIN_STD_M), 0.0)
-        targets.append(np.pad(z, (0, D - len(z))).astype(np.float32))
-        masks.append(np.pad(varies.astype(np.float32), (0, D - len(z))))
-    return ObjectTargets(targets, masks, layout)
-
-
 class WindowData:
     """All training samples of a dataset; ``batch(indices)`` assembles them as the loss expects."""
 
     def __init__(self, episodes: list[dataset.EpisodeData], latents: list[np.ndarray], chunk_len: int, window: int,
                  text_vocab: int, text_len: int, norm: Normalization | None = None, smooth_actions: int = 1,
-                 on_plan_labels: bool = True, command_state: bool = False, objects: ObjectTargets | None = None,
-                 action_space: str = "latent"):
+                 on_plan_labels: bool = True, command_state: bool = False, action_space: str = "latent"):
         if not episodes:
             raise ValueError("the dataset holds no episodes")
         from rwam_drake import g1
@@ -230,9 +174,6 @@ class WindowData:
         lengths = np.array([len(a) for a in self.actions])
         self.episode_of = np.repeat(np.arange(len(episodes)), lengths)
         self.frame_of = np.concatenate([np.arange(n) for n in lengths])
-        if objects is not None and len(objects.targets) != len(episodes):
-            raise ValueError(f"objects: {len(objects.targets)} episodes of targets for {len(episodes)} episodes")
-        self.objects = objects
         self.task_of = [str(e.meta.get("task_name", e.instruction)) for e in episodes]
 
     def __len__(self) -> int:
@@ -245,28 +186,9 @@ class WindowData:
             out[task] = out.get(task, 0) + len(self.actions[e])
         return out
 
-    def draw(self, n: int, generator, task_weights: dict[str, float] | None = None):
-        """``n`` sample indices from ``generator``: uniform over frames, or, with ``task_weights``, each task
-        drawn in proportion to its weight (whatever its frame count) and its frames uniformly, so that adding
-        one task's data does not dilute the others. Every task of the data needs a positive weight."""
-        if task_weights is None:
-            return torch.randint(len(self), (n,), generator=generator)
-        frames = self.frames_per_task()
-        missing = [t for t in frames if t not in task_weights]
-        extra = [t for t in task_weights if t not in frames]
-        if missing or extra:
-            raise ValueError(f"task_weights {task_weights} must name exactly the data's tasks "
-                             f"({', '.join(frames)}): {'missing ' + ', '.join(missing) if missing else ''}"
-                             f"{'; ' if missing and extra else ''}{'not in the data ' + ', '.join(extra) if extra else ''}")
-        bad = [t for t, w in task_weights.items() if not w > 0]
-        if bad:
-            raise ValueError(f"task_weights: every weight must be > 0, got {', '.join(f'{t}={task_weights[t]}' for t in bad)}")
-        key = tuple(sorted(task_weights.items()))
-        if getattr(self, "_draw_key", None) != key:  # built once per weighting, not on every training step
-            per_task = {t: task_weights[t] / frames[t] for t in frames}
-            self._draw_probs = torch.from_numpy(np.array([per_task[self.task_of[e]] for e in self.episode_of]))
-            self._draw_key = key
-        return torch.multinomial(self._draw_probs, n, replacement=True, generator=generator)
+    def draw(self, n: int, generator):
+        """``n`` sample indices from ``generator``, uniform over frames."""
+        return torch.randint(len(self), (n,), generator=generator)
 
     def sample(self, i: int) -> dict:
         e, k = int(self.episode_of[i]), int(self.frame_of[i])
@@ -276,8 +198,6 @@ class WindowData:
         actions = chunk_labels(acts, self.on_plan[e], k, self.W * self.K)
         out = {"obs_latent": lat[k], "text_ids": self.text[e], "state": self.states[e][k],
                "video": lat[ends], "actions": actions.reshape(self.W, self.K, -1)}
-        if self.objects is not None:
-            out["object_target"], out["object_mask"] = self.objects.targets[e], self.objects.masks[e]
         return out
 
     def batch(self, indices, window: int | None = None) -> dict[str, torch.Tensor]:

@@ -3,8 +3,8 @@
 # default objective and one run per variant, each STEPS more steps on the same data and recipe
 # (lr 3e-4, a fresh optimizer and schedule, EMA 0.999), all started at once with one torch thread each.
 # On 2 CPU cores five 1500-step runs take about 75 min together. Each resumes if rerun.
-# Then: python -m rwam_drake.ablate --variant control=PREFIX_control --variant a2a=PREFIX_a2a ... --out DIR
-# and:  python -m rwam_drake.ablate_window --checkpoint PREFIX_windows --windows 1-8 --budget 16 --out DIR
+# Then: python -m rwam_drake.experiments.ablate --variant control=PREFIX_control --variant a2a=PREFIX_a2a ... --out DIR
+# and:  python -m rwam_drake.experiments.ablate_window --checkpoint PREFIX_windows --windows 1-8 --budget 16 --out DIR
 # Usage: bash scripts/train_ablations.sh [BASE_RUN] [PREFIX] [STEPS] [VARIANTS]
 #        (default runs/rolling_jt_v1, runs/abl, 1500, control,windows,a2a,const05,rand05; also const02, rand02:
 #        the paper's p = 0.2; BASE_RUN's own data and flags are the shipped recipe's)

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from rwam_drake import ablate, evaluate
+from rwam_drake import evaluation, stats
+from rwam_drake.experiments import ablate
 from rwam_drake.wam import WamConfig
 
 
@@ -21,7 +22,7 @@ def write_results(path, successes: int, n: int = 4):
     recs = [{"method": "rolling", "task": "doll_place", "seed": s, "success": s < successes, "end_reason": "x",
              "sim_s": 1.0, "replan_compute_ms": [90.0, 40.0, 41.0]} for s in range(n)]
     path.mkdir(parents=True)
-    (path / "results.json").write_text(json.dumps({"summary": evaluate.summarize(recs, ["rolling"], ["doll_place"]),
+    (path / "results.json").write_text(json.dumps({"summary": stats.summarize(recs, ["rolling"], ["doll_place"]),
                                                    "rollouts": recs}))
 
 
@@ -76,26 +77,24 @@ def test_a_variant_name_is_given_once(tmp_path, capsys):
 
 
 def test_each_variant_is_evaluated_into_its_own_folder_and_the_report_is_written(tmp_path, monkeypatch, capsys):
-    """``main`` hands each variant's checkpoint to ``evaluate`` with the shared options, then writes the report.
-    ``evaluate.main`` is replaced by a recorder here: the evaluations themselves are tested in test_evaluate."""
+    """``main`` hands each variant's checkpoint to ``evaluation.evaluate`` with the shared options, then writes the
+    report. ``evaluate`` is replaced by a recorder here: the evaluations themselves are tested in test_evaluate."""
     runs = {"control": tmp_path / "control", "rand05": tmp_path / "rand05"}
     write_run(runs["control"]); write_run(runs["rand05"], noise_mix="random", noise_mix_p=0.5)
     calls = []
 
-    def fake_evaluate(argv):
-        calls.append(argv)
-        out = argv[argv.index("--out") + 1]
-        write_results(Path(out), successes=4 if out.endswith("control") else 1)
-        return 0
+    def fake_evaluate(cfg):
+        calls.append(cfg)
+        write_results(Path(cfg.out), successes=4 if cfg.out.endswith("control") else 1)
 
-    monkeypatch.setattr(evaluate, "main", fake_evaluate)
+    monkeypatch.setattr(evaluation, "evaluate", fake_evaluate)
     out = tmp_path / "abl"
     assert ablate.main([f"--variant=control={runs['control']}", f"--variant=rand05={runs['rand05']}", "--rollouts", "4",
                         "--tasks", "doll_place", "--workers", "2", "--out", str(out), "--no-progress"]) == 0
-    assert [c[c.index("--checkpoint") + 1] for c in calls] == [str(runs["control"]), str(runs["rand05"])]
-    assert [c[c.index("--out") + 1] for c in calls] == [str(out / "control"), str(out / "rand05")]
-    assert all(c[c.index("--rollouts") + 1] == "4" and "--no-progress" in c and c[c.index("--workers") + 1] == "2"
-               and c[c.index("--methods") + 1] == "rolling" for c in calls)
+    assert [c.checkpoints for c in calls] == [{"rolling": str(runs["control"])}, {"rolling": str(runs["rand05"])}]
+    assert [c.out for c in calls] == [str(out / "control"), str(out / "rand05")]
+    assert all(c.rollouts == 4 and not c.progress and c.workers == 2 and c.methods == ("rolling",)
+               and c.tasks == ("doll_place",) for c in calls)
     s = json.loads((out / "ablation.json").read_text())
     assert [(r["variant"], r["training"], r["successes"]) for r in s["variants"]] == \
         [("control", "full rolling (w/o A2A)", 4), ("rand05", "Random (p=0.5)", 1)]
@@ -107,6 +106,8 @@ def test_each_variant_is_evaluated_into_its_own_folder_and_the_report_is_written
 
 def test_a_failed_evaluation_stops_the_ablation_without_a_report(tmp_path, monkeypatch):
     write_run(tmp_path / "control")
-    monkeypatch.setattr(evaluate, "main", lambda argv: 1)
+    def failing(cfg):
+        raise ValueError("no checkpoint")
+    monkeypatch.setattr(evaluation, "evaluate", failing)
     assert ablate.main([f"--variant=control={tmp_path / 'control'}", "--out", str(tmp_path / "abl")]) == 1
     assert not (tmp_path / "abl" / "ablation.json").exists()

@@ -2,7 +2,9 @@
 
 import json
 
-from rwam_drake import bench
+from rwam_drake.wam.presets import WAM_T
+from rwam_drake.experiments import bench
+from rwam_drake.wam.flops import flops_per_cycle
 from rwam_drake.wam import WamConfig
 
 
@@ -32,7 +34,7 @@ def test_bench_writes_json_with_per_method_fields_and_exact_eval_counts(tmp_path
 
 def test_bench_times_a_checkpoints_own_model(tmp_path):
     from rwam_drake.wam import MoTDenoiser, save_checkpoint
-    cfg = WamConfig.tiny(action_width=8)
+    cfg = WAM_T(action_width=8)
     save_checkpoint(tmp_path / "ck", MoTDenoiser(cfg), cfg, {})
     res = bench.main(["--checkpoint", str(tmp_path / "ck"), "--cycles", "2", "--warmup", "1", "--threads", "1",
                       "--sweep-windows", "none", "--quiet"])
@@ -41,7 +43,7 @@ def test_bench_times_a_checkpoints_own_model(tmp_path):
 
 def test_flop_model_predicts_evals_of_each_method():
     cfg = WamConfig()
-    assert bench.flops_per_cycle(cfg, "rolling", 5, 10)[0] == 2
-    assert bench.flops_per_cycle(cfg, "joint", 1, 10)[0] == 10
-    roll, joint = bench.flops_per_cycle(cfg, "rolling", 5, 10)[1], bench.flops_per_cycle(cfg, "joint", 1, 10)[1]
+    assert flops_per_cycle(cfg, "rolling", 5, 10)[0] == 2
+    assert flops_per_cycle(cfg, "joint", 1, 10)[0] == 10
+    roll, joint = flops_per_cycle(cfg, "rolling", 5, 10)[1], flops_per_cycle(cfg, "joint", 1, 10)[1]
     assert roll > 0 and joint > 0

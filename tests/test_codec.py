@@ -9,7 +9,7 @@ from rwam_drake import codec as C
 from rwam_drake import vision as V
 from rwam_drake.g1 import BODY_JOINTS, default_joint_positions
 from rwam_drake.robots import urdf_limits
-from rwam_drake.train_codec import random_motion
+from rwam_drake.expert_motion import random_motion
 
 torch.set_num_threads(1)
 
@@ -28,7 +28,7 @@ def test_fsq_puts_values_on_32_levels_in_unit_interval_with_a_straight_through_g
 
 
 def test_shipped_codec_reconstructs_a_held_out_expert_motion_within_2_centiradians():
-    from rwam_drake.train_codec import expert_motion
+    from rwam_drake.expert_motion import expert_motion
     codec, _ = C.load_codec()
     motion = expert_motion("doll_place", 100)  # a seed the codec was not trained on
     out = C.decode_sequence(codec, motion)

@@ -139,7 +139,7 @@ def test_failed_expert_episodes_are_left_out_and_listed(tmp_path, capsys):
     (["--shard", "2/2"], "0 <= I < N"),
     (["--seed-start", "5"], "evaluation seeds"),
     (["--tasks", "plate_stacking"], "plate_stack"),
-    (["--layout-scale", "0"], "--layout-scale"),
+    (["--layout-scale", "2"], "unrecognized arguments: --layout-scale"),  # retired: evaluation layouts only
 ])
 def test_bad_arguments_name_the_option(argv, needle, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
@@ -151,22 +151,6 @@ def test_a_resumed_collection_must_keep_its_plan(collected, capsys):
     with pytest.raises(SystemExit):
         collect.main(ARGS[:3] + ["2"] + ARGS[4:] + ["--out", str(collected)])
     assert "another plan" in capsys.readouterr().err
-
-
-def test_a_resumed_collection_must_keep_its_layout_scale(collected, capsys):
-    with pytest.raises(SystemExit):
-        collect.main(ARGS + ["--layout-scale", "2", "--out", str(collected)])
-    assert "layout_scale=1.0" in capsys.readouterr().err
-
-
-def test_a_wider_layout_collection_records_its_scale_for_replay(collected, tmp_path):
-    root = tmp_path / "wide"
-    assert collect.main(ARGS[:4] + ["--duration", "0.2", "--keep-failed", "--no-progress", "--layout-scale", "2",
-                                    "--out", str(root)]) == 0
-    wide = dataset.load_episodes(root)
-    assert [e.meta["layout_scale"] for e in wide] == [2.0, 2.0]
-    assert [e.meta["layout_scale"] for e in dataset.load_episodes(collected)] == [1.0, 1.0]
-    assert json.loads((root / dataset.COLLECTION).read_text())["layout_scale"] == 2.0
 
 
 def test_a_recording_in_lerobots_own_layout_reads_the_same(collected, tmp_path):

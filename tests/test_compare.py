@@ -4,7 +4,8 @@ import json
 
 import pytest
 
-from rwam_drake import compare
+from rwam_drake import stats
+from rwam_drake.experiments import compare
 
 
 def write_run(path, method, successes, sim_s, latency_ms=None, asynchronous=False, seeds=range(4)):
@@ -59,7 +60,7 @@ def test_runs_with_no_rollout_in_common_are_refused(tmp_path, capsys):
 
 
 def test_the_paired_test_is_exact_mcnemar():
-    assert compare.paired_test(0, 0) == 1.0
-    assert compare.paired_test(3, 3) == 1.0
-    assert compare.paired_test(6, 0) == pytest.approx(2 / 64)  # six changes, all one way
-    assert compare.paired_test(1, 7) == pytest.approx(2 * 9 / 256)
+    assert stats.mcnemar_p(0, 0) == 1.0
+    assert stats.mcnemar_p(3, 3) == 1.0
+    assert stats.mcnemar_p(6, 0) == pytest.approx(2 / 64)  # six changes, all one way
+    assert stats.mcnemar_p(1, 7) == pytest.approx(2 * 9 / 256)

@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from rwam_drake import expert_eval
+from rwam_drake.tools import expert_eval
 
 
 def _rows(path):

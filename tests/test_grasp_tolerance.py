@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from rwam_drake import grasp_tolerance as gt
+from rwam_drake.experiments import grasp_tolerance as gt
 
 
 def test_each_axis_is_shifted_both_ways_by_each_magnitude_after_the_unshifted_plan():
@@ -55,7 +55,7 @@ def test_the_grip_axes_loosen_or_turn_the_squeeze_and_keep_plan_shift_names():
 
 
 def test_a_probe_passes_the_grip_offset_to_the_expert_and_writes_its_row(tmp_path, monkeypatch):
-    from rwam_drake import expert_eval
+    from rwam_drake import episode as episode_module
     from rwam_drake.tasks import make_task
     seen = {}
 
@@ -63,7 +63,7 @@ def test_a_probe_passes_the_grip_offset_to_the_expert_and_writes_its_row(tmp_pat
         seen.update(offset_m=offset_m, **grip)
         poses = {k: T.tolist() for k, T in make_task(task, seed).initial_object_poses().items()}
         return "", {"success": False, "reason": "timeout", "sim_s": 40.0, "final_object_poses": poses}
-    monkeypatch.setattr(expert_eval, "judged_episode", episode)
+    monkeypatch.setattr(episode_module, "judged_episode", episode)
     row = gt.probe(str(tmp_path), "plate_stack", 1, "expert_latent", (0.0, 0.0, 0.0, 10.0, -15.0), 0.005, 1)
     assert seen["offset_m"] == (0.0, 0.0, 0.0) and seen["grip_slack_m"] == pytest.approx(0.01)
     assert seen["grip_yaw_rad"] == pytest.approx(-0.2618, abs=1e-4)

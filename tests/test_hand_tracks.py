@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from rwam_drake import hand_tracks
+from rwam_drake.experiments import hand_tracks
 
 
 def test_two_commanders_tracks_are_recorded_compared_and_drawn(tmp_path, capsys):

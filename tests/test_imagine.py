@@ -5,7 +5,7 @@ import json
 import cv2
 import pytest
 
-from rwam_drake import imagine
+from rwam_drake.experiments import imagine
 
 
 def test_each_cycle_shows_its_imagined_frames_above_the_observed_ones(tmp_path):

@@ -1,6 +1,6 @@
 """The kinematic clearance check, and the plate_stack plan it certifies."""
 from obj_mesh import read_obj
-from rwam_drake.plan_check import penetrations_along_plan
+from rwam_drake.tools.plan_check import penetrations_along_plan
 
 
 def test_plate_stack_plan_touches_only_the_plates_it_grasps():

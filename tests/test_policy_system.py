@@ -10,6 +10,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
+from rwam_drake.wam.presets import WAM_T
 from rwam_drake import g1, simulate
 from rwam_drake.codec import load_codec
 from rwam_drake.episode import run_episode
@@ -207,7 +208,7 @@ def test_missing_checkpoint_and_no_checkpoint_are_clear(tmp_path):
 
 
 def test_checkpoint_whose_config_does_not_match_the_diagram_names_the_field(tmp_path):
-    cfg = WamConfig.tiny()  # video_tokens 4, video_dim 8: not the frame encoder's 16 x 16
+    cfg = WAM_T()  # video_tokens 4, video_dim 8: not the frame encoder's 16 x 16
     save_checkpoint(tmp_path / "tiny", MoTDenoiser(cfg), cfg)
     with pytest.raises(ValueError, match="video_tokens"):
         load_policy_model(tmp_path / "tiny")

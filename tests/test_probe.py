@@ -2,7 +2,7 @@
 the mean predictor's error when the latent carries nothing about them."""
 import numpy as np
 
-from rwam_drake.probe import probe_task
+from rwam_drake.tools.probe import probe_task
 
 
 def test_probe_recovers_linearly_encoded_positions_and_not_noise():

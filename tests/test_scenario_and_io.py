@@ -6,7 +6,8 @@ import sys
 
 import pytest
 
-from rwam_drake import loop_bench, simulate
+from rwam_drake import simulate
+from rwam_drake.experiments import loop_bench
 from rwam_drake.io import atomic_write, atomic_write_json, progress_bar
 from rwam_drake.scenario import MotionPerturbation, PolicyConfig, Scenario, WorldConfig
 

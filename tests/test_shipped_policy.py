@@ -46,7 +46,7 @@ def test_evaluate_takes_the_shipped_policy_for_rolling_only_and_names_it_for_ano
 
 
 def test_hand_tracks_takes_the_shipped_policy_for_rolling_only_and_names_it_for_another_method(tmp_path, capsys):
-    from rwam_drake import hand_tracks
+    from rwam_drake.experiments import hand_tracks
     with pytest.raises(SystemExit) as e:
         hand_tracks.main(["--task", "plate_stack", "--seeds", "0", "--policy", "fast", "--out", str(tmp_path / "f.png")])
     assert e.value.code == 2 and "the shipped policy is rolling" in capsys.readouterr().err

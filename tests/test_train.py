@@ -1,5 +1,6 @@
-"""Training: the paper's recipe on a tiny config, resume to the same weights, two DDP replicas that agree,
-a checkpoint that records where it came from and refuses another sampling method."""
+"""Training: the shipped recipe by default, a typed config that flags override and a run saves, resume to the
+same weights (and only with the same recipe), two DDP replicas that agree, a checkpoint that records where it
+came from and refuses another sampling method."""
 import json
 import os
 import subprocess
@@ -10,11 +11,13 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-from rwam_drake import collect, simulate, train
+from rwam_drake import collect, simulate, train, training
 from rwam_drake.windows import WindowData
 
-TRAIN = ["--method", "rolling", "--size", "tiny", "--steps", "12", "--batch", "4", "--ckpt-every", "4",
-         "--log-every", "2", "--no-progress", "--threads", "1"]
+TINY = ["--method", "rolling", "--preset", "WAM-T", "--steps", "12", "--batch", "4", "--ckpt-every", "4",
+        "--log-every", "2", "--no-progress", "--threads", "1"]
+# the paper's action and state, no weight average: what most tests below check against
+TRAIN = TINY + ["--action-space", "latent", "--no-command-state", "--ema", "0", "--lr", "1e-4"]
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +48,7 @@ def trained_whole_and_resumed(args, tmp_path):
 
 
 def test_the_learning_rate_warms_up_linearly_for_5_percent_then_decays_by_a_cosine():
-    lrs = [train.lr_at(s, 100, 1e-4) for s in range(100)]
+    lrs = [training.lr_at(s, 100, 1e-4) for s in range(100)]
     np.testing.assert_allclose(lrs[:5], [2e-5, 4e-5, 6e-5, 8e-5, 1e-4])
     assert all(a >= b for a, b in zip(lrs[5:], lrs[6:])) and lrs[-1] < 1e-6
 
@@ -72,7 +75,7 @@ def test_a_resumed_run_reaches_the_same_weights(trained, demos, tmp_path):
 
 
 def test_ema_writes_the_averaged_weights_resumes_exactly_and_snapshots_the_run(demos, tmp_path):
-    args = ["--data", str(demos), "--ema", "0.9", "--snapshot-every", "4", "--action-width", "8"] + TRAIN
+    args = ["--data", str(demos)] + TRAIN + ["--ema", "0.9", "--snapshot-every", "4", "--action-width", "8"]
     whole, halves, a = trained_whole_and_resumed(args, tmp_path)
     state = torch.load(whole / "trainer_state.pt", weights_only=False)
     assert not all(torch.equal(state["model"][k], state["ema"][k]) for k in state["ema"])  # an average, not the last step
@@ -83,7 +86,7 @@ def test_ema_writes_the_averaged_weights_resumes_exactly_and_snapshots_the_run(d
     assert snaps == ["step_000004", "step_000008"]
     assert json.loads((whole / "snapshots" / "step_000008" / "config.json").read_text())["extra"]["trained_steps"] == 8
     with pytest.raises(SystemExit):  # a run started with --ema is not resumed without it
-        train.main(["--data", str(demos), "--out", str(halves), "--action-width", "8"] + TRAIN)
+        train.main(["--data", str(demos), "--out", str(halves)] + TRAIN + ["--action-width", "8"])
 
 
 def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path):
@@ -98,8 +101,8 @@ def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path):
 
 def test_a_model_conditioned_on_the_decoder_command_trains_and_drives_the_diagram(demos, tmp_path, capsys):
     run = tmp_path / "command_state"
-    assert train.main(["--data", str(demos), "--out", str(run), "--command-state", "--steps", "2"]
-                      + TRAIN[:4] + TRAIN[6:]) == 0
+    assert train.main(["--data", str(demos), "--out", str(run), "--steps", "2"] + TRAIN[:4] + TRAIN[6:]
+                      + ["--command-state"]) == 0
     meta = json.loads((run / "config.json").read_text())
     assert meta["config"]["state_dim"] == 72 and len(meta["extra"]["normalization"]["state_mean"]) == 72
     # in the diagram the policy reads the decoder's body targets on its body_command_rad port
@@ -132,18 +135,17 @@ def test_joint_target_labels_are_the_next_frames_decoder_command_and_this_frames
 
 def test_a_joint_targets_model_trains_and_drives_the_diagram_through_the_codec(demos, tmp_path, capsys):
     run = tmp_path / "joint_targets"
-    assert train.main(["--data", str(demos), "--out", str(run), "--action-space", "joint_targets", "--steps", "2"]
-                      + TRAIN[:4] + TRAIN[6:]) == 0
+    assert train.main(["--data", str(demos), "--out", str(run), "--steps", "2"] + TRAIN[:4] + TRAIN[6:]
+                      + ["--action-space", "joint_targets"]) == 0
     meta = json.loads((run / "config.json").read_text())
     assert meta["config"]["action_space"] == "joint_targets" and meta["config"]["action_dim"] == 43
     assert meta["extra"]["action_space"] == "joint_targets"
     assert simulate.main(["--task", "plate_stack", "--policy", "rolling", "--checkpoint", str(run),
                           "--duration", "0.5", "--no-progress"]) == 0
     assert "UNTRAINED" not in capsys.readouterr().out
-    with pytest.raises(SystemExit):  # joint targets carry no quantization dither to smooth
-        train.main(["--data", str(demos), "--out", str(tmp_path / "bad"), "--action-space", "joint_targets",
-                    "--smooth-actions", "5"] + TRAIN)
-    assert "--smooth-actions 5 applies to --action-space latent only" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # retired: the label smoothing ended without effect
+        train.main(["--data", str(demos), "--out", str(tmp_path / "bad"), "--smooth-actions", "5"] + TRAIN)
+    assert "unrecognized arguments: --smooth-actions" in capsys.readouterr().err
 
 
 def test_replayed_joint_targets_reproduce_the_recorded_latents_through_the_codec(demos):
@@ -169,8 +171,8 @@ def test_replayed_joint_targets_reproduce_the_recorded_latents_through_the_codec
 def test_a_fine_tuned_run_starts_from_the_given_runs_weights_and_normalization(trained, demos, tmp_path, capsys):
     run = tmp_path / "fine_tuned"
     # with a learning rate of 0 (AdamW's decay scales with it too) the weights stay exactly the initial ones
-    assert train.main(["--data", str(demos), "--out", str(run), "--init-from", str(trained), "--lr", "0",
-                       "--steps", "2"] + TRAIN[:4] + TRAIN[6:]) == 0
+    assert train.main(["--data", str(demos), "--out", str(run), "--init-from", str(trained),
+                       "--steps", "2"] + TRAIN[:4] + TRAIN[6:] + ["--lr", "0"]) == 0
     a, b = load_file(trained / "model.safetensors"), load_file(run / "model.safetensors")
     assert all(torch.equal(a[k], b[k]) for k in a)
     old, new = (json.loads((r / "config.json").read_text())["extra"] for r in (trained, run))
@@ -184,13 +186,13 @@ def test_a_fine_tuned_run_starts_from_the_given_runs_weights_and_normalization(t
 
 
 def test_the_ema_decay_starts_short_and_reaches_the_requested_value():
-    assert train.ema_decay_at(0, 0.999) == pytest.approx(0.1) and train.ema_decay_at(10_000, 0.999) == 0.999
+    assert training.ema_decay_at(0, 0.999) == pytest.approx(0.1) and training.ema_decay_at(10_000, 0.999) == 0.999
 
 
 def test_two_distributed_replicas_agree(demos, tmp_path):
     run = tmp_path / "ddp"
     cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29517",
-           "-m", "rwam_drake.train", "--data", str(demos), "--out", str(run), "--method", "rolling", "--size", "tiny",
+           "-m", "rwam_drake.train", "--data", str(demos), "--out", str(run), "--method", "rolling", "--preset", "WAM-T",
            "--steps", "4", "--batch", "4", "--no-progress", "--threads", "1"]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env={**os.environ, "OMP_NUM_THREADS": "1"})
     assert out.returncode == 0, out.stderr[-3000:]
@@ -213,8 +215,8 @@ def test_windows_hold_w_chunks_of_k_actions_and_the_frame_at_each_chunks_end(dem
 
 
 def test_training_with_the_window_drawn_per_step_covers_the_set_and_runs_at_any_window(demos, tmp_path):
-    draws = [train.window_for_step((1, 2, 3, 4, 5, 6, 7, 8), 0, s) for s in range(200)]
-    assert set(draws) == set(range(1, 9)) and draws == [train.window_for_step(tuple(range(1, 9)), 0, s) for s in range(200)]
+    draws = [training.window_for_step((1, 2, 3, 4, 5, 6, 7, 8), 0, s) for s in range(200)]
+    assert set(draws) == set(range(1, 9)) and draws == [training.window_for_step(tuple(range(1, 9)), 0, s) for s in range(200)]
     run = tmp_path / "anyw"
     assert train.main(["--data", str(demos), "--out", str(run), "--windows", "1-3"] + TRAIN) == 0
     meta = json.loads((run / "config.json").read_text())
@@ -264,7 +266,7 @@ def test_a_trained_checkpoint_drives_the_diagram_and_refuses_another_method(trai
 
 
 def test_offline_eval_scores_a_run_on_its_demonstrations_per_task(trained, demos, tmp_path):
-    from rwam_drake import offline_eval
+    from rwam_drake.experiments import offline_eval
     out = tmp_path / "offline.json"
     assert offline_eval.main(["--checkpoint", str(trained), "--data", str(demos), "--every", "1",
                               "--json", str(out), "--threads", "1"]) == 0
@@ -312,7 +314,7 @@ def test_a_replayed_episode_repeats_its_recorded_actions_and_states(demos):
 
 
 def test_the_regression_baseline_scores_held_out_episodes(demos, tmp_path):
-    from rwam_drake import offline_eval
+    from rwam_drake.experiments import offline_eval
     out = tmp_path / "baseline.json"
     assert offline_eval.main(["--regression-baseline", "--data", str(demos), "--every", "2", "--json", str(out),
                               "--baseline-steps", "20", "--threads", "1"]) == 0
@@ -323,7 +325,7 @@ def test_the_regression_baseline_scores_held_out_episodes(demos, tmp_path):
 def test_the_frame_swap_tells_a_policy_that_looks_from_one_that_does_not():
     from types import SimpleNamespace
 
-    from rwam_drake import offline_eval
+    from rwam_drake.experiments import offline_eval
     from rwam_drake.windows import Normalization
     rng = np.random.default_rng(0)
     K = 4
@@ -357,62 +359,8 @@ def test_the_frame_swap_tells_a_policy_that_looks_from_one_that_does_not():
             assert r["frame_response"] == 0 and r["frame_and_state_response"] == 0
 
 
-def test_the_object_auxiliary_target_is_each_episodes_standardized_initial_layout(demos):
-    from rwam_drake import dataset
-    from rwam_drake.windows import object_targets
-    episodes = dataset.load_episodes(demos)
-    obj = object_targets([(demos, episodes)])
-    assert set(obj.layout) == {"plate_stack", "bead_pour"}
-    assert len(obj.layout["plate_stack"]["objects"]) == 3  # three plates
-    assert not any(n.startswith("bead_") for n in obj.layout["bead_pour"]["objects"])  # the beads are left out
-    for ep, target, mask in zip(episodes, obj.targets, obj.masks):
-        task = obj.layout[ep.meta["task_name"]]
-        n = 3 * len(task["objects"])
-        assert target.shape == mask.shape == (9,) and not mask[n:].any() and not target[n:].any()
-        names, pos = dataset.object_positions(demos, ep)
-        first = np.concatenate([pos[0, names.index(o)] for o in task["objects"]])
-        used = mask[:n] > 0  # the axes the layout varies (one episode per task here: none)
-        np.testing.assert_allclose((target[:n] * np.asarray(task["std"]) + np.asarray(task["mean"]))[used],
-                                   first[used], atol=1e-5)
-        np.testing.assert_allclose(np.asarray(task["mean"]), first, atol=1e-6)
-
-
-def test_the_object_auxiliary_trains_a_head_resumes_exactly_and_leaves_the_model_as_it_was(demos, tmp_path):
-    whole, halves, a = trained_whole_and_resumed(["--data", str(demos), "--object-aux", "0.5"] + TRAIN, tmp_path)
-    assert not any("head" in k for k in a)  # the read-out is training-only: the shipped denoiser has no extra weights
-    rows = [json.loads(line) for line in (whole / "train_log.jsonl").read_text().splitlines()]
-    assert all("loss_object" in r for r in rows)  # (one episode per task here: no layout varies, the error is 0)
-    meta = json.loads((whole / "config.json").read_text())
-    assert meta["extra"]["object_aux"]["weight"] == 0.5 and "plate_stack" in meta["extra"]["object_aux"]["layout"]
-    with pytest.raises(SystemExit):  # a run started with --object-aux is not resumed without it
-        train.main(["--data", str(demos), "--out", str(halves)] + TRAIN)
-    assert simulate.main(["--task", "plate_stack", "--checkpoint", str(whole), "--duration", "0.3", "--no-progress"]) == 0
-
-
-def test_the_object_loss_is_the_masked_squared_error_of_every_chunks_read_out():
-    from rwam_drake.wam import MoTDenoiser, ObjectPositionHead, WamConfig, flow_matching_loss
-    cfg = WamConfig.tiny()
-    torch.manual_seed(0)
-    net = ObjectPositionHead(MoTDenoiser(cfg), 4)
-    B, W = 3, cfg.window
-    batch = {"obs_latent": torch.randn(B, cfg.video_tokens, cfg.video_dim),
-             "text_ids": torch.ones(B, cfg.text_len, dtype=torch.long), "state": torch.randn(B, cfg.state_dim),
-             "video": torch.randn(B, W, cfg.video_tokens, cfg.video_dim),
-             "actions": torch.randn(B, W, cfg.chunk_len, cfg.action_dim),
-             "object_target": torch.randn(B, 4), "object_mask": torch.tensor([[1., 1, 0, 0]] * B)}
-    with torch.no_grad():
-        net.head.weight.zero_(); net.head.bias.zero_()  # read-out 0: the error is the targets' own squares
-    plain, _ = flow_matching_loss(net, batch, torch.Generator().manual_seed(1), cfg)
-    with_obj, stats = flow_matching_loss(net, batch, torch.Generator().manual_seed(1), cfg, object_weight=2.0)
-    expected = (batch["object_target"][:, :2] ** 2).mean()
-    torch.testing.assert_close(stats["loss_object"], expected)
-    torch.testing.assert_close(with_obj, plain + 2.0 * expected)
-    with pytest.raises(ValueError, match="ObjectPositionHead"):
-        flow_matching_loss(net.model, batch, torch.Generator().manual_seed(1), cfg, object_weight=2.0)
-
-
 def test_a_policys_sampling_spread_runs_one_layout_once_per_noise_seed(trained, tmp_path):
-    from rwam_drake import hand_tracks
+    from rwam_drake.experiments import hand_tracks
     js = tmp_path / "spread.json"
     assert hand_tracks.main(["--task", "plate_stack", "--seeds", "0", "--checkpoint", str(trained), "--noise-seeds", "0-1",
                              "--at", "0.3", "--duration", "0.4", "--out", str(tmp_path / "s.png"), "--json", str(js)]) == 0
@@ -447,34 +395,56 @@ def test_data_dir_at_tasks_trains_on_those_tasks_only_and_records_the_choice(dem
     assert "no episodes of task doll_place; it holds bead_pour, plate_stack" in capsys.readouterr().err
 
 
-def test_task_weights_draw_each_task_in_proportion_whatever_its_frame_count(demos, tmp_path, capsys):
-    from rwam_drake import dataset
-    eps = dataset.load_episodes(demos)  # one plate_stack and one bead_pour episode
-    eps = eps + [e for e in eps if e.meta["task_name"] == "bead_pour"] * 2  # bead_pour now holds 3x plate's frames
-    lat = [np.zeros((len(e.states), 2, 2), np.float32) for e in eps]
-    data = WindowData(eps, lat, chunk_len=2, window=2, text_vocab=64, text_len=6)
-    frames = data.frames_per_task()
-    assert frames["bead_pour"] == 3 * frames["plate_stack"]
-    plate = lambda idx: np.mean([data.task_of[data.episode_of[i]] == "plate_stack" for i in idx.tolist()])  # noqa: E731
-    uniform = data.draw(4000, torch.Generator().manual_seed(0))
-    equal = data.draw(4000, torch.Generator().manual_seed(0), {"plate_stack": 1.0, "bead_pour": 1.0})
-    assert abs(plate(uniform) - 0.25) < 0.03 and abs(plate(equal) - 0.5) < 0.03
-    assert torch.equal(equal, data.draw(4000, torch.Generator().manual_seed(0), {"plate_stack": 1.0, "bead_pour": 1.0}))
-    with pytest.raises(ValueError, match="missing bead_pour"):
-        data.draw(1, torch.Generator(), {"plate_stack": 1.0})
-    with pytest.raises(ValueError, match="not in the data doll_place"):
-        data.draw(1, torch.Generator(), {"plate_stack": 1.0, "bead_pour": 1.0, "doll_place": 1.0})
+# what a run's config.json records of its recipe, and how weights/policy's records it
+RECIPE_CONFIG = ("method", "action_space", "action_dim", "state_dim", "window", "chunk_len", "num_steps", "rho", "beta",
+                 "a2a_bidirectional", "noise_mix", "noise_mix_p", "lambda_video", "lambda_action", "weighting")
+RECIPE_EXTRA = ("action_space", "window", "num_steps", "chunk_len", "seed", "smooth_actions", "ema", "train_windows",
+                "task_weights")
+SIZE = ("depth", "heads", "video_width", "action_width", "mlp_ratio", "action_mlp_ratio", "state_tokens")
 
-    args = ["--data", str(demos), "--task-weights", "plate_stack=3,bead_pour=1"] + TRAIN
-    whole, _, _ = trained_whole_and_resumed(args, tmp_path)  # weighted draws resume exactly too
-    extra = json.loads((whole / "config.json").read_text())["extra"]
-    assert extra["task_weights"] == {"plate_stack": 3.0, "bead_pour": 1.0}
-    assert set(extra["task_frames"]) == {"plate_stack", "bead_pour"}
-    assert "plate_stack 8 frames (50%, drawn 75%)" in capsys.readouterr().out
-    for bad, says in (("plate_stack=x", "has no number"), ("plate_stack=0", "W > 0")):
-        with pytest.raises(SystemExit):
-            train.main(["--data", str(demos), "--out", str(tmp_path / "bad"), "--task-weights", bad] + TRAIN)
-        assert says in capsys.readouterr().err
+
+def test_train_with_only_data_and_out_trains_the_shipped_recipe(demos, tmp_path):
+    """The defaults are weights/policy's recipe: checked on the tiny preset (its size and steps aside)."""
+    from rwam_drake.io import weights_dir
+    from rwam_drake.wam.presets import PRESETS
+    run = tmp_path / "default"
+    assert train.main(["--data", str(demos), "--out", str(run), "--preset", "WAM-T", "--steps", "2", "--no-progress"]) == 0
+    ours, shipped = (json.loads((d / "config.json").read_text()) for d in (run, weights_dir("policy")))
+    assert {k: ours["config"][k] for k in RECIPE_CONFIG} == {k: shipped["config"][k] for k in RECIPE_CONFIG}
+    assert {k: ours["extra"][k] for k in RECIPE_EXTRA} == {k: shipped["extra"][k] for k in RECIPE_EXTRA}
+    recipe = dict(shipped["extra"]["recipe"], steps=2)
+    assert ours["extra"]["recipe"] == recipe
+    assert ours["extra"]["train_config"]["preset"] == "WAM-T"
+    # and the default preset is the shipped size
+    assert training.TrainConfig().preset == "WAM-S"
+    assert {k: shipped["config"][k] for k in SIZE if k in PRESETS["WAM-S"]} == PRESETS["WAM-S"]
+    assert training.TrainConfig().steps == shipped["extra"]["recipe"]["steps"]
+
+
+def test_a_config_file_is_read_typed_flags_override_it_and_the_run_saves_what_it_resolved(demos, tmp_path, capsys):
+    cfg = tmp_path / "recipe.yaml"
+    cfg.write_text(f"data: [{demos}]\npreset: WAM-T\nsteps: 3\nbatch: 4\nlr: 0.0005\nema: 0.0\n")
+    run = tmp_path / "from_file"
+    assert train.main(["--config", str(cfg), "--out", str(run), "--steps", "2", "--no-progress"]) == 0
+    saved = training.TrainConfig.load(run / "train_config.yaml")
+    assert (saved.steps, saved.lr, saved.ema, saved.preset, saved.data) == (2, 0.0005, 0.0, "WAM-T", [str(demos)])
+    assert json.loads((run / "config.json").read_text())["extra"]["train_config"] == saved.to_dict()
+    cfg.write_text("data: [x]\nsteps: ten\n")
+    with pytest.raises(SystemExit) as e:
+        train.main(["--config", str(cfg), "--out", str(tmp_path / "bad")])
+    assert e.value.code == 2 and str(cfg) in capsys.readouterr().err
+    cfg.write_text("data: [x]\nlrr: 1\n")
     with pytest.raises(SystemExit):
-        train.main(["--data", str(demos), "--out", str(tmp_path / "bad"), "--task-weights", "doll_place=1"] + TRAIN)
-    assert "--task-weights: task_weights" in capsys.readouterr().err
+        train.main(["--config", str(cfg), "--out", str(tmp_path / "bad")])
+    assert "lrr" in capsys.readouterr().err
+
+
+def test_a_run_is_resumed_only_with_its_own_recipe(trained, demos, capsys):
+    for extra, field in ((["--lr", "1e-3"], "lr"), (["--seed", "1"], "seed"), (["--batch", "8"], "batch"),
+                         (["--method", "joint"], "method")):
+        with pytest.raises(SystemExit) as e:
+            train.main(["--data", str(demos), "--out", str(trained)] + TRAIN + extra)
+        err = capsys.readouterr().err
+        assert e.value.code == 2 and f"was trained with {field}=" in err, err
+    # how it executes may change: more threads, another logging cadence
+    assert train.main(["--data", str(demos), "--out", str(trained)] + TRAIN + ["--log-every", "3"]) == 0

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 
+from rwam_drake.wam.presets import WAM_T
 from rwam_drake.wam import MoTDenoiser, WamConfig, flow_matching_loss, sample_noise_profile, set_torch_threads
 from rwam_drake.wam.loss import MODE_CONSTANT, MODE_INIT, MODE_RANDOM, MODE_ROLLING, noise_weight
 from rwam_drake.wam.schedule import init_levels, rolling_levels
@@ -22,7 +23,7 @@ def toy_batch(cfg: WamConfig, B: int = 4, seed: int = 0) -> dict:
 
 
 def test_levels_follow_the_selected_schedule_per_sample():
-    cfg = WamConfig.tiny()
+    cfg = WAM_T()
     p = sample_noise_profile(64, W, cfg, torch.Generator().manual_seed(0))
     for i in range(64):
         tau = float(p.tau[i])
@@ -31,19 +32,19 @@ def test_levels_follow_the_selected_schedule_per_sample():
 
 
 def test_activity_mask_drops_exactly_the_init_chunks_held_at_pure_noise():
-    cfg = WamConfig.tiny(beta=0.0)  # initialization mode only
+    cfg = WAM_T(beta=0.0)  # initialization mode only
     p = sample_noise_profile(2000, W, cfg, torch.Generator().manual_seed(1))
     j = torch.arange(W)
     held = p.tau[:, None] + j[None, :] / W >= 1.0
     assert torch.equal(p.active == 0, held)
     assert torch.all(p.sigma[held] == 1.0) and torch.all(p.sigma[~held] < 1.0)
     assert torch.all(p.active[:, 0] == 1)  # chunk 1 always trains
-    rolling = sample_noise_profile(2000, W, WamConfig.tiny(beta=1.0), torch.Generator().manual_seed(1))
+    rolling = sample_noise_profile(2000, W, WAM_T(beta=1.0), torch.Generator().manual_seed(1))
     assert torch.all(rolling.active == 1)  # rolling chunks are never masked
 
 
 def test_mode_probabilities_are_beta_and_one_minus_beta():
-    p = sample_noise_profile(20000, W, WamConfig.tiny(), torch.Generator().manual_seed(2))
+    p = sample_noise_profile(20000, W, WAM_T(), torch.Generator().manual_seed(2))
     frac = (p.mode == MODE_ROLLING).float().mean().item()
     assert abs(frac - 0.8) < 0.015  # ~5 standard errors
     assert torch.all((p.mode == MODE_ROLLING) | (p.mode == MODE_INIT))
@@ -51,7 +52,7 @@ def test_mode_probabilities_are_beta_and_one_minus_beta():
 
 @pytest.mark.parametrize("mix,code", [("constant", MODE_CONSTANT), ("random", MODE_RANDOM)])
 def test_noise_mixture_replaces_a_fraction_p_of_rolling_samples(mix, code):
-    cfg = WamConfig.tiny(noise_mix=mix, noise_mix_p=0.5)
+    cfg = WAM_T(noise_mix=mix, noise_mix_p=0.5)
     p = sample_noise_profile(20000, W, cfg, torch.Generator().manual_seed(3))
     fr = {m: (p.mode == m).float().mean().item() for m in (MODE_INIT, MODE_ROLLING, code)}
     assert abs(fr[MODE_INIT] - 0.2) < 0.015  # initialization training unchanged
@@ -82,7 +83,7 @@ class OracleModel(torch.nn.Module):
 
 
 def test_target_is_eps_minus_x_on_the_flow_path():
-    cfg = WamConfig.tiny()
+    cfg = WAM_T()
     batch = toy_batch(cfg, B=8)
     loss, _ = flow_matching_loss(OracleModel(cfg, batch, 1.0), batch, torch.Generator().manual_seed(0))
     assert loss.item() < 1e-8
@@ -101,7 +102,7 @@ def test_target_is_eps_minus_x_on_the_flow_path():
 
 
 def test_modality_weights_and_noise_weighting_enter_the_objective():
-    cfg = WamConfig.tiny()
+    cfg = WAM_T()
     batch = toy_batch(cfg, B=8)
     zero = OracleModel(cfg, batch, 0.0)
     full, st = flow_matching_loss(zero, batch, torch.Generator().manual_seed(0))
@@ -117,7 +118,7 @@ def test_modality_weights_and_noise_weighting_enter_the_objective():
 
 def test_tiny_model_loss_decreases_on_a_fixed_toy_batch():
     torch.manual_seed(0)
-    cfg = WamConfig.tiny()
+    cfg = WAM_T()
     model = MoTDenoiser(cfg)
     batch = toy_batch(cfg, B=4)
     opt = torch.optim.AdamW(model.parameters(), lr=3e-3, weight_decay=1e-2)
@@ -138,7 +139,7 @@ def test_tiny_model_loss_decreases_on_a_fixed_toy_batch():
 
 
 def test_fast_wam_training_hides_future_video_from_actions():
-    cfg = WamConfig.tiny(method="fast")
+    cfg = WAM_T(method="fast")
     batch = toy_batch(cfg, B=2)
     seen = {}
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from rwam_drake.wam import (MoTDenoiser, WamConfig, attention_mask, context_flops, denoiser_flops, load_checkpoint,
-                            save_checkpoint, set_torch_threads, tokenize)
+from rwam_drake.wam.presets import WAM_T
+from rwam_drake.wam import (DenoiserOutput, MoTDenoiser, WamConfig, attention_mask, context_flops, denoiser_flops,
+                            load_checkpoint, save_checkpoint, set_torch_threads, tokenize)
 
 set_torch_threads(1)
 W = 3
@@ -15,7 +16,7 @@ W = 3
 
 def make_model(**changes) -> MoTDenoiser:
     torch.manual_seed(0)
-    model = MoTDenoiser(WamConfig.tiny(window=W, num_steps=6, **changes)).eval()
+    model = MoTDenoiser(WAM_T(window=W, num_steps=6, **changes)).eval()
     with torch.no_grad():  # leave the zero init so that every path carries signal
         for p in model.parameters():
             p.add_(0.3 * torch.randn_like(p))
@@ -42,7 +43,7 @@ def run(model, x, **kw):
 
 
 def test_fresh_model_outputs_zero_velocity_adaln_zero():
-    model = MoTDenoiser(WamConfig.tiny())
+    model = MoTDenoiser(WAM_T())
     x = make_inputs(model.config, chunks=model.config.window)
     v, a = run(model, x)
     assert torch.count_nonzero(v) == 0 and torch.count_nonzero(a) == 0
@@ -58,13 +59,28 @@ def test_output_shapes_are_one_velocity_per_video_token_and_per_action():
     assert a.shape == (2, W, cfg.chunk_len, cfg.action_dim)
 
 
-@pytest.mark.parametrize("chunks,with_video,state_adaln", [(W, True, False), (1, True, False), (1, False, False),
-                                                          (W, True, True), (1, False, True)])
-def test_cached_context_path_matches_single_pass(chunks, with_video, state_adaln):
+def test_both_paths_return_one_named_pair_whatever_the_flags():
+    model = make_model()
+    x = make_inputs(model.config)
+    with torch.no_grad():
+        ctx = model.encode_context(x["obs_latent"], x["text_ids"], x["state"])
+        for video in (x["video"], None):
+            for see in (True, False):
+                outs = (model(x["obs_latent"], x["text_ids"], x["state"], video, x["actions"], x["sigma"],
+                              actions_see_video=see),
+                        model.denoise(ctx, video, x["actions"], x["sigma"], actions_see_video=see))
+                for out in outs:
+                    assert type(out) is DenoiserOutput and len(out) == 2
+                    v, a = out
+                    assert v is out.video and a is out.action and (v is None) == (video is None)
+
+
+@pytest.mark.parametrize("chunks,with_video", [(W, True), (1, True), (1, False)])
+def test_cached_context_path_matches_single_pass(chunks, with_video):
     """encode_context + denoise (the per-cycle K/V cache) equals the uncached forward up to float32 rounding:
     within 2e-4 of the output's scale (the summation order differs between CPUs: 3e-5 of it on an AVX2 EPYC)."""
     close = lambda u, ref: (u - ref).abs().max() <= 2e-4 * ref.abs().max()  # noqa: E731
-    model = make_model(state_adaln=state_adaln)
+    model = make_model()
     x = make_inputs(model.config, chunks=chunks)
     video = x["video"] if with_video else None
     with torch.no_grad():
@@ -116,11 +132,14 @@ def test_a2a_bidirectional_lets_action_chunks_influence_each_other():
 def test_observation_features_ignore_noisy_tokens_but_see_text_and_state():
     model = make_model()
     x = make_inputs(model.config)
-    _, _, h0 = run(model, x, return_obs_hidden=True)
-    noisy = dict(x, video=x["video"] + 3.0, actions=x["actions"] - 3.0, sigma=torch.rand_like(x["sigma"]))
-    _, _, h1 = run(model, noisy, return_obs_hidden=True)
+    seen = []  # a probe's way in: the last block returns (video tokens, action tokens, kv); obs is chunk 0
+    hook = model.blocks[-1].register_forward_hook(lambda mod, inp, out: seen.append(out[0][:, 0]))
+    run(model, x)
+    run(model, dict(x, video=x["video"] + 3.0, actions=x["actions"] - 3.0, sigma=torch.rand_like(x["sigma"])))
+    run(model, dict(x, state=x["state"] + 1.0))
+    hook.remove()
+    h0, h1, h2 = seen
     assert torch.equal(h0, h1)
-    _, _, h2 = run(model, dict(x, state=x["state"] + 1.0), return_obs_hidden=True)
     assert not torch.allclose(h0, h2)
 
 
@@ -136,20 +155,21 @@ def test_actions_attend_to_future_video_unless_disabled():
     assert torch.equal(b0, b1)
 
 
-def test_state_adaln_lets_the_state_modulate_every_token_but_starts_at_zero_output():
-    fresh = MoTDenoiser(WamConfig.tiny(state_adaln=True))
-    x = make_inputs(fresh.config, chunks=fresh.config.window)
-    v, a = run(fresh, x)
-    assert torch.count_nonzero(v) == 0 and torch.count_nonzero(a) == 0  # still adaLN-Zero
-    model = make_model(state_adaln=True)
-    plain = make_model()
-    for m in (model, plain):  # cut the cross-attention route: only the adaLN route to the state is left
-        for blk in m.blocks:
-            for ex in (blk.video, blk.action):
-                torch.nn.init.zeros_(ex.cross_out.weight); torch.nn.init.zeros_(ex.cross_out.bias)
-    y = dict(x, state=x["state"] + 1.0)
-    assert not torch.allclose(run(model, x)[1], run(model, y)[1])
-    torch.testing.assert_close(run(plain, x)[1], run(plain, y)[1])
+def test_a_retired_config_field_loads_at_its_old_default_and_is_refused_otherwise(tmp_path):
+    model = make_model()
+    d = save_checkpoint(tmp_path / "ck", model)
+    meta = json.loads((d / "config.json").read_text())
+    meta["config"]["state_adaln"] = False  # as every checkpoint before its retirement wrote it
+    (d / "config.json").write_text(json.dumps(meta))
+    loaded, cfg, _ = load_checkpoint(d, expected_config=model.config)
+    assert cfg == model.config and not hasattr(cfg, "state_adaln")
+    for t0, t1 in zip(run(model, make_inputs(cfg)), run(loaded, make_inputs(cfg))):
+        assert torch.equal(t0, t1)
+    meta["config"]["state_adaln"] = True
+    (d / "config.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="state_adaln was retired; this checkpoint needs rwam_drake at commit 126b3c3"):
+        load_checkpoint(d)
+    assert "state_adaln" not in WamConfig.ARCH_FIELDS
 
 
 def test_noise_level_modulates_outputs_per_chunk():
@@ -190,6 +210,15 @@ def test_flop_count_grows_with_window_and_video():
     assert denoiser_flops(cfg, 5) > 4 * denoiser_flops(cfg, 1) > 0
     assert denoiser_flops(cfg, 1, with_video=False) < denoiser_flops(cfg, 1)
     assert context_flops(cfg) > 0
+
+
+def test_flops_and_threads_live_beside_the_model_not_in_it():
+    from rwam_drake.wam import flops, model, threads
+
+    assert threads.set_torch_threads is set_torch_threads and flops.denoiser_flops is denoiser_flops
+    assert not hasattr(model, "set_torch_threads") and not hasattr(model, "denoiser_flops")
+    with pytest.raises(ValueError, match="threads"):
+        set_torch_threads(0)
 
 
 def test_checkpoint_roundtrip_rebuilds_an_identical_model(tmp_path):
@@ -246,5 +275,5 @@ def test_core_imports_no_pydrake():
     import subprocess
     import sys
 
-    code = "import sys, rwam_drake.wam, rwam_drake.bench; assert 'pydrake' not in sys.modules"
+    code = "import sys, rwam_drake.wam, rwam_drake.experiments.bench; assert 'pydrake' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from rwam_drake.wam.presets import WAM_T
 from rwam_drake.wam import (MoTDenoiser, Observation, WamConfig, WindowSampler, WindowState, rolling_levels,
                             save_checkpoint, set_torch_threads)
 from rwam_drake.wam.schedule import init_levels
@@ -19,7 +20,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 def make_model(**changes) -> MoTDenoiser:
     torch.manual_seed(0)
-    model = MoTDenoiser(WamConfig.tiny(**changes)).eval()
+    model = MoTDenoiser(WAM_T(**changes)).eval()
     with torch.no_grad():
         for p in model.parameters():
             p.add_(0.1 * torch.randn_like(p))
@@ -233,7 +234,7 @@ def test_invalid_window_steps_and_chunk_length_raise_value_errors(model):
     with pytest.raises(ValueError, match="method"):
         WindowSampler(model, method="magic")
     with pytest.raises(ValueError, match="chunk_len"):
-        WamConfig.tiny(chunk_len=0)
+        WAM_T(chunk_len=0)
     s = WindowSampler(model)
     with pytest.raises(ValueError, match="window must hold"):
         s.cycle(WindowState(np.zeros((2, 1, 1), np.float32), np.zeros((2, 1, 1), np.float32)),

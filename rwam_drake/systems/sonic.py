@@ -22,6 +22,7 @@ the test does).
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.systems.framework import LeafSystem
 
 from rwam_drake import g1, robots
@@ -69,11 +70,10 @@ class SonicDecoder(LeafSystem):
             raise ValueError(f"SonicDecoder: non-finite values on input port 'action': {action}")
         _, quat, q, v, bv = self.layout.split(self.get_input_port(2).Eval(context))
         w_world = bv[:3]
-        # base angular velocity in the pelvis frame (an IMU's reading)
-        wq, xq, yq, zq = quat / np.linalg.norm(quat)
-        R = np.array([[1 - 2 * (yq * yq + zq * zq), 2 * (xq * yq - zq * wq), 2 * (xq * zq + yq * wq)],
-                      [2 * (xq * yq + zq * wq), 1 - 2 * (xq * xq + zq * zq), 2 * (yq * zq - xq * wq)],
-                      [2 * (xq * zq - yq * wq), 2 * (yq * zq + xq * wq), 1 - 2 * (xq * xq + yq * yq)]])
+        # base angular velocity in the pelvis frame (an IMU's reading). Eigen's toRotationMatrix (bitwise the
+        # textbook formula; RotationMatrix(quaternion) rescales by 2/|q|^2 and differs in the last bits), in C
+        # order: numpy's R.T @ w rounds differently on a Fortran-ordered R
+        R = np.ascontiguousarray(Quaternion(quat / np.linalg.norm(quat)).rotation())
         last = x[2:2 + NUM_BODY]
         pro = C.proprioception(R.T @ w_world, q[:NUM_BODY], v[:NUM_BODY], last, self.codec.config)
         a = self.codec.decode_step(action[g1.ACTION_LATENT], phase, pro)

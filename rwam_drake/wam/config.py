@@ -11,6 +11,9 @@ __all__ = ["WamConfig", "METHODS", "NOISE_MIXES", "WEIGHTINGS"]
 METHODS = ("rolling", "joint", "fast")
 NOISE_MIXES = ("none", "constant", "random")
 WEIGHTINGS = ("uniform", "one_minus_sigma")
+# Retired fields: name -> (the only value still accepted in a config.json, the last commit that had them).
+# An old checkpoint at that value built the same network without the field, so it still loads.
+RETIRED = {"state_adaln": (False, "126b3c3")}  # the state in every token's adaLN: no effect (docs/history.md)
 
 
 @dataclass(frozen=True)
@@ -45,14 +48,13 @@ class WamConfig:
     depth: int = 4
     heads: int = 4
     video_width: int = 128  # d_v, also the shared joint-attention width
-    action_width: int = 64  # d_a, narrower action expert
+    action_width: int = 128  # d_a, the action expert's width (the defaults are the WAM-S preset, the shipped size)
     mlp_ratio: float = 4.0
     action_mlp_ratio: float = 4.0
     state_tokens: int = 2  # the 43-d state is projected to this many conditioning tokens
     text_vocab: int = 1024  # hashed word vocabulary (id 0 = padding)
     text_len: int = 16  # instruction tokens kept (padded / truncated)
     a2a_bidirectional: bool = False  # A2A ablation: action tokens attend across chunks
-    state_adaln: bool = False  # also add a state embedding to every token's adaLN conditioning (DiT's c = t + y)
 
     # --- training objective (eqs. 6-8 and the ablations) ---
     beta: float = 0.8  # probability of rolling mode (else initialization mode)
@@ -98,14 +100,6 @@ class WamConfig:
             raise ValueError(f"WamConfig.rho must be > 0, got {self.rho!r}")
 
     # ------------------------------------------------------------------ helpers
-    @classmethod
-    def tiny(cls, **changes: Any) -> "WamConfig":
-        """A very small model for tests and smoke runs (same W, K-structure, N and data dims as default)."""
-        base = dict(depth=2, heads=2, video_width=32, action_width=16, video_tokens=4, video_dim=8,
-                    chunk_len=4, state_tokens=1, text_vocab=64, text_len=6, mlp_ratio=2.0, action_mlp_ratio=2.0)
-        base.update(changes)
-        return cls(**base)
-
     def replace(self, **changes: Any) -> "WamConfig":
         return dataclasses.replace(self, **changes)
 
@@ -114,6 +108,10 @@ class WamConfig:
 
     @classmethod
     def from_dict(cls, d: dict, source: str = "config") -> "WamConfig":
+        d = dict(d)
+        for name, (default, commit) in RETIRED.items():
+            if name in d and d.pop(name) != default:
+                raise ValueError(f"{source}: {name} was retired; this checkpoint needs rwam_drake at commit {commit}")
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(d) - known)
         if unknown:
@@ -123,4 +121,4 @@ class WamConfig:
     # Fields that change the network's parameters (a checkpoint must match these exactly).
     ARCH_FIELDS = ("action_dim", "state_dim", "video_tokens", "video_dim", "depth", "heads",
                    "video_width", "action_width", "mlp_ratio", "action_mlp_ratio", "state_tokens",
-                   "text_vocab", "text_len", "chunk_len", "state_adaln", "action_space")
+                   "text_vocab", "text_len", "chunk_len", "action_space")

@@ -15,12 +15,6 @@ within each modality ("video and action losses are averaged separately"). Object
 
 b_j = 0 exactly for initialization-mode chunks still held at pure noise (tau + (j-1)/W >= 1), else 1.
 w(sigma) defaults to 1 ("uniform"); "one_minus_sigma" weights w = 1 - sigma.
-
-Beyond the paper (off by default): ``ObjectPositionHead`` adds a training-only read-out of the episode's
-initial object layout from every action chunk's last-layer tokens, and ``object_weight`` adds its squared
-error to L. It makes the action pathway carry where the objects are, which the flow-matching
-loss alone, on a few hundred layouts, teaches slowly (the policy reaches for the average layout). The
-head is dropped after training: the denoiser and its inference are unchanged.
 """
 
 from __future__ import annotations
@@ -29,14 +23,12 @@ from dataclasses import dataclass
 
 import torch
 
-from torch import nn
-
 from .config import WamConfig
 from .model import MoTDenoiser
 from .schedule import init_levels_torch, rolling_levels_torch, shifted_sigma_torch
 
 __all__ = ["MODE_INIT", "MODE_ROLLING", "MODE_CONSTANT", "MODE_RANDOM", "NoiseProfile",
-           "sample_noise_profile", "noise_weight", "flow_matching_loss", "ObjectPositionHead"]
+           "sample_noise_profile", "noise_weight", "flow_matching_loss"]
 
 MODE_INIT, MODE_ROLLING, MODE_CONSTANT, MODE_RANDOM = 0, 1, 2, 3
 
@@ -84,32 +76,13 @@ def noise_weight(sigma: torch.Tensor, weighting: str = "uniform") -> torch.Tenso
     raise ValueError(f"weighting must be 'uniform' or 'one_minus_sigma', got {weighting!r}")
 
 
-class ObjectPositionHead(nn.Module):
-    """The denoiser plus a linear head from each action chunk's last-layer tokens (mean over its K tokens)
-    to the standardized initial object layout (``windows.object_targets``): forward returns (video velocity, action
-    velocity, (B, C, out_dim) object positions). Training only (see the module docstring)."""
-
-    def __init__(self, model: MoTDenoiser, out_dim: int):
-        super().__init__()
-        self.model, self.config = model, model.config
-        self.head = nn.Linear(model.config.action_width, int(out_dim))
-
-    def forward(self, *inputs, actions_see_video: bool = True):
-        v_vid, v_act, hidden = self.model(*inputs, actions_see_video=actions_see_video, return_action_hidden=True)
-        return v_vid, v_act, self.head(hidden.mean(dim=2))
-
-
 def flow_matching_loss(model: MoTDenoiser, batch: dict, generator: torch.Generator,
-                       config: WamConfig | None = None, profile: NoiseProfile | None = None,
-                       object_weight: float = 0.0):
+                       config: WamConfig | None = None, profile: NoiseProfile | None = None):
     """Loss of eq. (8) on one batch.
 
     batch: obs_latent (B, Tv, Dv), text_ids (B, Lt) int64, state (B, state_dim),
            video (B, W, Tv, Dv) clean future latents, actions (B, W, K, A) clean actions.
     For ``config.method == "fast"`` the video is still co-trained but actions do not attend to it.
-    With ``object_weight`` > 0 the model is an ``ObjectPositionHead`` and the batch also holds
-    object_target (B, D) and object_mask (B, D) (1 where a slot is used): L gains object_weight times the
-    masked mean squared error of every chunk's read-out.
     Returns (loss scalar, stats dict of detached tensors).
     """
     cfg = config or model.config
@@ -124,9 +97,8 @@ def flow_matching_loss(model: MoTDenoiser, batch: dict, generator: torch.Generat
     s4 = sig[:, :, None, None]
     noisy_v = (1 - s4) * video + s4 * eps_v  # eq. (6)
     noisy_a = (1 - s4) * actions + s4 * eps_a
-    out = model(batch["obs_latent"], batch["text_ids"], batch["state"], noisy_v, noisy_a, sig,
-                actions_see_video=cfg.method != "fast")
-    pred_v, pred_a = out[:2]
+    pred_v, pred_a = model(batch["obs_latent"], batch["text_ids"], batch["state"], noisy_v, noisy_a, sig,
+                           actions_see_video=cfg.method != "fast")
     l_v = ((pred_v - (eps_v - video)) ** 2).mean(dim=(2, 3))  # (B, W), eq. (7)
     l_a = ((pred_a - (eps_a - actions)) ** 2).mean(dim=(2, 3))
     w = prof.active * noise_weight(sig, cfg.weighting)
@@ -135,13 +107,4 @@ def flow_matching_loss(model: MoTDenoiser, batch: dict, generator: torch.Generat
     stats = {"loss": loss.detach(), "loss_video": (prof.active * l_v).sum(1).div(W).mean().detach(),
              "loss_action": (prof.active * l_a).sum(1).div(W).mean().detach(),
              "active_fraction": prof.active.mean().detach()}
-    if object_weight > 0:
-        if len(out) < 3 or "object_target" not in batch:
-            raise ValueError("object_weight > 0 needs an ObjectPositionHead model and a batch with "
-                             "'object_target' and 'object_mask' (train --object-aux)")
-        mask = batch["object_mask"][:, None]
-        err = ((out[2] - batch["object_target"][:, None]) ** 2 * mask).sum(-1) / mask.sum(-1).clamp(min=1)  # (B, W)
-        loss_object = err.mean()
-        loss = loss + object_weight * loss_object
-        stats["loss"], stats["loss_object"] = loss.detach(), loss_object.detach()
     return loss, stats

@@ -16,14 +16,13 @@ the concatenated tokens [obs | video chunks | action chunks] with the boolean ma
     action chunk j      yes    yes (all)    chunk j only (all chunks if a2a_bidirectional)
 
 Text and proprioception tokens condition both experts through cross-attention. Every token is modulated
-(adaLN-Zero, modulation and output layers zero-initialised) by its own chunk's noise level; with
-``state_adaln`` the modulation vector is the noise-level embedding plus a linear embedding of the robot
-state, as DiT adds its class embedding to the timestep embedding, so every layer sees the state directly.
+(adaLN-Zero, modulation and output layers zero-initialised) by its own chunk's noise level.
 
 Two ways to run it, numerically equivalent (tested to 1e-5):
   ``forward``        one pass over all tokens, obs queries included (training);
   ``encode_context`` + ``denoise``: the clean obs/text/state tokens are run once per replanning cycle and
                      their per-layer keys/values are reused by every denoising step (inference).
+Both return a ``DenoiserOutput(video, action)``. FLOP counts live in ``flops.py``.
 """
 
 from __future__ import annotations
@@ -31,6 +30,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import torch
 import torch.nn.functional as F
@@ -38,20 +38,7 @@ from torch import nn
 
 from .config import WamConfig
 
-__all__ = ["MoTDenoiser", "Context", "attention_mask", "denoiser_flops", "context_flops",
-           "set_torch_threads"]
-
-
-def set_torch_threads(n: int) -> None:
-    """Set torch's intra-op threads to ``n`` (and inter-op threads to 1 when still possible)."""
-    n = int(n)
-    if n < 1:
-        raise ValueError(f"n (threads) must be >= 1, got {n}")
-    torch.set_num_threads(n)
-    try:
-        torch.set_num_interop_threads(1)
-    except RuntimeError:  # can only be set once, before any parallel work
-        pass
+__all__ = ["MoTDenoiser", "DenoiserOutput", "Context", "attention_mask"]
 
 
 # ----------------------------------------------------------------------------- small helpers
@@ -141,7 +128,7 @@ class Expert(nn.Module):
         self.norm3 = nn.LayerNorm(width, elementwise_affine=False, eps=1e-6)
         hidden = int(width * mlp_ratio)
         self.mlp = nn.Sequential(nn.Linear(width, hidden), nn.GELU(approximate="tanh"), nn.Linear(hidden, width))
-        # 9 modulation vectors: (shift, scale, gate) for joint attention, cross-attention, MLP.
+        # 9 modulation vectors, in this order: (shift, scale, gate) for joint attention, cross-attention, MLP.
         self.ada = nn.Sequential(nn.SiLU(), nn.Linear(width, 9 * width))
 
     def cond_kv(self, cond: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -175,9 +162,10 @@ class MoTBlock(nn.Module):
         B = xv.shape[0]
         mods, hs = [], []
         for _, ex, x, c in streams:
-            m = ex.ada(c).unsqueeze(2).chunk(9, dim=-1)  # 9 x (B, C, 1, width)
-            mods.append(m)
-            hs.append(ex.qkv(modulate(ex.norm1(x), m[0], m[1]).flatten(1, 2)))  # (B, C*T, 3*dv)
+            mod = ex.ada(c).unsqueeze(2).chunk(9, dim=-1)  # 9 x (B, C, 1, width), one per chunk
+            shift_msa, scale_msa = mod[:2]
+            mods.append(mod)
+            hs.append(ex.qkv(modulate(ex.norm1(x), shift_msa, scale_msa).flatten(1, 2)))  # (B, C*T, 3*dv)
         lengths = [h.shape[1] for h in hs]
         qkv = torch.cat(hs, dim=1) if len(hs) > 1 else hs[0]
         q, k, v = qkv.view(B, sum(lengths), 3, self.heads, -1).permute(2, 0, 3, 1, 4)  # (B, H, L, hd)
@@ -188,12 +176,14 @@ class MoTBlock(nn.Module):
         # --- ONE masked joint attention over [prefix | video | action]
         o = _merge(F.scaled_dot_product_attention(q, k, v, attn_mask=mask)).split(lengths, dim=1)
         out = {"video": xv, "action": xa}
-        for (name, ex, x, _), m, o_s in zip(streams, mods, o):
-            x = x + m[2] * ex.attn_out(o_s).view_as(x)
+        for (name, ex, x, _), mod, o_s in zip(streams, mods, o):
+            (shift_msa, scale_msa, gate_msa, shift_mca, scale_mca, gate_mca,
+             shift_mlp, scale_mlp, gate_mlp) = mod
+            x = x + gate_msa * ex.attn_out(o_s).view_as(x)
             # --- per-expert cross-attention to text + proprioception, then MLP
-            h = modulate(ex.norm2(x), m[3], m[4]).flatten(1, 2)
-            x = x + m[5] * ex.cross(h, cond_kv[name], cond_mask).view_as(x)
-            out[name] = x + m[8] * ex.mlp(modulate(ex.norm3(x), m[6], m[7]))
+            h = modulate(ex.norm2(x), shift_mca, scale_mca).flatten(1, 2)
+            x = x + gate_mca * ex.cross(h, cond_kv[name], cond_mask).view_as(x)
+            out[name] = x + gate_mlp * ex.mlp(modulate(ex.norm3(x), shift_mlp, scale_mlp))
         return out["video"], out["action"], own_kv
 
 
@@ -218,8 +208,13 @@ class Context:
     cond_kv_action: list  # per layer: (k, v) for the action expert
     cond_mask: torch.Tensor  # (B, 1, 1, Lc) bool, False at text padding
     obs_hidden: torch.Tensor  # (B, Tv, d_v) observation features after the last layer
-    state_v: torch.Tensor | float = 0.0  # (B, 1, d_v) state term of the adaLN conditioning (state_adaln)
-    state_a: torch.Tensor | float = 0.0  # (B, 1, d_a)
+
+
+class DenoiserOutput(NamedTuple):
+    """Velocities of one denoiser evaluation (``forward`` and ``denoise``); unpacks as ``v_video, v_action``."""
+
+    video: torch.Tensor | None  # (B, C, Tv, Dv); None without future-video tokens (Fast-WAM)
+    action: torch.Tensor  # (B, C, K, A)
 
 
 # ----------------------------------------------------------------------------- the denoiser
@@ -245,9 +240,6 @@ class MoTDenoiser(nn.Module):
         self.state_in = nn.Linear(cfg.state_dim, cfg.state_tokens * dv)
         self.state_pos = nn.Parameter(torch.zeros(cfg.state_tokens, dv))
         self.cond_norm = nn.LayerNorm(dv)
-        if cfg.state_adaln:
-            self.state_ada_v = nn.Linear(cfg.state_dim, dv)
-            self.state_ada_a = nn.Linear(cfg.state_dim, da)
         # trunk and heads
         self.blocks = nn.ModuleList([MoTBlock(cfg) for _ in range(cfg.depth)])
         self.video_out = FinalLayer(dv, cfg.video_dim)
@@ -264,9 +256,6 @@ class MoTDenoiser(nn.Module):
         for emb in (self.sigma_video, self.sigma_action):
             nn.init.normal_(emb.mlp[0].weight, std=0.02)
             nn.init.normal_(emb.mlp[2].weight, std=0.02)
-        if self.config.state_adaln:
-            for lin in (self.state_ada_v, self.state_ada_a):
-                nn.init.normal_(lin.weight, std=0.02)
         # adaLN-Zero: every block starts as the identity, outputs start at zero
         for blk in self.blocks:
             for ex in (blk.video, blk.action):
@@ -293,12 +282,6 @@ class MoTDenoiser(nn.Module):
         C = actions.shape[1]
         return (self.action_in(actions) + self.action_tok_pos
                 + self._chunk_pos(1, C, self.config.action_width, actions.device))
-
-    def _state_ada(self, state: torch.Tensor):
-        """The state's terms of the adaLN conditioning, (B, 1, d_v) and (B, 1, d_a); 0 without state_adaln."""
-        if not self.config.state_adaln:
-            return 0.0, 0.0
-        return self.state_ada_v(state)[:, None], self.state_ada_a(state)[:, None]
 
     def _conditioning(self, text_ids: torch.Tensor, state: torch.Tensor):
         B = state.shape[0]
@@ -335,22 +318,20 @@ class MoTDenoiser(nn.Module):
         kv_v, kv_a, cond_mask = self._conditioning(text_ids, state)
         xv = self._embed_video(obs_latent[:, None], first_chunk=0)  # (B, 1, Tv, dv)
         xa = obs_latent.new_zeros(B, 0, self.config.chunk_len, self.config.action_width)
-        sv, sa = self._state_ada(state)
-        cv = self.sigma_video(obs_latent.new_zeros(B, 1)) + sv  # observation tokens: sigma = 0
+        cv = self.sigma_video(obs_latent.new_zeros(B, 1))  # observation tokens: sigma = 0
         ca = obs_latent.new_zeros(B, 0, self.config.action_width)
         obs_kv = []
         for blk, kvv, kva in zip(self.blocks, kv_v, kv_a):
             xv, xa, own = blk(xv, xa, cv, ca, None, kvv, kva, cond_mask)
             obs_kv.append(own)
-        return Context(obs_kv, kv_v, kv_a, cond_mask, xv[:, 0], sv, sa)
+        return Context(obs_kv, kv_v, kv_a, cond_mask, xv[:, 0])
 
     def denoise(self, ctx: Context, video: torch.Tensor | None, actions: torch.Tensor, sigma: torch.Tensor,
-                actions_see_video: bool = True):
+                actions_see_video: bool = True) -> DenoiserOutput:
         """One denoiser evaluation with a cached context.
 
         video (B, C, Tv, Dv) or None (Fast-WAM: no future-video tokens), actions (B, C, K, A),
         sigma (B, C) noise level of each chunk (shared by its video and actions).
-        Returns (video velocity (B, C, Tv, Dv) or None, action velocity (B, C, K, A)).
         """
         self._check(video=video, actions=actions, sigma=sigma)
         cfg = self.config
@@ -359,22 +340,21 @@ class MoTDenoiser(nn.Module):
         xv = (self._embed_video(video, first_chunk=1) if video is not None
               else actions.new_zeros(B, 0, cfg.video_tokens, cfg.video_width))
         xa = self._embed_actions(actions)
-        cv = self.sigma_video(sigma[:, :Cv]) + ctx.state_v
-        ca = self.sigma_action(sigma) + ctx.state_a
+        cv = self.sigma_video(sigma[:, :Cv])
+        ca = self.sigma_action(sigma)
         mask = attention_mask(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
                               cfg.a2a_bidirectional, actions_see_video, obs_queries=False).to(actions.device)
         for blk, kvv, kva, pkv in zip(self.blocks, ctx.cond_kv_video, ctx.cond_kv_action, ctx.obs_kv):
             xv, xa, _ = blk(xv, xa, cv, ca, mask, kvv, kva, ctx.cond_mask, prefix_kv=pkv)
         v_act = self.action_out(xa, ca)
         v_vid = self.video_out(xv, cv) if video is not None else None
-        return v_vid, v_act
+        return DenoiserOutput(v_vid, v_act)
 
     # --------------------------------------------------------------- single-pass (training) path
-    def forward(self, obs_latent, text_ids, state, video, actions, sigma, actions_see_video: bool = True,
-                return_obs_hidden: bool = False, return_action_hidden: bool = False):
+    def forward(self, obs_latent, text_ids, state, video, actions, sigma,
+                actions_see_video: bool = True) -> DenoiserOutput:
         """All tokens in one pass (obs queries included, no cache). Same outputs as encode_context+denoise.
-        ``return_obs_hidden`` / ``return_action_hidden`` append the last layer's observation tokens (B, Tv, d_v)
-        / action tokens (B, C, K, d_a) to the outputs, in that order (probes and auxiliary heads)."""
+        A probe reads the last layer's tokens with a forward hook on ``blocks[-1]`` (it returns xv, xa, kv)."""
         self._check(obs_latent=obs_latent, video=video, actions=actions, sigma=sigma)
         cfg = self.config
         B, C = actions.shape[:2]
@@ -383,58 +363,12 @@ class MoTDenoiser(nn.Module):
         obs = self._embed_video(obs_latent[:, None], first_chunk=0)
         xv = obs if video is None else torch.cat([obs, self._embed_video(video, first_chunk=1)], dim=1)
         xa = self._embed_actions(actions)
-        sv, sa = self._state_ada(state)
-        cv = self.sigma_video(torch.cat([sigma.new_zeros(B, 1), sigma[:, :Cv]], dim=1)) + sv
-        ca = self.sigma_action(sigma) + sa
+        cv = self.sigma_video(torch.cat([sigma.new_zeros(B, 1), sigma[:, :Cv]], dim=1))
+        ca = self.sigma_action(sigma)
         mask = attention_mask(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
                               cfg.a2a_bidirectional, actions_see_video, obs_queries=True).to(actions.device)
         for blk, kvv, kva in zip(self.blocks, kv_v, kv_a):
             xv, xa, _ = blk(xv, xa, cv, ca, mask, kvv, kva, cond_mask)
         v_act = self.action_out(xa, ca)
         v_vid = self.video_out(xv[:, 1:], cv[:, 1:]) if video is not None else None
-        extra = ((xv[:, 0],) if return_obs_hidden else ()) + ((xa,) if return_action_hidden else ())
-        return (v_vid, v_act, *extra)
-
-
-# ----------------------------------------------------------------------------- analytic FLOPs
-
-
-def _layer_flops(cfg: WamConfig, Lv: int, Cv: int, La: int, Ca: int, Lk: int) -> int:
-    """Multiply-add FLOPs (2 per MAC) of one MoT layer; attention is counted over the full L x Lk matrix
-    (that is what a masked dense kernel computes). Conditioning K/V are excluded (cached per cycle)."""
-    dv, da, Lc = cfg.video_width, cfg.action_width, cfg.text_len + cfg.state_tokens
-    hv, ha = int(dv * cfg.mlp_ratio), int(da * cfg.action_mlp_ratio)
-    f = 0
-    f += 2 * Lv * dv * 3 * dv + 2 * Lv * dv * dv  # joint-attn qkv + out (video)
-    f += 2 * La * da * 3 * dv + 2 * La * dv * da  # joint-attn qkv + out (action, to shared width)
-    f += 2 * 2 * (Lv + La) * Lk * dv  # QK^T and AV over the joint sequence
-    f += 2 * 2 * Lv * dv * dv + 2 * 2 * Lv * Lc * dv  # cross-attn q/out + attention (video)
-    f += 2 * 2 * La * da * da + 2 * 2 * La * Lc * da  # cross-attn q/out + attention (action)
-    f += 2 * 2 * Lv * dv * hv + 2 * 2 * La * da * ha  # MLPs
-    f += 2 * Cv * dv * 9 * dv + 2 * Ca * da * 9 * da  # adaLN modulation (per chunk)
-    return f
-
-
-def denoiser_flops(cfg: WamConfig, n_chunks: int, with_video: bool = True) -> int:
-    """FLOPs of one cached ``denoise`` call on ``n_chunks`` chunks (with or without future-video tokens)."""
-    Tv, K = cfg.video_tokens, cfg.chunk_len
-    Cv = n_chunks if with_video else 0
-    Lv, La = Cv * Tv, n_chunks * K
-    dv, da = cfg.video_width, cfg.action_width
-    f = cfg.depth * _layer_flops(cfg, Lv, Cv, La, n_chunks, Tv + Lv + La)
-    f += 2 * Lv * cfg.video_dim * dv + 2 * La * cfg.action_dim * da  # input projections
-    f += 2 * Cv * (256 * dv + dv * dv) + 2 * n_chunks * (256 * da + da * da)  # noise-level MLPs
-    f += 2 * Cv * dv * 2 * dv + 2 * Lv * dv * cfg.video_dim  # video final layer
-    f += 2 * n_chunks * da * 2 * da + 2 * La * da * cfg.action_dim  # action final layer
-    return int(f)
-
-
-def context_flops(cfg: WamConfig) -> int:
-    """FLOPs of ``encode_context`` (observation stream through all layers + conditioning K/V)."""
-    Tv, dv, da, Lc = cfg.video_tokens, cfg.video_width, cfg.action_width, cfg.text_len + cfg.state_tokens
-    f = cfg.depth * _layer_flops(cfg, Tv, 1, 0, 0, Tv)
-    f += cfg.depth * (2 * Lc * dv * 2 * dv + 2 * Lc * dv * 2 * da)  # cross-attn K/V of both experts
-    f += 2 * cfg.state_dim * cfg.state_tokens * dv + 2 * Tv * cfg.video_dim * dv + 2 * (256 * dv + dv * dv)
-    if cfg.state_adaln:
-        f += 2 * cfg.state_dim * (dv + da)
-    return int(f)
+        return DenoiserOutput(v_vid, v_act)

@@ -1,6 +1,6 @@
 """Success rate and real-time factor of a task's scripted expert over seeded randomizations.
 
-``python -m rwam_drake.expert_eval --task plate_stack --seeds 0-19 [--policy expert_latent] [--workers 2] [--json out.json]``
+``python -m rwam_drake.tools.expert_eval --task plate_stack --seeds 0-19 [--policy expert_latent] [--workers 2] [--json out.json]``
 runs the episodes (camera on at 10 Hz, as in data collection), prints a line per episode and a summary,
 and writes JSON with every episode's result, in seed order.
 
@@ -15,21 +15,7 @@ from __future__ import annotations
 import argparse
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import (add_layout_scale_arg, add_threads_arg, add_time_step_arg, parse_seeds, positive_int, positive_seconds, run_jobs,
-                            set_threads)
-
-
-def judged_episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, offset_m, progress: bool,
-                   threads: int, layout_scale: float = 1.0, grip_slack_m: float = 0.0, grip_yaw_rad: float = 0.0):
-    """One judged episode -> (its result line, its JSON row)."""
-    from rwam_drake.episode import run_episode
-    from rwam_drake.scenario import Scenario, WorldConfig
-    set_threads(threads)
-    scenario = Scenario(task=task, seed=seed, commander=policy, expert_plan_offset_m=list(offset_m), layout_scale=layout_scale,
-                        expert_grip_slack_m=grip_slack_m, expert_grip_yaw_rad=grip_yaw_rad,
-                        world=WorldConfig(keep_frames=False, time_step_s=time_step_s))
-    result = run_episode(scenario, duration_s, progress=progress).result
-    return f"{result.line()} rtf={result.realtime_factor:.2f}", result.to_json()
+from rwam_drake.cli import (add_layout_scale_arg, add_threads_arg, add_time_step_arg, parse_seeds, positive_int, positive_seconds, run_jobs)
 
 
 def _offset_mm(text: str) -> tuple[float, float, float]:
@@ -43,8 +29,9 @@ def _offset_mm(text: str) -> tuple[float, float, float]:
 
 
 def main(argv=None) -> int:
+    from rwam_drake.episode import judged_episode
     from rwam_drake.tasks import TASKS
-    p = argparse.ArgumentParser(prog="python -m rwam_drake.expert_eval", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.tools.expert_eval", description=__doc__)
     p.add_argument("--task", required=True, choices=sorted(TASKS))
     p.add_argument("--seeds", default="0-19", type=parse_seeds, help="e.g. 0-19 or 0,3,5-7")
     p.add_argument("--policy", default="expert", choices=("expert", "expert_latent"),

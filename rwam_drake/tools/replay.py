@@ -1,5 +1,5 @@
 """Replay dataset episodes open loop through the motion-latent decoder, as recorded, smoothed or noised:
-``python -m rwam_drake.replay --data DIR --episodes 0,50,100 [--smooth-actions 5] [--noise-std 0.5] [--workers 2] [--json F]``.
+``python -m rwam_drake.tools.replay --data DIR --episodes 0,50,100 [--smooth-actions 5] [--noise-std 0.5] [--workers 2] [--json F]``.
 
 Each episode runs in the scene it was recorded in (its task and seed) with the ``replay`` commander
 (``systems.replay.ActionReplay`` -> ``SonicDecoder``). It answers two questions about a dataset's actions:
@@ -37,7 +37,7 @@ def replay_episode(data: str, episode: int, smooth_actions: int, noise_std: floa
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m rwam_drake.replay", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.tools.replay", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--data", required=True, help="a LeRobotDataset v3.0 directory recorded by rwam_drake.collect")
     p.add_argument("--episodes", type=parse_seeds, default=[0], help="episode indices, e.g. 0,50,100 or 0-9")

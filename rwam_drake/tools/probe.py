@@ -1,5 +1,5 @@
 """Does the frozen frame encoder see what the tasks need? A linear probe from the frame latent to the
-objects' positions: ``python -m rwam_drake.probe --data DIR [--vision weights/vision] [--json out.json]``.
+objects' positions: ``python -m rwam_drake.tools.probe --data DIR [--vision weights/vision] [--json out.json]``.
 
 For each task in a collected dataset, frames of the training episodes (every ``--stride``-th) are encoded
 by the frame encoder; a ridge regression maps the latent (16 x 16 = 256 numbers) to the task objects'
@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     from rwam_drake import dataset
     from rwam_drake.io import atomic_write_json, progress_bar
     from rwam_drake.vision import load_vision
-    p = argparse.ArgumentParser(prog="python -m rwam_drake.probe", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.tools.probe", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--data", required=True, help="a dataset written by rwam_drake.collect")
     p.add_argument("--vision", default=None, help="frame-encoder directory (default: weights/vision)")

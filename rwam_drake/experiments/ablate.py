@@ -1,6 +1,6 @@
 """Training ablations (paper Sec. IV-D and its table of noise-schedule and action-attention variants):
 
-    python -m rwam_drake.ablate --variant NAME=RUN [--variant NAME=RUN ...] [--tasks all] [--rollouts 5]
+    python -m rwam_drake.experiments.ablate --variant NAME=RUN [--variant NAME=RUN ...] [--tasks all] [--rollouts 5]
                                 [--workers 2] --out DIR
 
 Each variant is a Rolling-WAM run directory. ``evaluate`` runs each one on the same evaluation seeds
@@ -23,18 +23,7 @@ import sys
 from pathlib import Path
 
 from rwam_drake.cli import add_threads_arg, positive_int
-
-
-def evaluation_row(results: dict, method: str = "rolling") -> dict:
-    """One method's headline figures from an ``evaluate`` results.json: success per task and on average
-    (with the pooled Wilson interval), rollouts, and the median replanning latencies."""
-    s = results["summary"][method]
-    return {"success_rate": s["average_success_rate"], "success_ci95": s["average_success_ci95"],
-            "successes": sum(v["successes"] for v in s["tasks"].values()),
-            "rollouts": sum(v["rollouts"] for v in s["tasks"].values()),
-            "per_task": {t: v["success_rate"] for t, v in s["tasks"].items()},
-            "median_steady_replan_ms": s["median_steady_replan_ms"],
-            "median_init_replan_ms": s["median_init_replan_ms"]}
+from rwam_drake.stats import evaluation_row, paired_change
 
 
 def training_variant(meta: dict) -> str:
@@ -61,17 +50,14 @@ def training_variant(meta: dict) -> str:
 
 def check_rolling(p: argparse.ArgumentParser, given: str, run: str) -> dict:
     """A rolling checkpoint's config.json, or a clear argparse error naming the argument and the field."""
-    cfg_path = Path(run) / "config.json"
-    if not cfg_path.is_file():
-        p.error(f"{given}: not a checkpoint directory ({cfg_path} missing)")
-    meta = json.loads(cfg_path.read_text())
-    if meta["config"]["method"] != "rolling":
-        p.error(f"{given}: config field 'method' is {meta['config']['method']!r}; the ablations are of Rolling-WAM")
-    return meta
+    from rwam_drake.evaluation import rolling_meta
+    try:
+        return rolling_meta(run)
+    except ValueError as e:
+        p.error(f"{given}: {e}")
 
 
 def summarize_variants(out: Path, variants: dict[str, str], metas: dict[str, dict]) -> dict:
-    from rwam_drake.compare import paired_change
     rows, outcomes = [], []
     for name, run in variants.items():
         res = json.loads((out / name / "results.json").read_text())
@@ -135,9 +121,10 @@ def variant_arg(text: str) -> tuple[str, str]:
 
 
 def main(argv=None) -> int:
-    from rwam_drake import evaluate
+    from rwam_drake.evaluation import EvalConfig, evaluate
     from rwam_drake.io import write_report
-    p = argparse.ArgumentParser(prog="python -m rwam_drake.ablate", description=__doc__,
+    from rwam_drake.tasks import TASKS
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.ablate", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--variant", type=variant_arg, action="append", required=True, metavar="NAME=RUN",
                    help="a rolling run to evaluate, repeatable; the first is the reference row")
@@ -152,14 +139,16 @@ def main(argv=None) -> int:
     if len(variants) != len(args.variant):
         p.error("--variant: each NAME must be given once")
     metas = {name: check_rolling(p, f"--variant {name}={run}", run) for name, run in variants.items()}
+    tasks = tuple(TASKS) if args.tasks == "all" else tuple(t.strip() for t in args.tasks.split(",") if t.strip())
     out = Path(args.out)
     for name, run in variants.items():
         print(f"[ablate] {name}: {training_variant(metas[name])}", flush=True)
-        argv_v = ["--tasks", args.tasks, "--methods", "rolling", "--rollouts", str(args.rollouts), "--checkpoint", run,
-                  "--out", str(out / name), "--threads", str(args.threads)]
-        argv_v += ["--workers", str(args.workers)] if args.workers else []
-        argv_v += ["--no-progress"] if args.no_progress else []
-        if evaluate.main(argv_v) != 0:
+        try:
+            evaluate(EvalConfig(out=str(out / name), tasks=tasks, methods=("rolling",), rollouts=args.rollouts,
+                                checkpoints={"rolling": run}, workers=args.workers, threads=args.threads,
+                                progress=not args.no_progress))
+        except ValueError as e:
+            print(f"error: --variant {name}={run}: {e}", file=sys.stderr)
             return 1
     summary = summarize_variants(out, variants, metas)
     write_report(out, "ablation", summary, markdown(summary), plot_variants, "ablate")

@@ -1,5 +1,5 @@
 """Closed-loop cost of a learned policy in the G1 diagram:
-``python -m rwam_drake.loop_bench --policy rolling --seconds 4.8 [--weld-pelvis] [--json out.json]``.
+``python -m rwam_drake.experiments.loop_bench --policy rolling --seconds 4.8 [--weld-pelvis] [--json out.json]``.
 
 Runs the diagram (untrained policy unless ``--checkpoint``) in a plain Simulator for ``--seconds``
 (no episode judge, so a falling untrained robot keeps being simulated), twice: once bare for the
@@ -44,7 +44,7 @@ def main(argv=None) -> int:
     from rwam_drake.g1 import CONTROL_PERIOD_S
     from rwam_drake.io import atomic_write_json
     from rwam_drake.scenario import LEARNED_POLICIES, PolicyConfig, Scenario, WorldConfig
-    p = argparse.ArgumentParser(prog="python -m rwam_drake.loop_bench", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.loop_bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="rolling", choices=LEARNED_POLICIES)
     p.add_argument("--seconds", type=positive_seconds, default=4.8)

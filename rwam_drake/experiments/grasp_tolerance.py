@@ -1,6 +1,6 @@
 """How much localization and grasp error a task's scripted expert tolerates: success against an offset.
 
-    python -m rwam_drake.grasp_tolerance --task plate_stack [--offsets-mm 5,10] [--axes xyz] [--seeds 0-1]
+    python -m rwam_drake.experiments.grasp_tolerance --task plate_stack [--offsets-mm 5,10] [--axes xyz] [--seeds 0-1]
                                          [--policy expert_latent] [--workers 2] --out DIR
 
 For each axis and each signed offset, on the same seeds, plus the unoffset plan once:
@@ -53,7 +53,7 @@ def _row_vec(row: dict) -> tuple:
 def probe(out: str, task: str, seed: int, policy: str, offset, time_step_s: float, threads: int) -> dict:
     """One expert episode planned with ``offset`` (x, y, z, w mm, r deg); its row is written to
     ``out/episodes/``."""
-    from rwam_drake.expert_eval import judged_episode
+    from rwam_drake.episode import judged_episode
     from rwam_drake.io import atomic_write_json
     from rwam_drake.tasks import make_task
     v = _vec(offset)
@@ -144,7 +144,7 @@ def _axes(text: str) -> str:
 def main(argv=None) -> int:
     from rwam_drake.io import atomic_write_json, atomic_write_text, progress_bar
     from rwam_drake.tasks import TASKS
-    p = argparse.ArgumentParser(prog="python -m rwam_drake.grasp_tolerance", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.grasp_tolerance", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", required=True, choices=sorted(TASKS))
     p.add_argument("--offsets-mm", type=_magnitudes, default=[5.0, 10.0], metavar="M,M,...",

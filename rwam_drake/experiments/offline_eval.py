@@ -1,5 +1,5 @@
 """How well a trained policy predicts the demonstrations' actions, without a simulator:
-``python -m rwam_drake.offline_eval --checkpoint RUN --data DIR [--every 10] [--json F]``.
+``python -m rwam_drake.experiments.offline_eval --checkpoint RUN --data DIR [--every 10] [--json F]``.
 
 For each chosen episode the sampler runs as it does in closed loop (one cycle per K frames, the rolling
 window carried from cycle to cycle, the policy's own noise seed) but on the recorded observations
@@ -169,7 +169,7 @@ def summarize(per_episode: dict) -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m rwam_drake.offline_eval", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.offline_eval", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", default=None, help="a trained run directory (model.safetensors + config.json)")
     p.add_argument("--regression-baseline", action="store_true",

@@ -1,6 +1,6 @@
 """Kinematic clearance check of a task's expert plan, without physics.
 
-``python -m rwam_drake.plan_check --task plate_stack --seed 0`` steps the scripted expert's plan at 10 Hz
+``python -m rwam_drake.tools.plan_check --task plate_stack --seed 0`` steps the scripted expert's plan at 10 Hz
 (nominal pelvis pose, objects frozen at their initial poses), puts the robot in each commanded
 configuration and lists every penetration between robot geometry and the scene (table, stands,
 objects). Contacts with an object the plan is holding show up too (the object does not move here); the
@@ -53,7 +53,7 @@ def penetrations_along_plan(task: str, seed: int, period_s: float = g1.CONTROL_P
 
 def main(argv=None) -> int:
     from rwam_drake.tasks import TASKS
-    ap = argparse.ArgumentParser(prog="python -m rwam_drake.plan_check", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m rwam_drake.tools.plan_check", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--task", required=True, choices=sorted(TASKS))
     ap.add_argument("--seed", type=int, default=0)

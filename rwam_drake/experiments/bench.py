@@ -1,6 +1,6 @@
 """Steady-state replanning latency of Rolling-WAM vs Joint-WAM vs Fast-WAM (paper Sec. IV "Inference Efficiency").
 
-    python -m rwam_drake.bench [--json out.json] [--cycles 20] [--threads N] [--tiny | --checkpoint RUN]
+    python -m rwam_drake.experiments.bench [--json out.json] [--cycles 20] [--threads N] [--tiny | --checkpoint RUN]
                                [--sweep-windows 1-8] [--plot latency_vs_window.png]
 
 A cycle is one ``WindowSampler.next_chunk`` call: observation/text/state encoding (once per cycle, cached
@@ -21,37 +21,15 @@ import time
 import numpy as np
 import torch
 
-from .io import progress_bar
-from .wam.config import METHODS, WamConfig
-from .wam.model import MoTDenoiser, context_flops, denoiser_flops, set_torch_threads
-from .wam.sampler import Observation, WindowSampler
-from .wam.schedule import steps_for_window
+from rwam_drake.wam.presets import WAM_T
+from rwam_drake.io import cpu_name, progress_bar
+from rwam_drake.wam.config import METHODS, WamConfig
+from rwam_drake.wam import MoTDenoiser, set_torch_threads
+from rwam_drake.wam.flops import flops_per_cycle
+from rwam_drake.wam.sampler import Observation, WindowSampler
+from rwam_drake.wam.schedule import steps_for_window
 
-__all__ = ["flops_per_cycle", "run_benchmark", "main"]
-
-
-def flops_per_cycle(cfg: WamConfig, method: str, window: int, num_steps: int) -> tuple[int, int]:
-    """(steady-state model evaluations, analytic FLOPs) of one replanning cycle of ``method``."""
-    if method == "rolling":
-        evals, chunks, video = num_steps // window, window, True
-    elif method == "joint":
-        evals, chunks, video = num_steps, 1, True
-    elif method == "fast":
-        evals, chunks, video = num_steps, 1, False
-    else:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    return evals, context_flops(cfg) + evals * denoiser_flops(cfg, chunks, with_video=video)
-
-
-def cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+__all__ = ["run_benchmark", "main"]
 
 
 def _cpu_times() -> dict | None:
@@ -215,13 +193,13 @@ def _parse_windows(text: str):
 
 
 def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(prog="python -m rwam_drake.bench", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.bench", description=__doc__.split("\n")[0])
     ap.add_argument("--json", help="write the results to this JSON file")
     ap.add_argument("--cycles", type=int, default=20, help="timed steady-state cycles per method (default 20)")
     ap.add_argument("--warmup", type=int, default=3, help="untimed cycles after initialization (default 3)")
     ap.add_argument("--threads", type=int, default=2, help="torch intra-op threads (default 2)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--tiny", action="store_true", help="use WamConfig.tiny() (smoke test)")
+    ap.add_argument("--tiny", action="store_true", help="use WAM_T() (smoke test)")
     ap.add_argument("--checkpoint", default=None, help="time this trained model (its size and weights)")
     ap.add_argument("--plot", default=None, help="write the window sweep's latency figure (PNG) here")
     ap.add_argument("--sweep-windows", default="1-8", help="window sweep, e.g. '1-8', '1,5' or 'none'")
@@ -232,13 +210,13 @@ def main(argv=None) -> dict:
         ap.error("--tiny and --checkpoint exclude each other")
     model = None
     if args.checkpoint is not None:
-        from .wam.checkpoint import load_checkpoint
+        from rwam_drake.wam.checkpoint import load_checkpoint
         try:
             model, cfg, _ = load_checkpoint(args.checkpoint)
         except (FileNotFoundError, ValueError) as e:
             ap.error(f"--checkpoint {args.checkpoint}: {e}")
     else:
-        cfg = WamConfig.tiny() if args.tiny else WamConfig()
+        cfg = WAM_T() if args.tiny else WamConfig()
     result = run_benchmark(cfg, cycles=args.cycles, warmup=args.warmup, threads=args.threads, seed=args.seed,
                            sweep_windows=_parse_windows(args.sweep_windows), sweep_cycles=args.sweep_cycles,
                            quiet=args.quiet, model=model)

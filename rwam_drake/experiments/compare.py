@@ -1,6 +1,6 @@
 """Compare evaluations of the same methods under different execution settings (the latency-aware runs):
 
-    python -m rwam_drake.compare --run LABEL=DIR [--run LABEL=DIR ...] [--methods rolling,joint,fast] --out DIR
+    python -m rwam_drake.experiments.compare --run LABEL=DIR [--run LABEL=DIR ...] [--methods rolling,joint,fast] --out DIR
 
 Each DIR is an ``evaluate`` output; its ``rollouts/`` records are read, so a run still in progress counts
 what it has. Only the (method, task, seed) rollouts present in every run are compared, so each row is on
@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
+
+from rwam_drake.stats import ci as _ci, paired_change, pct as _pct, wilson_interval
 
 
 def run_arg(text: str) -> tuple[str, str]:
@@ -59,29 +60,9 @@ def common_keys(runs: dict[str, list[dict]], methods) -> set:
     return keys or set()
 
 
-def paired_test(lost: int, gained: int) -> float:
-    """Two-sided exact McNemar p-value: how likely a split this uneven of the rollouts that changed outcome
-    (same seeds, success in one run only) is if neither setting is better."""
-    n = lost + gained
-    if n == 0:
-        return 1.0
-    tail = sum(math.comb(n, k) for k in range(min(lost, gained) + 1)) / 2 ** n
-    return min(1.0, 2 * tail)
-
-
-def paired_change(reference: dict, outcome: dict) -> tuple[int, int, float]:
-    """(lost, gained, McNemar p) of ``outcome`` against ``reference``, both {(task, seed): success}, on the
-    seeds both have."""
-    both = [k for k in outcome if k in reference]
-    lost = sum(reference[k] and not outcome[k] for k in both)
-    gained = sum(outcome[k] and not reference[k] for k in both)
-    return lost, gained, paired_test(lost, gained)
-
-
 def summarize_runs(runs: dict[str, list[dict]], methods) -> dict:
     """Rows per (method, run) on the rollouts every run has; the first run is each method's reference."""
     import numpy as np
-    from rwam_drake.evaluate import wilson_interval
     keys = common_keys(runs, methods)
     rows = []
     for m in methods:
@@ -114,7 +95,6 @@ def summarize_runs(runs: dict[str, list[dict]], methods) -> dict:
 
 
 def markdown(summary: dict) -> str:
-    from rwam_drake.evaluate import _ci, _pct
     rows = summary["rows"]
     tasks = sorted({t for r in rows for t in r["per_task"]})
     first = summary["runs"][0]
@@ -174,7 +154,7 @@ def plot_runs(summary: dict, out: Path) -> bool:
 def main(argv=None) -> int:
     from rwam_drake.io import write_report
     from rwam_drake.wam.config import METHODS
-    p = argparse.ArgumentParser(prog="python -m rwam_drake.compare", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.compare", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--run", type=run_arg, action="append", required=True, metavar="LABEL=DIR",
                    help="an evaluate --out directory, repeatable; the first is the reference")

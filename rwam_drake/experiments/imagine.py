@@ -1,5 +1,5 @@
 """Imagined against observed video for one closed-loop rollout (the paper's qualitative figure):
-``python -m rwam_drake.imagine --task T --seed S --out F.mp4 [--checkpoint DIR] [--still F.png] [--json F]``.
+``python -m rwam_drake.experiments.imagine --task T --seed S --out F.mp4 [--checkpoint DIR] [--still F.png] [--json F]``.
 
 At every replanning cycle (time t) the policy predicts the clean video latents of its window's chunks:
 chunk j ends, and its frame is due, at t + (j + 1) K / 10 s. This command decodes them with the frame
@@ -81,7 +81,7 @@ def horizon_means(per_cycle: list[list]) -> list:
 
 def main(argv=None) -> int:
     from rwam_drake.tasks import TASKS
-    p = argparse.ArgumentParser(prog="python -m rwam_drake.imagine", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.imagine", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", required=True, choices=sorted(TASKS))
     p.add_argument("--seed", type=int, default=0, help="scene randomization seed (default 0)")

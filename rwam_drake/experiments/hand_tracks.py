@@ -1,5 +1,5 @@
 """Where the hands went, against a reference commander, in one layout:
-``python -m rwam_drake.hand_tracks --task T --seeds S[,S2-S3] --policy rolling [--checkpoint RUN]
+``python -m rwam_drake.experiments.hand_tracks --task T --seeds S[,S2-S3] --policy rolling [--checkpoint RUN]
 [--against expert_latent] [--duration 14] --out F.png [--json F] [--at 7.6 --object plate_left]``.
 
 Runs the same task and seed twice, under ``--policy`` and under ``--against`` (each in a fresh process),
@@ -148,7 +148,7 @@ def plot(run: dict, reference: dict, title: str, out) -> None:
 def main(argv=None) -> int:
     from rwam_drake.scenario import LEARNED_POLICIES, POLICIES
     from rwam_drake.tasks import TASKS
-    p = argparse.ArgumentParser(prog="python -m rwam_drake.hand_tracks", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.hand_tracks", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", required=True, choices=sorted(TASKS))
     p.add_argument("--seeds", type=parse_seeds, required=True, help="e.g. 0 or 0-7 (the figure shows the first)")

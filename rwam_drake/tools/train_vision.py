@@ -1,4 +1,4 @@
-"""Train the head-camera frame autoencoder: ``python -m rwam_drake.train_vision [--out weights/vision]``.
+"""Train the head-camera frame autoencoder: ``python -m rwam_drake.tools.train_vision [--out weights/vision]``.
 
 Frames are rendered kinematically (no dynamics): the task's diagram with its head camera, the robot
 posed along the scripted expert's motion and along random smooth motions (``train_codec``), the plates
@@ -37,7 +37,7 @@ def render_frames(task: str, seeds: list[int], per_seed: int, rng: np.random.Gen
     from rwam_drake.robots import urdf_limits
     from rwam_drake.scenario import Scenario, WorldConfig
     from rwam_drake.tasks.base import TABLE_TOP_Z
-    from rwam_drake.train_codec import expert_motion, random_motion
+    from rwam_drake.expert_motion import expert_motion, random_motion
     from rwam_drake.world import build_world, initialize
 
     lim = urdf_limits()
@@ -75,7 +75,7 @@ def render_frames(task: str, seeds: list[int], per_seed: int, rng: np.random.Gen
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m rwam_drake.train_vision", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.tools.train_vision", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default=str(weights_dir("vision")))
     p.add_argument("--task", default="plate_stack")

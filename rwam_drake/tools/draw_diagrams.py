@@ -1,4 +1,4 @@
-"""Draw the learned-policy diagram of every task: ``python -m rwam_drake.draw_diagrams [--policy rolling]
+"""Draw the learned-policy diagram of every task: ``python -m rwam_drake.tools.draw_diagrams [--policy rolling]
 [--out diagrams] [--format svg|png] [--depth 1]``.
 
 Writes ``diagrams/<task>.<format>`` (and the Graphviz source ``diagrams/<task>.dot``) from Drake's
@@ -38,7 +38,7 @@ def render(dot_source: str, path: Path, fmt: str) -> Path:
 def main(argv=None) -> int:
     from rwam_drake.scenario import POLICIES
     from rwam_drake.tasks import TASKS
-    p = argparse.ArgumentParser(prog="python -m rwam_drake.draw_diagrams", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m rwam_drake.tools.draw_diagrams", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", nargs="*", default=sorted(TASKS), choices=sorted(TASKS))
     p.add_argument("--policy", default="rolling", choices=POLICIES)
