@@ -396,17 +396,17 @@ def test_data_dir_at_tasks_trains_on_those_tasks_only_and_records_the_choice(dem
 
 
 # what a run's config.json records of its recipe, and how weights/policy's records it
-RECIPE_CONFIG = ("method", "action_space", "action_dim", "state_dim", "window", "chunk_len", "num_steps", "rho", "beta",
+RECIPE_CONFIG = ("method", "action_space", "action_dim", "state_dim", "window", "num_steps", "rho", "beta",
                  "a2a_bidirectional", "noise_mix", "noise_mix_p", "lambda_video", "lambda_action", "weighting")
-RECIPE_EXTRA = ("action_space", "window", "num_steps", "chunk_len", "seed", "smooth_actions", "ema", "train_windows",
+RECIPE_EXTRA = ("action_space", "window", "num_steps", "seed", "smooth_actions", "ema", "train_windows",
                 "task_weights")
-SIZE = ("depth", "heads", "video_width", "action_width", "mlp_ratio", "action_mlp_ratio", "state_tokens")
+SIZE = ("depth", "heads", "video_width", "action_width", "mlp_ratio", "action_mlp_ratio", "state_tokens", "chunk_len")
 
 
 def test_train_with_only_data_and_out_trains_the_shipped_recipe(demos, tmp_path):
     """The defaults are weights/policy's recipe: checked on the tiny preset (its size and steps aside)."""
     from rwam_drake.io import weights_dir
-    from rwam_drake.wam.presets import PRESETS
+    from rwam_drake.wam.presets import preset
     run = tmp_path / "default"
     assert train.main(["--data", str(demos), "--out", str(run), "--preset", "WAM-T", "--steps", "2", "--no-progress"]) == 0
     ours, shipped = (json.loads((d / "config.json").read_text()) for d in (run, weights_dir("policy")))
@@ -417,7 +417,7 @@ def test_train_with_only_data_and_out_trains_the_shipped_recipe(demos, tmp_path)
     assert ours["extra"]["train_config"]["preset"] == "WAM-T"
     # and the default preset is the shipped size
     assert training.TrainConfig().preset == "WAM-S"
-    assert {k: shipped["config"][k] for k in SIZE if k in PRESETS["WAM-S"]} == PRESETS["WAM-S"]
+    assert {k: shipped["config"][k] for k in SIZE} == {k: getattr(preset("WAM-S"), k) for k in SIZE}
     assert training.TrainConfig().steps == shipped["extra"]["recipe"]["steps"]
 
 
