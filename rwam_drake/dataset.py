@@ -199,6 +199,44 @@ def _tasks_table(tasks: dict[str, int]):
     return table.replace_schema_metadata({b"pandas": json.dumps(meta).encode()})
 
 
+def _publish_episode(root: Path, stage: Path, e: int, r: dict, start: int, tasks: dict, optional: list):
+    """Write one staged episode's data file; return its columns, image pixels, episodes-table row and path."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    pos, n = r["pos"], r["length"]
+    cols = {STATE_KEY: np.load(stage / f"p{pos:05d}_state.npy"),
+            ACTION_KEY: np.load(stage / f"p{pos:05d}_action.npy"),
+            "timestamp": np.arange(n, dtype=np.float32) / np.float32(FPS),
+            "frame_index": np.arange(n, dtype=np.int64), "episode_index": np.full(n, e, np.int64),
+            "index": start + np.arange(n, dtype=np.int64),
+            "task_index": np.full(n, tasks[r["instruction"]], np.int64)}
+    for o in optional:
+        cols[o.key] = np.load(stage / f"p{pos:05d}_{o.stage_suffix}.npy")
+    px = _image_pixels(root, r)
+    vec = lambda x, d: pa.array(list(x), type=pa.list_(pa.float32(), d))  # noqa: E731
+    table = pa.table({STATE_KEY: vec(cols[STATE_KEY], g1.STATE_DIM), ACTION_KEY: vec(cols[ACTION_KEY], g1.ACTION_SIZE),
+                      **{o.key: vec(cols[o.key], len(o.names)) for o in optional},
+                      "timestamp": pa.array(cols["timestamp"], pa.float32()),
+                      **{k: pa.array(cols[k], pa.int64()) for k in ("frame_index", "episode_index", "index", "task_index")}})
+    path = data_path(root, pos)
+    atomic_write(path, lambda tmp, t=table: pq.write_table(t, tmp), suffix=".parquet")
+    cf = _chunk_file(pos)
+    row = {"episode_index": e, "tasks": [r["instruction"]], "length": n,
+           "data/chunk_index": cf["chunk_index"], "data/file_index": cf["file_index"],
+           "dataset_from_index": start, "dataset_to_index": start + n,
+           f"videos/{IMAGE_KEY}/chunk_index": cf["chunk_index"], f"videos/{IMAGE_KEY}/file_index": cf["file_index"],
+           f"videos/{IMAGE_KEY}/from_timestamp": 0.0, f"videos/{IMAGE_KEY}/to_timestamp": n / FPS,
+           "task_name": r["task"], "seed": r["seed"], "success": r["success"], "end_reason": r["end_reason"],
+           "layout_scale": float(r.get("layout_scale", 1.0))}
+    for stat, v in _image_stats(px, min(8, n)).items():
+        row[f"stats/{IMAGE_KEY}/{stat}"] = v
+    for key, x in cols.items():
+        for stat, v in _stats(x.reshape(n, -1)).items():
+            row[f"stats/{key}/{stat}"] = v
+    row["meta/episodes/chunk_index"], row["meta/episodes/file_index"] = 0, 0
+    return cols, px, row, path
+
+
 def publish(root) -> dict:
     """Rebuild the dataset's tables from ``staging/`` (episodes in plan order). Returns a summary."""
     import pyarrow as pa
@@ -225,43 +263,13 @@ def publish(root) -> dict:
         keep_paths = set()
         episodes, columns, pixels, start = [], {}, [], 0
         for e, r in enumerate(kept):
-            pos, n = r["pos"], r["length"]
-            cols = {STATE_KEY: np.load(stage / f"p{pos:05d}_state.npy"),
-                    ACTION_KEY: np.load(stage / f"p{pos:05d}_action.npy"),
-                    "timestamp": np.arange(n, dtype=np.float32) / np.float32(FPS),
-                    "frame_index": np.arange(n, dtype=np.int64), "episode_index": np.full(n, e, np.int64),
-                    "index": start + np.arange(n, dtype=np.int64),
-                    "task_index": np.full(n, tasks[r["instruction"]], np.int64)}
-            for o in optional:
-                cols[o.key] = np.load(stage / f"p{pos:05d}_{o.stage_suffix}.npy")
+            cols, px, row, path = _publish_episode(root, stage, e, r, start, tasks, optional)
             for k, v in cols.items():
                 columns.setdefault(k, []).append(v)
-            px = _image_pixels(root, r)
             pixels.append(px)
-            vec = lambda x, d: pa.array(list(x), type=pa.list_(pa.float32(), d))  # noqa: E731
-            table = pa.table({STATE_KEY: vec(cols[STATE_KEY], g1.STATE_DIM), ACTION_KEY: vec(cols[ACTION_KEY], g1.ACTION_SIZE),
-                              **{o.key: vec(cols[o.key], len(o.names)) for o in optional},
-                              "timestamp": pa.array(cols["timestamp"], pa.float32()),
-                              **{k: pa.array(cols[k], pa.int64()) for k in ("frame_index", "episode_index", "index", "task_index")}})
-            path = data_path(root, pos)
-            atomic_write(path, lambda tmp, t=table: pq.write_table(t, tmp), suffix=".parquet")
             keep_paths.add(path)
-            cf = _chunk_file(pos)
-            row = {"episode_index": e, "tasks": [r["instruction"]], "length": n,
-                   "data/chunk_index": cf["chunk_index"], "data/file_index": cf["file_index"],
-                   "dataset_from_index": start, "dataset_to_index": start + n,
-                   f"videos/{IMAGE_KEY}/chunk_index": cf["chunk_index"], f"videos/{IMAGE_KEY}/file_index": cf["file_index"],
-                   f"videos/{IMAGE_KEY}/from_timestamp": 0.0, f"videos/{IMAGE_KEY}/to_timestamp": n / FPS,
-                   "task_name": r["task"], "seed": r["seed"], "success": r["success"], "end_reason": r["end_reason"],
-                   "layout_scale": float(r.get("layout_scale", 1.0))}
-            for stat, v in _image_stats(px, min(8, n)).items():
-                row[f"stats/{IMAGE_KEY}/{stat}"] = v
-            for key, x in cols.items():
-                for stat, v in _stats(x.reshape(n, -1)).items():
-                    row[f"stats/{key}/{stat}"] = v
-            row["meta/episodes/chunk_index"], row["meta/episodes/file_index"] = 0, 0
             episodes.append(row)
-            start += n
+            start += r["length"]
         for stale in (root / "data").glob("chunk-*/file-*.parquet"):  # e.g. left by a --keep-failed change
             if stale not in keep_paths:
                 stale.unlink()

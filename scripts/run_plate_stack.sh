@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Set up (idempotent) and run one plate-stacking episode under the scripted expert.
+# Set up (idempotent) and run one plate-stacking episode of the shipped policy (weights/policy); extra
+# arguments go to simulate, e.g. --policy expert for the scripted expert, --video out.mp4, --seed 3.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh

@@ -7,16 +7,16 @@
 # and:  python -m rwam_drake.experiments.ablate_window --checkpoint PREFIX_windows --windows 1-8 --budget 16 --out DIR
 # Usage: bash scripts/train_ablations.sh [BASE_RUN] [PREFIX] [STEPS] [VARIANTS]
 #        (default runs/rolling_jt_v1, runs/abl, 1500, control,windows,a2a,const05,rand05; also const02, rand02:
-#        the paper's p = 0.2; BASE_RUN's own data and flags are the shipped recipe's)
+#        the paper's p = 0.2; BASE_RUN's own data and recipe are the shipped ones)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BASE=${1:-runs/rolling_jt_v1}
 PREFIX=${2:-runs/abl}
 STEPS=${3:-1500}
 VARIANTS=${4:-control,windows,a2a,const05,rand05}
-common=(--data datasets/plate_v4 datasets/doll_bead_v1 --method rolling --init-from "$BASE"
-        --action-space joint_targets --lr 3e-4 --action-width 128 --ema 0.999 --steps "$STEPS"
-        --recorded-labels --command-state --threads 1 --no-progress)
+# the shipped recipe (TrainConfig's defaults) but the fine-tune's learning rate and steps
+common=(--data datasets/plate_v4 datasets/doll_bead_v1 --init-from "$BASE" --lr 3e-4 --steps "$STEPS"
+        --threads 1 --no-progress)
 declare -A variant=(
   [control]=""
   [windows]="--windows 1-8"

@@ -145,6 +145,12 @@ def plot(run: dict, reference: dict, title: str, out) -> None:
     save_figure(fig, out)
 
 
+def _gain_text(g: dict, axis: str) -> str:
+    if g[axis] is None:
+        return "n/a"
+    return f"{g[axis]:+.2f}" + ("" if g[f"{axis}_se"] is None else f" ± {g[f'{axis}_se']:.2f}")
+
+
 def main(argv=None) -> int:
     from rwam_drake.scenario import LEARNED_POLICIES, POLICIES
     from rwam_drake.tasks import TASKS
@@ -211,13 +217,9 @@ def main(argv=None) -> int:
         if args.object not in run["objects"]:
             p.error(f"--object {args.object!r}: {args.task} has {', '.join(sorted(run['objects']))}")
         gains = {c: layout_gain([done[(c, s)] for s in args.seeds], args.at, args.object) for c in (args.policy, args.against)}
-        def fmt(g, axis):
-            if g[axis] is None:
-                return "n/a"
-            return f"{g[axis]:+.2f}" + ("" if g[f"{axis}_se"] is None else f" ± {g[f'{axis}_se']:.2f}")
         for c, per_side in gains.items():
             print(f"[hand_tracks] layout gain at {args.at:g} s on {args.object} ({len(args.seeds)} seeds), {c}: "
-                  + "; ".join(f"{side} palm x {fmt(g, 'x')}, y {fmt(g, 'y')}" for side, g in per_side.items()))
+                  + "; ".join(f"{side} palm x {_gain_text(g, 'x')}, y {_gain_text(g, 'y')}" for side, g in per_side.items()))
     print(f"[hand_tracks] wrote {args.out}")
     if args.json:
         atomic_write_json(args.json, {"task": args.task, "seeds": args.seeds, "policy": args.policy, "against": args.against,

@@ -168,6 +168,27 @@ def summarize(per_episode: dict) -> dict:
     return out
 
 
+def run_regression_baseline(p: argparse.ArgumentParser, args) -> int:
+    """``--regression-baseline``: an MLP regressor fit on the other episodes, scored on every n-th one."""
+    from rwam_drake import dataset
+    from rwam_drake.io import atomic_write_json
+    from rwam_drake.vision import load_vision, vision_weights_digest
+    from rwam_drake.windows import frame_latents
+    try:
+        everything = dataset.load_episodes(args.data)
+    except (FileNotFoundError, ValueError) as e:
+        p.error(str(e))
+    lat = frame_latents(args.data, everything, load_vision(args.vision)[0], vision_weights_digest(args.vision))
+    held_out = set(range(0, len(everything), args.every))
+    res = regression_baseline(everything, lat, held_out, args.smooth_actions, steps=args.baseline_steps, seed=args.seed)
+    print(f"[offline_eval] regression baseline (smooth_actions={args.smooth_actions}): latent_mse {res['latent_mse']:.3f}, "
+          f"hands_mse {res['hands_mse']:.3f} on {res['test_frames']} held-out frames")
+    if args.json:
+        atomic_write_json(args.json, {"data": str(args.data), "every": args.every, "smooth_actions": args.smooth_actions,
+                                      "regression_baseline": res})
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.offline_eval", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -197,19 +218,7 @@ def main(argv=None) -> int:
     from rwam_drake.wam.sampler import WindowSampler
     from rwam_drake.windows import Normalization, frame_latents
     if args.regression_baseline:
-        try:
-            everything = dataset.load_episodes(args.data)
-        except (FileNotFoundError, ValueError) as e:
-            p.error(str(e))
-        lat = frame_latents(args.data, everything, load_vision(args.vision)[0], vision_weights_digest(args.vision))
-        held_out = set(range(0, len(everything), args.every))
-        res = regression_baseline(everything, lat, held_out, args.smooth_actions, steps=args.baseline_steps, seed=args.seed)
-        print(f"[offline_eval] regression baseline (smooth_actions={args.smooth_actions}): latent_mse {res['latent_mse']:.3f}, "
-              f"hands_mse {res['hands_mse']:.3f} on {res['test_frames']} held-out frames")
-        if args.json:
-            atomic_write_json(args.json, {"data": str(args.data), "every": args.every, "smooth_actions": args.smooth_actions,
-                                          "regression_baseline": res})
-        return 0
+        return run_regression_baseline(p, args)
     try:
         model, info = load_policy_model(args.checkpoint)
         episodes = dataset.load_episodes(args.data)[::args.every]

@@ -39,6 +39,62 @@ def windows(seq_norm: np.ndarray):
     return last, fut, hist
 
 
+def training_windows(codec, train_seqs, n_expert_seqs: int):
+    """(last action, next 5 targets, 4 past targets, draw probabilities) over every normalized sequence."""
+    import torch
+    parts = [windows(codec.normalize(s)) for s in train_seqs]
+    # weight expert windows up: they are what the policy will be trained to emit
+    w = np.concatenate([np.full(len(pt[0]), 4.0 if i < n_expert_seqs else 1.0) for i, pt in enumerate(parts)])
+    last = torch.from_numpy(np.concatenate([pt[0] for pt in parts]).astype(np.float32))
+    fut = torch.from_numpy(np.concatenate([pt[1] for pt in parts]).astype(np.float32))
+    hist = torch.from_numpy(np.concatenate([pt[2] for pt in parts]).astype(np.float32))
+    return last, fut, hist, torch.from_numpy(w / w.sum())
+
+
+def fit(codec, cfg, data, steps: int, batch: int, lr: float, gen, t0: float) -> None:
+    """AdamW with warm-up and cosine decay; teacher forcing with a drifting last command and lagged, noisy
+    proprioception, the decoder fed its own outputs over the 5 ticks of each latent."""
+    import torch
+    from rwam_drake import codec as C
+    last, fut, hist, probs = data
+    opt = torch.optim.AdamW(codec.parameters(), lr=lr, weight_decay=1e-4)
+    warm = max(1, steps // 20)
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda i: min(1.0, (i + 1) / warm) * 0.5 * (1 + np.cos(np.pi * min(1.0, i / steps))))
+    scale = torch.tensor(cfg.arrays()[1], dtype=torch.float32)
+    codec.train()
+    for step in range(steps):
+        idx = torch.multinomial(probs, batch, replacement=True, generator=gen)
+        f, l0, h = fut[idx], last[idx], hist[idx]
+        # the decoder's current command: the true last target, sometimes off by a drift to correct
+        drift = torch.where(torch.rand((len(l0), 1), generator=gen) < 0.3, 0.05, 0.01)
+        prev = l0 + drift * torch.randn(l0.shape, generator=gen)
+        z = codec.encoder(f, prev).flatten(1)
+        loss = 0.0
+        seq = torch.cat([h.flip(1), f], dim=1)  # (B, 4 + 5, 29): the 4 past targets, then the 5 future ones
+        for k in range(5):
+            lag = int(torch.randint(1, 4, (1,), generator=gen))
+            q = seq[:, 3 + k - lag + 1 - 1]  # target 'lag' ticks before tick k
+            q_prev = seq[:, max(0, 3 + k - lag - 1)]
+            # measured joints: lagged and noisy, so the decoder leans on the latent and its last action
+            qn = q + 0.05 * torch.randn(q.shape, generator=gen)
+            v = (q - q_prev) * scale / C.DT * C.JOINT_VEL_SCALE + 0.05 * torch.randn(q.shape, generator=gen)
+            ang = 0.1 * torch.randn((len(q), 3), generator=gen) * C.ANG_VEL_SCALE
+            pro = torch.cat([ang, qn, v, prev], dim=1)
+            a = codec.decoder(z, torch.full((len(q),), k), pro)
+            loss = loss + (((a - f[:, k]) * scale) ** 2).mean()
+            # feed its own output forward (closed loop), plus a little noise
+            prev = a + 0.005 * torch.randn(a.shape, generator=gen)
+        loss = loss / 5
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        sched.step()
+        if step % 500 == 0 or step == steps - 1:
+            print(f"[codec] step {step:5d} loss(rad^2) {loss.item():.3e} rms {loss.item() ** 0.5:.4f} rad "
+                  f"t={time.perf_counter() - t0:.0f}s", flush=True)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.tools.train_codec", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -83,52 +139,9 @@ def main(argv=None) -> int:
     t_data = time.perf_counter() - t0
     print(f"[codec] data ready in {t_data:.0f} s: {n_expert} expert ticks, {len(train_seqs)} sequences", flush=True)
 
-    parts = [windows(codec.normalize(s)) for s in train_seqs]
-    # weight expert windows up: they are what the policy will be trained to emit
-    w = np.concatenate([np.full(len(pt[0]), 4.0 if i < n_expert_seqs else 1.0) for i, pt in enumerate(parts)])
-    last = torch.from_numpy(np.concatenate([pt[0] for pt in parts]).astype(np.float32))
-    fut = torch.from_numpy(np.concatenate([pt[1] for pt in parts]).astype(np.float32))
-    hist = torch.from_numpy(np.concatenate([pt[2] for pt in parts]).astype(np.float32))
-    probs = torch.from_numpy(w / w.sum())
-    n = len(last)
-    print(f"[codec] {n} training windows", flush=True)
-
-    opt = torch.optim.AdamW(codec.parameters(), lr=args.lr, weight_decay=1e-4)
-    warm = max(1, args.steps // 20)
-    sched = torch.optim.lr_scheduler.LambdaLR(
-        opt, lambda i: min(1.0, (i + 1) / warm) * 0.5 * (1 + np.cos(np.pi * min(1.0, i / args.steps))))
-    scale = torch.tensor(cfg.arrays()[1], dtype=torch.float32)
-    codec.train()
-    for step in range(args.steps):
-        idx = torch.multinomial(probs, args.batch, replacement=True, generator=gen)
-        f, l0, h = fut[idx], last[idx], hist[idx]
-        # the decoder's current command: the true last target, sometimes off by a drift to correct
-        drift = torch.where(torch.rand((len(l0), 1), generator=gen) < 0.3, 0.05, 0.01)
-        prev = l0 + drift * torch.randn(l0.shape, generator=gen)
-        z = codec.encoder(f, prev).flatten(1)
-        loss = 0.0
-        seq = torch.cat([h.flip(1), f], dim=1)  # (B, 4 + 5, 29): the 4 past targets, then the 5 future ones
-        for k in range(5):
-            lag = int(torch.randint(1, 4, (1,), generator=gen))
-            q = seq[:, 3 + k - lag + 1 - 1]  # target 'lag' ticks before tick k
-            q_prev = seq[:, max(0, 3 + k - lag - 1)]
-            # measured joints: lagged and noisy, so the decoder leans on the latent and its last action
-            qn = q + 0.05 * torch.randn(q.shape, generator=gen)
-            v = (q - q_prev) * scale / C.DT * C.JOINT_VEL_SCALE + 0.05 * torch.randn(q.shape, generator=gen)
-            ang = 0.1 * torch.randn((len(q), 3), generator=gen) * C.ANG_VEL_SCALE
-            pro = torch.cat([ang, qn, v, prev], dim=1)
-            a = codec.decoder(z, torch.full((len(q),), k), pro)
-            loss = loss + (((a - f[:, k]) * scale) ** 2).mean()
-            # feed its own output forward (closed loop), plus a little noise
-            prev = a + 0.005 * torch.randn(a.shape, generator=gen)
-        loss = loss / 5
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
-        if step % 500 == 0 or step == args.steps - 1:
-            print(f"[codec] step {step:5d} loss(rad^2) {loss.item():.3e} rms {loss.item() ** 0.5:.4f} rad "
-                  f"t={time.perf_counter() - t0:.0f}s", flush=True)
+    data = training_windows(codec, train_seqs, n_expert_seqs)
+    print(f"[codec] {len(data[0])} training windows", flush=True)
+    fit(codec, cfg, data, args.steps, args.batch, args.lr, gen, t0)
     codec.eval()
 
     def rms(seqs):
