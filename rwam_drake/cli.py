@@ -115,7 +115,7 @@ def set_threads(n: int) -> None:
 def add_time_step_arg(p: argparse.ArgumentParser) -> None:
     """--time-step-ms (default: ``WorldConfig.time_step_s``)."""
     from rwam_drake.scenario import WorldConfig
-    default_ms = 1000 * WorldConfig.time_step_s
+    default_ms = 1000 * WorldConfig().time_step_s
     p.add_argument("--time-step-ms", type=time_step_ms, default=default_ms,
                    help=f"plant (SAP) time step in ms (default {default_ms:g})")
 

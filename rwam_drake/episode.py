@@ -176,11 +176,11 @@ def judged_episode(task: str, seed: int, policy: str, time_step_s: float, durati
                    threads: int, layout_scale: float = 1.0, grip_slack_m: float = 0.0, grip_yaw_rad: float = 0.0):
     """One judged episode of a scripted expert (``expert`` or ``expert_latent``) -> (its result line, its JSON
     row): the job that ``tools.expert_eval`` and ``experiments.grasp_tolerance`` run in workers."""
-    from rwam_drake.scenario import WorldConfig
+    from rwam_drake.scenario import WorldConfig, plant_config
     from rwam_drake.wam import set_torch_threads
     set_torch_threads(threads)
     scenario = Scenario(task=task, seed=seed, commander=policy, expert_plan_offset_m=list(offset_m), layout_scale=layout_scale,
                         expert_grip_slack_m=grip_slack_m, expert_grip_yaw_rad=grip_yaw_rad,
-                        world=WorldConfig(keep_frames=False, time_step_s=time_step_s))
+                        world=WorldConfig(keep_frames=False, plant=plant_config(time_step_s)))
     result = run_episode(scenario, duration_s, progress=progress).result
     return f"{result.line()} rtf={result.realtime_factor:.2f}", result.to_json()

@@ -118,13 +118,13 @@ def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bo
     ``policy``: ``EvalConfig.policy_fields``, a plain dict so that it pickles to a worker."""
     from rwam_drake.episode import run_episode
     from rwam_drake.io import atomic_write_json
-    from rwam_drake.scenario import PolicyConfig, Scenario, WorldConfig
+    from rwam_drake.scenario import PolicyConfig, Scenario, WorldConfig, plant_config
     from rwam_drake.systems.camera import write_mp4
     from rwam_drake.wam import set_torch_threads
     set_torch_threads(threads)
     cfg = PolicyConfig(**policy)
     scenario = Scenario(task=task, seed=seed, commander=method, policy=cfg,
-                        world=WorldConfig(keep_frames=video, time_step_s=time_step_s))
+                        world=WorldConfig(keep_frames=video, plant=plant_config(time_step_s)))
     ep = run_episode(scenario, progress=False)
     r = ep.result
     rec = {"method": method, "task": task, "seed": seed, "success": r.success, "end_reason": r.reason,

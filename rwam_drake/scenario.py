@@ -14,6 +14,10 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.sensors import CameraConfig
+from pydrake.visualization import VisualizationConfig
+
 from rwam_drake import g1
 from rwam_drake.wam.config import METHODS
 
@@ -21,16 +25,64 @@ POLICIES = ("expert", "expert_latent", "replay") + METHODS  # who drives the rob
 LEARNED_POLICIES = METHODS                       # the learned ones: Rolling-WAM and its baselines
 
 
-@dataclass
+def plant_config(time_step_s: float = 0.005) -> MultibodyPlantConfig:
+    """The plant's config: SAP (the implicit PD gains need it) at ``time_step_s``. 5 ms: the plant's cost is
+    per step and the grasps hold at this step; it divides the 100 Hz layer's, the 50 Hz decoder's and the
+    10 Hz camera/policy periods, so every update falls on a plant step."""
+    return MultibodyPlantConfig(time_step=time_step_s, discrete_contact_approximation="sap")
+
+
+def head_camera_config() -> CameraConfig:
+    """The head camera (a RealSense D435 colour camera): 320x224 at a 58 deg vertical field of view, 10 Hz."""
+    return CameraConfig(name="head_camera", width=g1.IMAGE_WIDTH, height=g1.IMAGE_HEIGHT,
+                        focal=CameraConfig.FovDegrees(y=58.0), clipping_near=0.05, clipping_far=5.0, z_near=0.06,
+                        z_far=4.9, renderer_name="vtk_renderer", renderer_class="RenderEngineVtk",
+                        fps=1.0 / g1.CONTROL_PERIOD_S)
+
+
+@dataclass(eq=False)
 class WorldConfig:
-    # 5 ms: the plant's cost is per step and the grasps hold at this step. It divides the 100 Hz layer's,
-    # the 50 Hz decoder's and the 10 Hz camera/policy periods, so every update falls on a plant step.
-    time_step_s: float = 0.005
-    camera: bool = True
-    camera_period_s: float = g1.CONTROL_PERIOD_S
-    keep_frames: bool = True   # keep the 10 Hz head-camera frames (e.g. for --video)
-    weld_pelvis: bool = False  # debugging only: never the default
-    meshcat: bool = False      # serve a Meshcat view on 127.0.0.1
+    """The station: Drake's own configs for the plant, the head camera and the Meshcat visualization (as
+    Drake's ``examples/hardware_sim`` scenarios compose them), and what to keep."""
+    plant: MultibodyPlantConfig = field(default_factory=plant_config)
+    camera: bool = True          # the head camera (a learned policy needs it)
+    head_camera: CameraConfig = field(default_factory=head_camera_config)
+    keep_frames: bool = True     # keep the head-camera frames (e.g. for --video)
+    weld_pelvis: bool = False    # debugging only: never the default
+    meshcat: bool = False        # serve a Meshcat view on 127.0.0.1, drawn as ``visualization`` says
+    visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
+
+    @property
+    def time_step_s(self) -> float:
+        return self.plant.time_step
+
+    @property
+    def camera_period_s(self) -> float:
+        return 1.0 / self.head_camera.fps
+
+    def __eq__(self, other) -> bool:  # Drake's config classes compare by identity: compare what they hold
+        from pydrake.common.yaml import yaml_dump_typed
+        return isinstance(other, WorldConfig) and yaml_dump_typed(self) == yaml_dump_typed(other)
+
+    def validate(self) -> None:
+        """Raise a ValueError naming the field that cannot work."""
+        step = self.plant.time_step
+        if not (isinstance(step, (int, float)) and math.isfinite(step) and 0.0 < step <= 0.01):
+            raise ValueError(f"scenario field 'world.plant.time_step' must lie in (0, 0.01] s, got {step!r}")
+        if self.plant.discrete_contact_approximation != "sap":
+            raise ValueError(f"scenario field 'world.plant.discrete_contact_approximation' must be 'sap' (the "
+                             f"actuators' implicit PD gains need it), got {self.plant.discrete_contact_approximation!r}")
+        cam = self.head_camera
+        if (cam.width, cam.height) != (g1.IMAGE_WIDTH, g1.IMAGE_HEIGHT):
+            raise ValueError(f"scenario field 'world.head_camera' width x height must be {g1.IMAGE_WIDTH}x"
+                             f"{g1.IMAGE_HEIGHT} (the frame encoder's input), got {cam.width}x{cam.height}")
+        if not cam.fps > 0:
+            raise ValueError(f"scenario field 'world.head_camera.fps' must be > 0, got {cam.fps!r}")
+        for name in ("X_PB", "X_BC", "X_BD"):
+            X = getattr(cam, name).GetDeterministicValue()
+            if getattr(cam, name).base_frame or not X.IsExactlyIdentity():
+                raise ValueError(f"scenario field 'world.head_camera.{name}': the head camera is mounted on "
+                                 f"d435_link by the station; leave its poses at the identity")
 
 
 @dataclass
@@ -120,6 +172,7 @@ class Scenario:
     def validate(self) -> "Scenario":
         """Raise a ValueError naming the field that cannot work."""
         from rwam_drake.policy import parse_latency_ms
+        self.world.validate()
         from rwam_drake.tasks import TASKS
         from rwam_drake.tasks.base import MAX_LAYOUT_SCALE
         if self.task not in TASKS:
@@ -185,9 +238,12 @@ class Scenario:
     @classmethod
     def from_yaml(cls, text: str, source: str = "scenario") -> "Scenario":
         from pydrake.common.yaml import yaml_load_typed
+        from yaml import YAMLError  # the parser pydrake's loader uses
+        if not text.strip():
+            raise ValueError(f"{source}: the scenario is empty (expected YAML fields such as 'task: plate_stack')")
         try:
             return yaml_load_typed(schema=cls, data=text)
-        except RuntimeError as e:
+        except (RuntimeError, ValueError, TypeError, YAMLError) as e:  # unknown field, wrong type, bad YAML
             raise ValueError(f"{source}: {e}") from None
 
     def save(self, path) -> Path:

@@ -11,7 +11,8 @@ policy runs only with ``--untrained`` (a seeded random initialisation, and the o
 ``--json`` then adds ``actions_sha256`` (the executed 78-d action log), ``final_state_sha256`` and the
 replanning latencies.
 
-``--scenario run.yaml`` runs a scenario file (``--save-scenario`` writes one).
+``--scenario run.yaml`` runs a scenario file, the flags given beside it overriding its fields
+(``--save-scenario`` writes one).
 
 Shows simulated time advancing (on a terminal) and ends with one line: task, seed, success, reason, simulated
 seconds, wall seconds. Bad arguments exit with status 2 and list the valid choices."""
@@ -25,7 +26,7 @@ import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
 from rwam_drake.cli import (add_latency_arg, add_threads_arg, add_window_args, add_time_step_arg, positive_seconds, set_threads,
                             shipped_checkpoint)
 from rwam_drake.io import checkpoint_method, shipped_policy
-from rwam_drake.scenario import LEARNED_POLICIES, POLICIES, PolicyConfig, Scenario, WorldConfig
+from rwam_drake.scenario import LEARNED_POLICIES, POLICIES, PolicyConfig, Scenario, WorldConfig, plant_config
 
 
 def _writable(path: str) -> str:
@@ -40,8 +41,8 @@ def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.simulate", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", choices=sorted(TASKS), help="which task scene (required unless --scenario)")
-    p.add_argument("--scenario", default=None, help="a scenario YAML file (rwam_drake.scenario.Scenario); "
-                   "the other options then must not be given, except --duration, --video, --json and --no-progress")
+    p.add_argument("--scenario", default=None, help="a scenario YAML file (rwam_drake.scenario.Scenario); the "
+                   "flags given beside it override its fields (--task, --seed, --policy, --checkpoint, --latency, ...)")
     p.add_argument("--save-scenario", type=_writable, default=None, help="write this run's scenario as YAML")
     p.add_argument("--policy", default=None, choices=POLICIES,
                    help="who drives the robot (default: the shipped trained policy in weights/policy, else expert)")
@@ -76,21 +77,37 @@ def default_policy(checkpoint):
     return "expert", None
 
 
+# flag -> (scenario section, field): what a flag overrides in a --scenario file
+OVERRIDES = {"task": (None, "task"), "seed": (None, "seed"), "policy": (None, "commander"),
+             "checkpoint": ("policy", "checkpoint"), "untrained": ("policy", "untrained"),
+             "latency": ("policy", "latency_ms"), "asynchronous": ("policy", "asynchronous"),
+             "align_async": ("policy", "align_async"), "instruction": ("policy", "instruction"),
+             "window": ("policy", "window"), "num_steps": ("policy", "num_steps"), "meshcat": ("world", "meshcat")}
+
+
+def scenario_file(parser: argparse.ArgumentParser, args) -> Scenario:
+    """``--scenario FILE``, with every flag given on the command line overriding its field."""
+    try:
+        scenario = Scenario.load(args.scenario)
+    except (FileNotFoundError, ValueError) as e:
+        parser.error(str(e))
+    for flag, (section, name) in OVERRIDES.items():
+        if getattr(args, flag) != parser.get_default(flag):
+            target = scenario if section is None else getattr(scenario, section)
+            setattr(target, name, getattr(args, flag))
+    if args.time_step_ms != parser.get_default("time_step_ms"):
+        scenario.world.plant.time_step = args.time_step_ms / 1000
+    if args.video is not None:
+        scenario.world.keep_frames = True
+    try:
+        return scenario.validate()
+    except ValueError as e:
+        parser.error(f"--scenario {args.scenario}: {e}")
+
+
 def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
     if args.scenario is not None:
-        changed = [f"--{k.replace('_', '-')}" for k in ("task", "policy", "seed", "meshcat", "checkpoint", "untrained",
-                                                        "latency", "asynchronous", "align_async", "instruction", "time_step_ms", "window",
-                                                        "num_steps")
-                   if getattr(args, k) != parser.get_default(k)]
-        if changed:
-            parser.error(f"--scenario {args.scenario}: it fixes the run; do not also pass {', '.join(changed)}")
-        try:
-            scenario = Scenario.load(args.scenario)
-        except (FileNotFoundError, ValueError) as e:
-            parser.error(str(e))
-        if args.video is not None:
-            scenario.world.keep_frames = True
-        return scenario
+        return scenario_file(parser, args)
     if args.task is None:
         parser.error("--task is required (or --scenario FILE)")
     if args.policy is None:
@@ -109,9 +126,9 @@ def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
         parser.error(f"--checkpoint {args.checkpoint!r}: no such directory")
     policy = PolicyConfig(checkpoint=args.checkpoint, untrained=args.untrained and args.checkpoint is None,
                           latency_ms=args.latency, asynchronous=args.asynchronous, align_async=args.align_async,
-                          instruction=args.instruction,
-                          window=args.window, num_steps=args.num_steps)
-    world = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat, time_step_s=args.time_step_ms / 1000)
+                          instruction=args.instruction, window=args.window, num_steps=args.num_steps)
+    world = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat,
+                        plant=plant_config(args.time_step_ms / 1000))
     return Scenario(task=args.task, seed=args.seed, commander=args.policy, policy=policy, world=world)
 
 

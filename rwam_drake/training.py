@@ -99,9 +99,10 @@ class TrainConfig:
     def from_yaml(cls, text: str, source: str = "train config") -> "TrainConfig":
         """A typed config (unknown fields and wrong types are refused by name, as Drake's ``yaml_load_typed``)."""
         from pydrake.common.yaml import yaml_load_typed
+        from yaml import YAMLError  # the parser pydrake's loader uses
         try:
             return yaml_load_typed(schema=cls, data=text)
-        except (RuntimeError, ValueError, TypeError) as e:  # unknown field, wrong type, bad YAML
+        except (RuntimeError, ValueError, TypeError, YAMLError) as e:  # unknown field, wrong type, bad YAML
             raise TrainError(f"{source}: {e}") from None
 
     @classmethod

@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 from pydrake.geometry import Meshcat, SceneGraph
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
@@ -34,7 +34,7 @@ from rwam_drake.tasks import make_task
 from rwam_drake.tasks.base import RobotSummary, Task
 
 
-@dataclass
+@dataclass(kw_only=True)
 class World:
     scenario: Scenario
     task: Task
@@ -57,6 +57,7 @@ class World:
     meshcat: Meshcat | None = None
     policy_info: dict | None = None          # where the learned model came from ({"untrained": ...})
     on_plan_logger: VectorLogSink | None = None  # expert_latent, perturbed: the on-plan actions (every 0.1 s)
+    lcm: object | None = None                # with Meshcat: the in-process LCM its visualizers hold by reference
 
     def robot_summary(self, root_context) -> RobotSummary:
         pc = self.plant.GetMyContextFromRoot(root_context)
@@ -242,6 +243,19 @@ COMMANDERS: dict[str, Callable[[Station], Commander]] = {
 assert tuple(COMMANDERS) == POLICIES
 
 
+def export_ports(builder: DiagramBuilder, plant: MultibodyPlant, instance, camera, cmd: Commander) -> None:
+    """The station's named output ports, for a diagram built into a larger one (or probed in a notebook):
+    the robot's and the whole plant's state, the head camera's image, and what the commander sends."""
+    builder.ExportOutput(plant.get_state_output_port(instance), "robot_state")
+    builder.ExportOutput(plant.get_state_output_port(), "plant_state")
+    if camera is not None:
+        builder.ExportOutput(camera.color_image_output_port(), "head_camera_rgba")
+    for name in ("action", "body_targets_rad", "hand_targets_rad"):
+        source = cmd.system if cmd.system.HasOutputPort(name) else cmd.targets_source
+        if source.HasOutputPort(name):
+            builder.ExportOutput(source.GetOutputPort(name), name)
+
+
 def build_world(scenario: Scenario, task: Task | None = None) -> World:
     """The diagram of ``scenario``. ``task``: a ``Task`` object to use instead of the registry's
     ``make_task(scenario.task, scenario.seed, scenario.layout_scale)`` (a task defined outside the package)."""
@@ -249,8 +263,7 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
     config: WorldConfig = scenario.world
     task = make_task(scenario.task, scenario.seed, scenario.layout_scale) if task is None else task
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=config.time_step_s, discrete_contact_approximation="sap"), builder)
+    plant, scene_graph = AddMultibodyPlant(config.plant, builder)
     instance = robots.add_g1(plant, scene_graph, weld_pelvis=config.weld_pelvis)
     task.add_to_plant(plant)
     plant.Finalize()
@@ -265,7 +278,7 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
     state_logger.set_name("state_logger")
     plant_state_logger = LogVectorOutput(plant.get_state_output_port(), builder, g1.CONTROL_PERIOD_S)
     plant_state_logger.set_name("plant_state_logger")
-    camera = add_head_camera(builder, plant, scene_graph, instance) if config.camera else None
+    camera = add_head_camera(builder, plant, scene_graph, instance, config.head_camera) if config.camera else None
     station = Station(builder, scenario, task, plant, instance, camera)
     cmd = COMMANDERS[scenario.commander](station)
     for port in ("body_targets_rad", "hand_targets_rad"):
@@ -279,17 +292,26 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
         recorder.set_name("frame_recorder")
         builder.Connect(camera.color_image_output_port(), recorder.get_input_port(0))
 
-    meshcat = None
+    meshcat = lcm = None
     if config.meshcat:
-        from pydrake.geometry import MeshcatParams, MeshcatVisualizer
+        from pydrake.geometry import MeshcatParams
+        from pydrake.lcm import DrakeLcm
+        from pydrake.visualization import ApplyVisualizationConfig
         meshcat = Meshcat(MeshcatParams(host="127.0.0.1"))  # loopback only
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+        # an in-process LCM for the visualizers that publish one: nothing leaves this process
+        lcm = DrakeLcm("memq://")
+        ApplyVisualizationConfig(config.visualization, builder, plant=plant, scene_graph=scene_graph, meshcat=meshcat,
+                                 lcm=lcm)
 
+    export_ports(builder, plant, instance, camera, cmd)
     diagram = builder.Build()
     diagram.set_name(f"g1_{task.name}")
-    return World(scenario, task, diagram, plant, scene_graph, instance, layer, cmd.system, camera, recorder,
-                 state_logger, plant_state_logger, cmd.decoder, cmd.policy, cmd.action_logger, cmd.target_logger, cmd.replan_logger,
-                 cmd.label_logger, meshcat, cmd.policy_info, cmd.on_plan_logger)
+    return World(scenario=scenario, task=task, diagram=diagram, plant=plant, scene_graph=scene_graph, instance=instance,
+                 layer=layer, commander=cmd.system, camera=camera, recorder=recorder, state_logger=state_logger,
+                 plant_state_logger=plant_state_logger, decoder=cmd.decoder, policy=cmd.policy,
+                 action_logger=cmd.action_logger, target_logger=cmd.target_logger, replan_logger=cmd.replan_logger,
+                 label_logger=cmd.label_logger, meshcat=meshcat, policy_info=cmd.policy_info,
+                 on_plan_logger=cmd.on_plan_logger, lcm=lcm)
 
 
 def initialize(world: World, root_context) -> None:

@@ -9,13 +9,13 @@ import pytest
 from rwam_drake import simulate
 from rwam_drake.experiments import loop_bench
 from rwam_drake.io import atomic_write, atomic_write_json, progress_bar
-from rwam_drake.scenario import MotionPerturbation, PolicyConfig, Scenario, WorldConfig
+from rwam_drake.scenario import MotionPerturbation, PolicyConfig, Scenario, WorldConfig, plant_config
 
 
 def test_a_scenario_round_trips_through_yaml_and_a_file(tmp_path):
     s = Scenario(task="bead_pour", seed=7, commander="joint",
                  policy=PolicyConfig(untrained=True, latency_ms="measured", instruction="pour it"),
-                 world=WorldConfig(time_step_s=0.002, keep_frames=False))
+                 world=WorldConfig(plant=plant_config(0.002), keep_frames=False))
     assert Scenario.from_yaml(s.to_yaml()) == s
     p = Scenario(commander="expert_latent", perturbation=MotionPerturbation(arms_rad=0.03, legs_rad=0.01, seed=4))
     assert Scenario.from_yaml(p.to_yaml()) == p
@@ -92,9 +92,29 @@ def test_simulate_runs_a_saved_scenario_and_records_it(tmp_path, capsys):
     assert simulate.main(["--scenario", str(path), "--duration", "0.3", "--json", str(js), "--no-progress"]) == 0
     assert capsys.readouterr().out.strip().splitlines()[-1].split(" wall_s")[0] == first.split(" wall_s")[0]
     assert Scenario.from_yaml(json.loads(js.read_text())["scenario"]) == Scenario.load(path)
-    with pytest.raises(SystemExit):
-        simulate.main(["--scenario", str(path), "--seed", "5"])  # the file fixes the run
-    assert "--seed" in capsys.readouterr().err
+    # a flag beside the file overrides its field, and is checked as the file's fields are
+    assert simulate.main(["--scenario", str(path), "--seed", "5", "--duration", "0.3", "--json", str(js),
+                          "--no-progress"]) == 0
+    ran = Scenario.from_yaml(json.loads(js.read_text())["scenario"])
+    assert ran.seed == 5 and ran.task == "plate_stack" and ran.world == Scenario.load(path).world
+    with pytest.raises(SystemExit):  # an override that cannot work names the field
+        simulate.main(["--scenario", str(path), "--policy", "rolling", "--untrained", "--async", "--no-progress"])
+    assert "policy.asynchronous" in capsys.readouterr().err
+
+
+def test_the_world_is_drakes_own_configs_and_a_bad_one_names_its_field(tmp_path):
+    w = Scenario().world
+    assert (w.plant.time_step, w.plant.discrete_contact_approximation) == (0.005, "sap")
+    assert (w.head_camera.width, w.head_camera.height, w.camera_period_s) == (320, 224, 0.1)
+    for text, needle in (("world: {plant: {time_step: -1}}", "world.plant.time_step"),
+                         ("world: {plant: {discrete_contact_approximation: lagged}}", "sap"),
+                         ("world: {head_camera: {width: 640}}", "320x224"),
+                         ("world: {head_camera: {X_PB: {translation: [0, 0, 1]}}}", "X_PB")):
+        with pytest.raises(ValueError, match=needle):
+            Scenario.from_yaml(text).validate()
+    for text in ("", "task: [unclosed", "seed: zero"):
+        with pytest.raises(ValueError, match="scenario"):
+            Scenario.from_yaml(text)
 
 
 def test_latency_30_means_30_ms_in_every_command():

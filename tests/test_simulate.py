@@ -39,7 +39,7 @@ def test_smoke_episode_writes_video_and_json_and_prints_the_result_line(tmp_path
     data = json.loads(js.read_text())
     assert {"task", "seed", "success", "reason", "sim_s", "wall_s", "realtime_factor"} <= set(data)
     assert data["reason"] == "timeout" and data["realtime_factor"] > 0
-    assert data["time_step_ms"] == 1000 * WorldConfig.time_step_s
+    assert data["time_step_ms"] == 1000 * WorldConfig().time_step_s
     frames = read_mp4(video)
     assert len(frames) == 10 and frames[0].shape == (224, 320, 3)  # the frames of the decisions at 0, 0.1, ..., 0.9 s
     # a real rendering: the brown table fills the middle of the view, not a blank image

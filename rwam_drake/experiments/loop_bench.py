@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     from rwam_drake.episode import digests
     from rwam_drake.g1 import CONTROL_PERIOD_S
     from rwam_drake.io import atomic_write_json
-    from rwam_drake.scenario import LEARNED_POLICIES, PolicyConfig, Scenario, WorldConfig
+    from rwam_drake.scenario import LEARNED_POLICIES, PolicyConfig, Scenario, WorldConfig, plant_config
     p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.loop_bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="rolling", choices=LEARNED_POLICIES)
@@ -61,7 +61,7 @@ def main(argv=None) -> int:
                                             latency_ms=args.latency, asynchronous=args.asynchronous,
                                             align_async=args.align_async),
                         world=WorldConfig(keep_frames=False, weld_pelvis=args.weld_pelvis,
-                                          time_step_s=args.time_step_ms / 1000))
+                                          plant=plant_config(args.time_step_ms / 1000)))
     world, ctx, wall, _ = run(scenario, args.seconds, False)
     replans = [round(ms, 2) for ms in digests(world, ctx)["replan_compute_ms"]]
     periods = args.seconds / CONTROL_PERIOD_S

@@ -3,24 +3,22 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import Value
-from pydrake.geometry import ClippingRange, ColorRenderCamera, DepthRange, DepthRenderCamera, \
-    MakeRenderEngineVtk, RenderCameraCore, RenderEngineVtkParams
+from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
-from pydrake.systems.sensors import CameraInfo, ImageRgba8U, RgbdSensor
+from pydrake.systems.sensors import CameraConfig, ImageRgba8U, RgbdSensor
 
 from rwam_drake.g1 import IMAGE_HEIGHT as HEIGHT, IMAGE_WIDTH as WIDTH  # noqa: E402
-FOV_Y_RAD = np.deg2rad(58.0)  # the RealSense D435 colour camera's vertical field of view
-RENDERER = "vtk_renderer"
 
 
-def add_head_camera(builder, plant, scene_graph, instance) -> RgbdSensor:
-    """An RgbdSensor on d435_link looking along the link's x axis (tilted down at the table)."""
-    if not scene_graph.HasRenderer(RENDERER):
-        scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams()))
-    core = RenderCameraCore(RENDERER, CameraInfo(WIDTH, HEIGHT, FOV_Y_RAD), ClippingRange(0.05, 5.0), RigidTransform())
-    color = ColorRenderCamera(core, show_window=False)
-    depth = DepthRenderCamera(core, DepthRange(0.06, 4.9))
+def add_head_camera(builder, plant, scene_graph, instance, config: CameraConfig) -> RgbdSensor:
+    """An RgbdSensor on d435_link looking along the link's x axis (tilted down at the table). ``config``
+    (Drake's ``CameraConfig``: size, focal length, clipping, renderer, name) gives the cameras; the mount is
+    the station's. Unlike ``ApplyCameraConfig`` the sensor is not sampled at ``fps``: it renders only when
+    a system asks for an image (the policy when it replans, the frame recorder every 1 / fps)."""
+    if not scene_graph.HasRenderer(config.renderer_name):
+        scene_graph.AddRenderer(config.renderer_name, MakeRenderEngineVtk(RenderEngineVtkParams()))
+    color, depth = config.MakeCameras()
     # Camera frame: z forward (link x), x right (link -y), y down (link -z).
     R_link_camera = RotationMatrix(np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], dtype=float))
     frame = plant.GetBodyFrameIdOrThrow(plant.GetBodyByName("torso_link", instance).index())
@@ -31,7 +29,7 @@ def add_head_camera(builder, plant, scene_graph, instance) -> RgbdSensor:
     # The lens sits ~4 cm in front of the mount, outside the head shell.
     X_link_camera = RigidTransform(R_link_camera, [0.04, 0.0, 0.0])
     sensor = builder.AddSystem(RgbdSensor(frame, X_torso_link @ X_link_camera, color, depth))
-    sensor.set_name("head_camera")
+    sensor.set_name(config.name)
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
     return sensor
 
