@@ -41,12 +41,12 @@ def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: floa
     """Run one expert_latent episode with the camera recording and stage it under ``root``."""
     from rwam_drake import dataset
     from rwam_drake.episode import demonstration, run_episode
-    from rwam_drake.scenario import MotionPerturbation, Scenario, WorldConfig, plant_config
+    from rwam_drake.scenario import ExpertLatentConfig, MotionPerturbation, Scenario, WorldConfig, plant_config
     set_threads(threads)
     arms, waist, legs = perturb_rad
-    scenario = Scenario(task=task, seed=seed, commander="expert_latent",
+    commander = ExpertLatentConfig(perturbation=MotionPerturbation(arms_rad=arms, waist_rad=waist, legs_rad=legs))
+    scenario = Scenario(task=task, seed=seed, commander=commander,
                         world=WorldConfig(keep_frames=True, plant=plant_config(time_step_s)),
-                        perturbation=MotionPerturbation(arms_rad=arms, waist_rad=waist, legs_rad=legs),
                         layout_scale=layout_scale)
     ep = run_episode(scenario, duration_s, progress=False)
     record = {"pos": pos, "task": task, "seed": seed, "instruction": ep.world.task.instruction,

@@ -111,7 +111,7 @@ def run_episode(scenario: Scenario, duration_s: float | None = None, progress: b
     wall = time.perf_counter() - wall0
     bar.close()
     sim_s = float(context.get_time())
-    result = EpisodeResult(world.task.name, int(scenario.seed), scenario.commander, bool(success), reason, sim_s,
+    result = EpisodeResult(world.task.name, int(scenario.seed), scenario.name, bool(success), reason, sim_s,
                            wall, sim_s / max(wall, 1e-9), world.object_poses(context), sim_error)
     return Episode(result, world, context, digests(world, context))
 
@@ -136,7 +136,7 @@ def demonstration(ep: Episode) -> Demonstration:
     if world.recorder is None or not world.recorder.keep:
         raise ValueError("demonstration: the episode kept no camera frames (WorldConfig.keep_frames must be true)")
     if world.action_logger is None:
-        raise ValueError(f"demonstration: commander {world.scenario.commander!r} emits no 78-d actions "
+        raise ValueError(f"demonstration: commander {world.scenario.name!r} emits no 78-d actions "
                          "(use expert_latent or a learned policy)")
     frames = np.stack(world.recorder.frames(ctx))
     n = len(frames)
@@ -176,11 +176,11 @@ def judged_episode(task: str, seed: int, policy: str, time_step_s: float, durati
                    threads: int, layout_scale: float = 1.0, grip_slack_m: float = 0.0, grip_yaw_rad: float = 0.0):
     """One judged episode of a scripted expert (``expert`` or ``expert_latent``) -> (its result line, its JSON
     row): the job that ``tools.expert_eval`` and ``experiments.grasp_tolerance`` run in workers."""
-    from rwam_drake.scenario import WorldConfig, plant_config
+    from rwam_drake.scenario import WorldConfig, commander_for, plant_config
     from rwam_drake.wam import set_torch_threads
     set_torch_threads(threads)
-    scenario = Scenario(task=task, seed=seed, commander=policy, expert_plan_offset_m=list(offset_m), layout_scale=layout_scale,
-                        expert_grip_slack_m=grip_slack_m, expert_grip_yaw_rad=grip_yaw_rad,
+    commander = commander_for(policy, plan_offset_m=list(offset_m), grip_slack_m=grip_slack_m, grip_yaw_rad=grip_yaw_rad)
+    scenario = Scenario(task=task, seed=seed, commander=commander, layout_scale=layout_scale,
                         world=WorldConfig(keep_frames=False, plant=plant_config(time_step_s)))
     result = run_episode(scenario, duration_s, progress=progress).result
     return f"{result.line()} rtf={result.realtime_factor:.2f}", result.to_json()

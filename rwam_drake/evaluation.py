@@ -122,16 +122,17 @@ def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bo
     from rwam_drake.systems.camera import write_mp4
     from rwam_drake.wam import set_torch_threads
     set_torch_threads(threads)
-    cfg = PolicyConfig(**policy)
-    scenario = Scenario(task=task, seed=seed, commander=method, policy=cfg,
+    from rwam_drake.scenario import ExpertConfig
+    cfg = PolicyConfig(method=method, **policy) if method != EXPERT else ExpertConfig()
+    scenario = Scenario(task=task, seed=seed, commander=cfg,
                         world=WorldConfig(keep_frames=video, plant=plant_config(time_step_s)))
     ep = run_episode(scenario, progress=False)
     r = ep.result
     rec = {"method": method, "task": task, "seed": seed, "success": r.success, "end_reason": r.reason,
            "sim_s": r.sim_s, "wall_s": round(r.wall_s, 2), "realtime_factor": round(r.realtime_factor, 3),
-           "replan_compute_ms": ep.digests.get("replan_compute_ms", []), "checkpoint": cfg.checkpoint,
-           "untrained": cfg.untrained, "latency_ms": cfg.latency_ms, "asynchronous": cfg.asynchronous,
-           "align_async": cfg.align_async,
+           "replan_compute_ms": ep.digests.get("replan_compute_ms", []), "checkpoint": policy.get("checkpoint"),
+           "untrained": policy.get("untrained", False), "latency_ms": policy.get("latency_ms"),
+           "asynchronous": policy.get("asynchronous", False), "align_async": policy.get("align_async", False),
            "sim_error": r.sim_error, "progress": ep.world.task.progress(r.final_object_poses),
            "settings": run_settings(policy, time_step_s)}
     if ep.world.policy is not None:  # the window and steps it sampled with (the checkpoint's or overridden)

@@ -1,10 +1,13 @@
-"""A run described by one typed, YAML-serializable ``Scenario``: task, seed, commander and its config,
-world config. ``rwam_drake.world.build_world(scenario)`` builds its diagram.
+"""A run described by one typed, YAML-serializable ``Scenario``: task, seed, the commander (a typed union of
+the expert, expert_latent, replay and learned-policy configs) and the world (Drake's own plant, camera and
+visualization configs). ``rwam_drake.world.build_world(scenario)`` builds its diagram.
 
-    scenario = Scenario(task="plate_stack", seed=3, commander="rolling",
-                        policy=PolicyConfig(checkpoint="runs/ck", latency_ms=30.0))
+    scenario = Scenario(task="plate_stack", seed=3,
+                        commander=PolicyConfig(method="rolling", checkpoint="runs/ck", latency_ms=30.0))
     scenario.save("run.yaml")                 # reproduce the run from this file
     Scenario.load("run.yaml") == scenario
+
+In YAML the commander's type is its tag: ``commander: !PolicyConfig {method: rolling, checkpoint: runs/ck}``.
 
 YAML goes through Drake's ``yaml_dump_typed`` / ``yaml_load_typed`` (as Drake's ``hardware_sim``
 scenarios do): unknown fields are refused by name.
@@ -13,6 +16,7 @@ scenarios do): unknown fields are refused by name.
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Union
 
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.sensors import CameraConfig
@@ -85,32 +89,39 @@ class WorldConfig:
                                  f"d435_link by the station; leave its poses at the identity")
 
 
-@dataclass
-class PolicyConfig:
-    """How a learned commander is made (and where the codec comes from, for any commander that uses it).
+def _finite(v) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
 
-    ``checkpoint``: a ``rwam_drake.wam.save_checkpoint`` directory; without one ``untrained`` must be set
-    (a seeded random initialisation runs). ``latency_ms``: None (chunks take effect at once),
-    ``"measured"`` (their wall-clock compute time) or milliseconds; ``asynchronous``: with a latency, start
-    each cycle early so that its chunk is ready when the current one is used up (``WamPolicy``);
-    ``align_async`` (with it): start each such chunk at the action meant for the moment it takes effect.
-    ``window`` (W) and ``num_steps`` (N) override the checkpoint's at run time (the window-size ablation):
-    ``window`` alone takes N = W floor(N_model / W), the paper's rule (``schedule.steps_for_window``).
-    ``noise_scale`` multiplies the sampler's fresh noise (a temperature beyond the paper; 1 = the paper's).
-    ``instruction`` defaults to the task's,
-    ``noise_seed`` to the episode seed; ``codec_dir`` / ``vision_dir`` to the shipped ``weights/``."""
-    checkpoint: str | None = None
-    untrained: bool = False
-    latency_ms: float | str | None = None
-    asynchronous: bool = False
-    align_async: bool = False
-    instruction: str | None = None
-    noise_seed: int | None = None
-    codec_dir: str | None = None
-    vision_dir: str | None = None
-    window: int | None = None
-    num_steps: int | None = None
-    noise_scale: float = 1.0
+
+def _check_probe(c, where: str) -> None:
+    """The expert's localization and grasp probes (``plan_offset_m``, ``grip_slack_m``, ``grip_yaw_rad``)."""
+    off = c.plan_offset_m
+    if len(off) != 3 or not all(_finite(v) for v in off):
+        raise ValueError(f"scenario field '{where}.plan_offset_m' must be 3 finite numbers (x, y, z in m), got {off!r}")
+    for name, bound in (("grip_slack_m", 0.05), ("grip_yaw_rad", math.pi / 2)):
+        v = getattr(c, name)
+        if not (_finite(v) and abs(v) < bound):
+            raise ValueError(f"scenario field '{where}.{name}' must be a number of magnitude below {bound:.3g}, got {v!r}")
+
+
+@dataclass
+class ExpertConfig:
+    """The ``expert`` commander: the task's scripted expert drives the whole-body layer directly.
+
+    ``plan_offset_m``: it plans as if every object lay this far [m] from where it is (world x, y, z), a probe of
+    how much localization error its grasps tolerate (``expert_eval --plan-offset-mm``). ``grip_slack_m`` /
+    ``grip_yaw_rad``: it grasps with each palm this far further out than planned (negative: deeper) and both
+    palms turned by this yaw about their midpoint (``grasp_tolerance``). Zero by default."""
+    plan_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    grip_slack_m: float = 0.0
+    grip_yaw_rad: float = 0.0
+
+    @property
+    def name(self) -> str:
+        return "expert"
+
+    def validate(self) -> None:
+        _check_probe(self, "commander")
 
 
 @dataclass
@@ -134,6 +145,29 @@ class MotionPerturbation:
 
 
 @dataclass
+class ExpertLatentConfig:
+    """The ``expert_latent`` commander: the scripted expert through the motion-latent codec (encode ->
+    decode), the path every demonstration takes. The probes are ``ExpertConfig``'s; ``perturbation`` adds
+    recovery noise; ``codec_dir`` defaults to the shipped ``weights/codec``."""
+    plan_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    grip_slack_m: float = 0.0
+    grip_yaw_rad: float = 0.0
+    perturbation: MotionPerturbation = field(default_factory=MotionPerturbation)
+    codec_dir: str | None = None
+
+    @property
+    def name(self) -> str:
+        return "expert_latent"
+
+    def validate(self) -> None:
+        _check_probe(self, "commander")
+        for name in ("arms_rad", "waist_rad", "legs_rad", "ramp_s"):
+            v = getattr(self.perturbation, name)
+            if not (_finite(v) and v >= 0.0):
+                raise ValueError(f"scenario field 'commander.perturbation.{name}' must be >= 0, got {v!r}")
+
+
+@dataclass
 class ReplayConfig:
     """The ``replay`` commander: episode ``episode`` of the dataset ``data`` played open loop, its motion
     latent optionally averaged over ``smooth_actions`` centred frames and/or given white Gaussian noise of
@@ -146,89 +180,126 @@ class ReplayConfig:
     noise_std: float = 0.0
     noise_seed: int = 0
     targets: bool = False
+    codec_dir: str | None = None
+
+    @property
+    def name(self) -> str:
+        return "replay"
+
+    def validate(self) -> None:
+        if not self.data:
+            raise ValueError("scenario field 'commander.data' must name a dataset for the replay commander")
+        if not (_finite(self.noise_std) and self.noise_std >= 0):
+            raise ValueError(f"scenario field 'commander.noise_std' must be >= 0, got {self.noise_std!r}")
+        if self.targets and (self.smooth_actions != 1 or self.noise_std > 0):
+            raise ValueError("scenario field 'commander.targets' plays joint targets as recorded: leave "
+                             "'commander.smooth_actions' at 1 and 'commander.noise_std' at 0")
+
+
+@dataclass
+class PolicyConfig:
+    """A learned commander: ``method`` rolling (Rolling-WAM) or a baseline (joint, fast).
+
+    ``checkpoint``: a ``rwam_drake.wam.save_checkpoint`` directory; without one ``untrained`` must be set
+    (a seeded random initialisation runs). ``latency_ms``: None (chunks take effect at once),
+    ``"measured"`` (their wall-clock compute time) or milliseconds; ``asynchronous``: with a latency, start
+    each cycle early so that its chunk is ready when the current one is used up (``WamPolicy``);
+    ``align_async`` (with it): start each such chunk at the action meant for the moment it takes effect.
+    ``window`` (W) and ``num_steps`` (N) override the checkpoint's at run time (the window-size ablation):
+    ``window`` alone takes N = W floor(N_model / W), the paper's rule (``schedule.steps_for_window``).
+    ``noise_scale`` multiplies the sampler's fresh noise (a temperature beyond the paper; 1 = the paper's).
+    ``instruction`` defaults to the task's, ``noise_seed`` to the episode seed; ``codec_dir`` /
+    ``vision_dir`` to the shipped ``weights/``."""
+    method: str = "rolling"
+    checkpoint: str | None = None
+    untrained: bool = False
+    latency_ms: float | str | None = None
+    asynchronous: bool = False
+    align_async: bool = False
+    instruction: str | None = None
+    noise_seed: int | None = None
+    codec_dir: str | None = None
+    vision_dir: str | None = None
+    window: int | None = None
+    num_steps: int | None = None
+    noise_scale: float = 1.0
+
+    @property
+    def name(self) -> str:
+        return self.method
+
+    def validate(self) -> None:
+        from rwam_drake.policy import parse_latency_ms
+        if self.method not in METHODS:
+            raise ValueError(f"scenario field 'commander.method': unknown method {self.method!r}; "
+                             f"valid methods: {', '.join(METHODS)}")
+        if parse_latency_ms(self.latency_ms) is None and self.asynchronous:
+            raise ValueError("scenario field 'commander.asynchronous' needs a latency: set 'commander.latency_ms' "
+                             "(measured or milliseconds)")
+        if self.align_async and not self.asynchronous:
+            raise ValueError("scenario field 'commander.align_async' needs 'commander.asynchronous' (and a latency)")
+        ns = self.noise_scale
+        if not (_finite(ns) and 0.0 <= ns <= 2.0):
+            raise ValueError(f"scenario field 'commander.noise_scale' must lie in [0, 2] (1 = the paper's sampler), "
+                             f"got {ns!r}")
+        for name in ("window", "num_steps"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+                raise ValueError(f"scenario field 'commander.{name}' must be an integer >= 1 or unset, got {v!r}")
+
+
+# Who drives the robot: the YAML names the type (``commander: !PolicyConfig {method: rolling, ...}``);
+# an untagged mapping is an ExpertConfig.
+Commander = Union[ExpertConfig, ExpertLatentConfig, ReplayConfig, PolicyConfig]
+
+
+def commander_for(name: str, **fields) -> Commander:
+    """The commander config of a policy name (``POLICIES``: expert, expert_latent, replay, rolling, ...)."""
+    if name in LEARNED_POLICIES:
+        return PolicyConfig(method=name, **fields)
+    types = {"expert": ExpertConfig, "expert_latent": ExpertLatentConfig, "replay": ReplayConfig}
+    if name not in types:
+        raise ValueError(f"unknown policy {name!r}; valid policies: {', '.join(POLICIES)}")
+    return types[name](**fields)
 
 
 @dataclass
 class Scenario:
     task: str = "plate_stack"
     seed: int = 0
-    commander: str = "expert"  # one of POLICIES
-    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    commander: Commander = field(default_factory=ExpertConfig)
     world: WorldConfig = field(default_factory=WorldConfig)
-    perturbation: MotionPerturbation = field(default_factory=MotionPerturbation)
-    replay: ReplayConfig = field(default_factory=ReplayConfig)
-    # The scripted expert plans as if every object lay this far [m] from where it is (world x, y, z): a
-    # probe of how much localization error its grasps tolerate (``expert_eval --plan-offset-mm``).
-    expert_plan_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    # ... and grasps with each palm this far [m] further out than planned (negative: deeper) and both
-    # palms turned by this yaw [rad] about their midpoint: the grasp errors seen in learned policies
-    # (``grasp_tolerance --axes wr``). Zero by default.
-    expert_grip_slack_m: float = 0.0
-    expert_grip_yaw_rad: float = 0.0
-    # Widen the task's object position jitter by this factor (training demonstrations only: the
-    # evaluation layouts are scale 1). ``collect --layout-scale``.
+    # Widen the task's object position jitter by this factor (a diagnostic of the experts: the evaluation
+    # and training layouts are scale 1; ``expert_eval --layout-scale``).
     layout_scale: float = 1.0
 
     def validate(self) -> "Scenario":
         """Raise a ValueError naming the field that cannot work."""
-        from rwam_drake.policy import parse_latency_ms
-        self.world.validate()
         from rwam_drake.tasks import TASKS
         from rwam_drake.tasks.base import MAX_LAYOUT_SCALE
         if self.task not in TASKS:
             raise ValueError(f"scenario field 'task': unknown task {self.task!r}; valid tasks: {', '.join(sorted(TASKS))}")
-        if self.commander not in POLICIES:
-            raise ValueError(f"scenario field 'commander': unknown policy {self.commander!r}; "
-                             f"valid policies: {', '.join(POLICIES)}")
-        if self.commander in LEARNED_POLICIES and not self.world.camera:
-            raise ValueError(f"policy {self.commander!r} needs the head camera: scenario field 'world.camera' must be true")
-        if parse_latency_ms(self.policy.latency_ms) is None and self.policy.asynchronous:
-            raise ValueError("scenario field 'policy.asynchronous' needs a latency: set 'policy.latency_ms' "
-                             "(measured or milliseconds)")
-        if self.policy.align_async and not self.policy.asynchronous:
-            raise ValueError("scenario field 'policy.align_async' needs 'policy.asynchronous' (and a latency)")
-        ns = self.policy.noise_scale
-        if isinstance(ns, bool) or not isinstance(ns, (int, float)) or not 0.0 <= ns <= 2.0:
-            raise ValueError(f"scenario field 'policy.noise_scale' must lie in [0, 2] (1 = the paper's sampler), got {ns!r}")
-        for name in ("window", "num_steps"):
-            v = getattr(self.policy, name)
-            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
-                raise ValueError(f"scenario field 'policy.{name}' must be an integer >= 1 or unset, got {v!r}")
-        if self.commander == "replay" and not self.replay.data:
-            raise ValueError("scenario field 'replay.data' must name a dataset for the replay commander")
-        if self.replay.noise_std < 0:
-            raise ValueError(f"scenario field 'replay.noise_std' must be >= 0, got {self.replay.noise_std!r}")
-        if self.replay.targets and (self.replay.smooth_actions != 1 or self.replay.noise_std > 0):
-            raise ValueError("scenario field 'replay.targets' plays joint targets as recorded: leave "
-                             "'replay.smooth_actions' at 1 and 'replay.noise_std' at 0")
-        pt = self.perturbation
-        for name in ("arms_rad", "waist_rad", "legs_rad", "ramp_s"):
-            if not getattr(pt, name) >= 0.0:
-                raise ValueError(f"scenario field 'perturbation.{name}' must be >= 0, got {getattr(pt, name)!r}")
-        if pt.active and self.commander != "expert_latent":
-            raise ValueError(f"scenario field 'perturbation' applies to the expert_latent commander only, "
-                             f"not {self.commander!r}")
-        off = self.expert_plan_offset_m
-        if len(off) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in off):
-            raise ValueError(f"scenario field 'expert_plan_offset_m' must be 3 finite numbers (x, y, z in m), got {off!r}")
+        if not isinstance(self.commander, Commander.__args__):
+            raise ValueError(f"scenario field 'commander' must be one of {[t.__name__ for t in Commander.__args__]}, "
+                             f"got {self.commander!r}")
+        self.commander.validate()
+        self.world.validate()
+        if self.learned and not self.world.camera:
+            raise ValueError(f"policy {self.name!r} needs the head camera: scenario field 'world.camera' must be true")
         ls = self.layout_scale
-        if isinstance(ls, bool) or not isinstance(ls, (int, float)) or not 0.0 < ls <= MAX_LAYOUT_SCALE:
+        if not (_finite(ls) and 0.0 < ls <= MAX_LAYOUT_SCALE):
             raise ValueError(f"scenario field 'layout_scale' must lie in (0, {MAX_LAYOUT_SCALE}] (1 = the evaluation "
                              f"layouts), got {ls!r}")
-        for name, bound in (("expert_grip_slack_m", 0.05), ("expert_grip_yaw_rad", math.pi / 2)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not abs(v) < bound:
-                raise ValueError(f"scenario field {name!r} must be a number of magnitude below {bound:.3g}, got {v!r}")
-        for name in ("expert_plan_offset_m", "expert_grip_slack_m", "expert_grip_yaw_rad"):
-            v = getattr(self, name)
-            if (any(v) if isinstance(v, list) else v) and self.commander not in ("expert", "expert_latent"):
-                raise ValueError(f"scenario field {name!r} applies to the expert commanders only, "
-                                 f"not {self.commander!r}")
         return self
 
     @property
+    def name(self) -> str:
+        """The commander's policy name (one of ``POLICIES``)."""
+        return self.commander.name
+
+    @property
     def learned(self) -> bool:
-        return self.commander in LEARNED_POLICIES
+        return isinstance(self.commander, PolicyConfig)
 
     # ------------------------------------------------------------------ YAML
     def to_yaml(self) -> str:

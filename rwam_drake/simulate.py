@@ -26,7 +26,7 @@ import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
 from rwam_drake.cli import (add_latency_arg, add_threads_arg, add_window_args, add_time_step_arg, positive_seconds, set_threads,
                             shipped_checkpoint)
 from rwam_drake.io import checkpoint_method, shipped_policy
-from rwam_drake.scenario import LEARNED_POLICIES, POLICIES, PolicyConfig, Scenario, WorldConfig, plant_config
+from rwam_drake.scenario import LEARNED_POLICIES, POLICIES, PolicyConfig, Scenario, WorldConfig, commander_for, plant_config
 
 
 def _writable(path: str) -> str:
@@ -77,12 +77,10 @@ def default_policy(checkpoint):
     return "expert", None
 
 
-# flag -> (scenario section, field): what a flag overrides in a --scenario file
-OVERRIDES = {"task": (None, "task"), "seed": (None, "seed"), "policy": (None, "commander"),
-             "checkpoint": ("policy", "checkpoint"), "untrained": ("policy", "untrained"),
-             "latency": ("policy", "latency_ms"), "asynchronous": ("policy", "asynchronous"),
-             "align_async": ("policy", "align_async"), "instruction": ("policy", "instruction"),
-             "window": ("policy", "window"), "num_steps": ("policy", "num_steps"), "meshcat": ("world", "meshcat")}
+# a learned policy's flags -> the PolicyConfig fields they set
+POLICY_FLAGS = {"checkpoint": "checkpoint", "untrained": "untrained", "latency": "latency_ms",
+                "asynchronous": "asynchronous", "align_async": "align_async", "instruction": "instruction",
+                "window": "window", "num_steps": "num_steps"}
 
 
 def scenario_file(parser: argparse.ArgumentParser, args) -> Scenario:
@@ -91,11 +89,23 @@ def scenario_file(parser: argparse.ArgumentParser, args) -> Scenario:
         scenario = Scenario.load(args.scenario)
     except (FileNotFoundError, ValueError) as e:
         parser.error(str(e))
-    for flag, (section, name) in OVERRIDES.items():
-        if getattr(args, flag) != parser.get_default(flag):
-            target = scenario if section is None else getattr(scenario, section)
-            setattr(target, name, getattr(args, flag))
-    if args.time_step_ms != parser.get_default("time_step_ms"):
+    given = [f for f in ("task", "seed", "policy", "meshcat", "time_step_ms", *POLICY_FLAGS)
+             if getattr(args, f) != parser.get_default(f)]
+    if "task" in given:
+        scenario.task = args.task
+    if "seed" in given:
+        scenario.seed = args.seed
+    if "policy" in given and args.policy != scenario.name:  # another commander, with its defaults
+        scenario.commander = commander_for(args.policy)
+    policy_flags = [f for f in POLICY_FLAGS if f in given]
+    if policy_flags and not scenario.learned:
+        parser.error(f"{', '.join('--' + f.replace('_', '-') for f in policy_flags)}: these set a learned policy's "
+                     f"fields; the scenario's commander is {scenario.name!r}")
+    for f in policy_flags:
+        setattr(scenario.commander, POLICY_FLAGS[f], getattr(args, f))
+    if "meshcat" in given:
+        scenario.world.meshcat = True
+    if "time_step_ms" in given:
         scenario.world.plant.time_step = args.time_step_ms / 1000
     if args.video is not None:
         scenario.world.keep_frames = True
@@ -124,12 +134,15 @@ def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
                      "(rolling, joint, fast) only")
     if args.checkpoint is not None and not os.path.isdir(args.checkpoint):
         parser.error(f"--checkpoint {args.checkpoint!r}: no such directory")
-    policy = PolicyConfig(checkpoint=args.checkpoint, untrained=args.untrained and args.checkpoint is None,
-                          latency_ms=args.latency, asynchronous=args.asynchronous, align_async=args.align_async,
-                          instruction=args.instruction, window=args.window, num_steps=args.num_steps)
+    commander = commander_for(args.policy)
+    if learned:
+        commander = PolicyConfig(method=args.policy, checkpoint=args.checkpoint,
+                                 untrained=args.untrained and args.checkpoint is None, latency_ms=args.latency,
+                                 asynchronous=args.asynchronous, align_async=args.align_async,
+                                 instruction=args.instruction, window=args.window, num_steps=args.num_steps)
     world = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat,
                         plant=plant_config(args.time_step_ms / 1000))
-    return Scenario(task=args.task, seed=args.seed, commander=args.policy, policy=policy, world=world)
+    return Scenario(task=args.task, seed=args.seed, commander=commander, world=world)
 
 
 def main(argv=None) -> int:
@@ -143,8 +156,8 @@ def main(argv=None) -> int:
     from rwam_drake.io import atomic_write_json
     from rwam_drake.systems.camera import write_mp4
 
-    if scenario.learned and scenario.policy.untrained:
-        print(f"NOTE: --untrained: the {scenario.commander} policy is a randomly initialised denoiser "
+    if scenario.learned and scenario.commander.untrained:
+        print(f"NOTE: --untrained: the {scenario.name} policy is a randomly initialised denoiser "
               f"(seed {scenario.seed}); its actions are not a trained behaviour", file=sys.stderr)
     try:
         ep = run_episode(scenario, args.duration, progress=not args.no_progress)
@@ -166,7 +179,7 @@ def main(argv=None) -> int:
     if scenario.learned:
         d = ep.digests
         lat = d["replan_compute_ms"]
-        line += (f" policy={scenario.commander}{' (UNTRAINED)' if d['untrained'] else ''} replans={len(lat)}"
+        line += (f" policy={scenario.name}{' (UNTRAINED)' if d['untrained'] else ''} replans={len(lat)}"
                  f" median_replan_ms={sorted(lat)[len(lat) // 2] if lat else float('nan'):.1f}")
     print(line)
     return 0

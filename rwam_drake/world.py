@@ -1,7 +1,7 @@
 """One function builds a scenario's diagram: G1 + task scene in a MultibodyPlant (SAP), the whole-body
 layer, the head camera and its recorder, and the scenario's commander.
 
-Commanders (``Scenario.commander``), each added by its own ``add_*`` function:
+Commanders (``Scenario.commander``, a typed config), each added by its own ``add_*`` function:
 
 * ``expert``: the task's ``ScriptedExpert`` -> whole-body layer;
 * ``expert_latent``: the expert through the motion-latent codec: ``ExpertLatentCommander`` (78-d action)
@@ -102,18 +102,18 @@ def _robot_state(st: Station):
 
 
 def _planner(st: Station):
-    """The expert's plan from the objects' initial poses, shifted by ``scenario.expert_plan_offset_m``
-    and its grasps loosened by ``expert_grip_slack_m`` / ``expert_grip_yaw_rad`` (zero by default): probes
+    """The expert's plan from the objects' initial poses, shifted by the commander's ``plan_offset_m``
+    and its grasps loosened by ``grip_slack_m`` / ``grip_yaw_rad`` (zero by default): probes
     of how much localization and grasp error the expert tolerates."""
     from rwam_drake.planner import ExpertPlanner, loosen_grip
     poses = st.task.initial_object_poses()
-    offset = np.asarray(st.scenario.expert_plan_offset_m, float)
+    c = st.scenario.commander
+    offset = np.asarray(c.plan_offset_m, float)
     if offset.any():
         poses = {name: T.copy() for name, T in poses.items()}
         for T in poses.values():
             T[:3, 3] += offset
-    sc = st.scenario
-    return ExpertPlanner(loosen_grip(st.task.make_expert_plan(poses), sc.expert_grip_slack_m, sc.expert_grip_yaw_rad))
+    return ExpertPlanner(loosen_grip(st.task.make_expert_plan(poses), c.grip_slack_m, c.grip_yaw_rad))
 
 
 def add_decoder(st: Station, action_source: LeafSystem, codec) -> tuple[LeafSystem, VectorLogSink, VectorLogSink]:
@@ -145,8 +145,8 @@ def add_expert_latent(st: Station) -> Commander:
     from rwam_drake.codec import load_codec
     from rwam_drake.systems.expert_latent import ExpertLatentCommander
     from rwam_drake.planner import MotionNoise
-    codec = load_codec(st.scenario.policy.codec_dir)[0]
-    pt = st.scenario.perturbation
+    codec = load_codec(st.scenario.commander.codec_dir)[0]
+    pt = st.scenario.commander.perturbation
     noise = None
     planner = _planner(st)
     if pt.active:  # arm noise only in free motion: the grasps tolerate a few millimetres
@@ -197,36 +197,36 @@ def add_replay(st: Station) -> Commander:
     from rwam_drake.codec import load_codec
     from rwam_drake.systems.replay import ActionReplay
     sc = st.scenario
-    codec = load_codec(sc.policy.codec_dir)[0]
-    replay = st.builder.AddSystem(ActionReplay(replay_actions(sc.replay, sc.task, sc.seed),
-                                               codec=codec if sc.replay.targets else None))
+    codec = load_codec(sc.commander.codec_dir)[0]
+    replay = st.builder.AddSystem(ActionReplay(replay_actions(sc.commander, sc.task, sc.seed),
+                                               codec=codec if sc.commander.targets else None))
     replay.set_name("action_replay")
     decoder, action_logger, target_logger = add_decoder(st, replay, codec)
-    if sc.replay.targets:
+    if sc.commander.targets:
         st.builder.Connect(decoder.GetOutputPort("body_targets_rad"), replay.GetInputPort("body_command_rad"))
     return Commander(replay, decoder, decoder, action_logger=action_logger, target_logger=target_logger)
 
 
 def add_wam_policy(st: Station) -> Commander:
-    """A learned policy (Rolling-WAM or a baseline, ``scenario.commander``) on the head camera."""
+    """A learned policy (Rolling-WAM or a baseline, ``PolicyConfig.method``) on the head camera."""
     from rwam_drake.codec import load_codec
     from rwam_drake.policy import WamPolicy, load_policy_model
     from rwam_drake.systems.policy import RollingWamPolicy
     from rwam_drake.vision import load_vision, vision_weights_digest
-    sc, cfg, b = st.scenario, st.scenario.policy, st.builder
+    sc, cfg, b = st.scenario, st.scenario.commander, st.builder
     noise_seed = sc.seed if cfg.noise_seed is None else cfg.noise_seed
-    model, info = load_policy_model(cfg.checkpoint, cfg.untrained, noise_seed, method=sc.commander)
+    model, info = load_policy_model(cfg.checkpoint, cfg.untrained, noise_seed, method=cfg.method)
     trained_with = info.get("extra", {}).get("vision_sha256")
     if trained_with is not None and trained_with != vision_weights_digest(cfg.vision_dir):
         raise ValueError(f"{cfg.checkpoint}: config field 'vision_sha256' names another frame encoder than "
                          f"{cfg.vision_dir or 'weights/vision'}: pass the one the policy was trained with (vision_dir)")
     codec = load_codec(cfg.codec_dir)[0]
     runtime = WamPolicy(model, load_vision(cfg.vision_dir)[0], cfg.instruction or st.task.instruction,
-                        method=sc.commander, seed=noise_seed, latency_ms=cfg.latency_ms, asynchronous=cfg.asynchronous,
+                        method=cfg.method, seed=noise_seed, latency_ms=cfg.latency_ms, asynchronous=cfg.asynchronous,
                         normalization=info.get("normalization"), window=cfg.window, num_steps=cfg.num_steps,
                         noise_scale=cfg.noise_scale, codec=codec, align_async=cfg.align_async)
     policy = b.AddSystem(RollingWamPolicy(st.plant, st.instance, runtime))
-    policy.set_name(f"{sc.commander}_wam_policy")
+    policy.set_name(f"{cfg.method}_wam_policy")
     b.Connect(st.camera.color_image_output_port(), policy.GetInputPort("camera_image"))
     b.Connect(_robot_state(st), policy.GetInputPort("robot_state"))
     decoder, action_logger, target_logger = add_decoder(st, policy, codec)
@@ -280,7 +280,7 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
     plant_state_logger.set_name("plant_state_logger")
     camera = add_head_camera(builder, plant, scene_graph, instance, config.head_camera) if config.camera else None
     station = Station(builder, scenario, task, plant, instance, camera)
-    cmd = COMMANDERS[scenario.commander](station)
+    cmd = COMMANDERS[scenario.name](station)
     for port in ("body_targets_rad", "hand_targets_rad"):
         builder.Connect(cmd.targets_source.GetOutputPort(port), layer.GetInputPort(port))
 

@@ -8,7 +8,7 @@ import pytest
 
 from rwam_drake import collect, dataset
 from rwam_drake.episode import demonstration, run_episode
-from rwam_drake.scenario import Scenario, WorldConfig
+from rwam_drake.scenario import ExpertLatentConfig, Scenario, WorldConfig
 
 ARGS = ["--tasks", "plate_stack,doll_place", "--episodes", "1", "--duration", "0.5", "--keep-failed", "--no-progress"]
 
@@ -48,7 +48,7 @@ def test_the_dataset_has_the_lerobot_v3_layout_and_the_recorded_frames(collected
     assert [e.meta["seed"] for e in episodes] == [1000, 1000]
     assert all(len(e.states) == 5 for e in episodes) and episodes[1].meta["end_reason"] == "timeout"
     # the same episode run again gives the recorded state, action and (through AV1) frames
-    scenario = Scenario(task="plate_stack", seed=1000, commander="expert_latent", world=WorldConfig(keep_frames=True))
+    scenario = Scenario(task="plate_stack", seed=1000, commander=ExpertLatentConfig(), world=WorldConfig(keep_frames=True))
     demo = demonstration(run_episode(scenario, 0.5, progress=False))
     np.testing.assert_array_equal(episodes[0].states, demo.states)
     np.testing.assert_array_equal(episodes[0].actions, demo.actions)

@@ -58,7 +58,7 @@ def test_arm_noise_is_kept_to_free_motion_away_from_contact_waypoints():
 def test_a_perturbed_expert_executes_noisy_latents_but_records_the_clean_correcting_ones():
     plain = scenario(commander="expert_latent")
     noisy = scenario(commander="expert_latent")
-    noisy.perturbation = MotionPerturbation(arms_rad=0.05, waist_rad=0.02, legs_rad=0.01, ramp_s=0.3)
+    noisy.commander.perturbation = MotionPerturbation(arms_rad=0.05, waist_rad=0.02, legs_rad=0.01, ramp_s=0.3)
     logs, on_plan = {}, {}
     for name, sc in (("plain", plain), ("noisy", noisy)):
         ep = run_episode(sc, 1.5, progress=False)

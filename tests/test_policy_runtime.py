@@ -138,10 +138,9 @@ def test_blocking_execution_pauses_for_the_latency_and_asynchronous_execution_do
         assert round(paper.replans[1].t, 6) == pytest.approx(t_paper[0] + (16 - lead) * 0.1), lat_ms
     with pytest.raises(ValueError, match="asynchronous"):
         from rwam_drake.scenario import PolicyConfig, Scenario
-        Scenario(task="plate_stack", commander="rolling", policy=PolicyConfig(untrained=True, asynchronous=True)).validate()
-    with pytest.raises(ValueError, match="policy.align_async"):
-        Scenario(task="plate_stack", commander="rolling",
-                 policy=PolicyConfig(untrained=True, latency_ms=300, align_async=True)).validate()
+        Scenario(task="plate_stack", commander=PolicyConfig(untrained=True, asynchronous=True)).validate()
+    with pytest.raises(ValueError, match="commander.align_async"):
+        Scenario(task="plate_stack", commander=PolicyConfig(untrained=True, latency_ms=300, align_async=True)).validate()
 
 
 def test_aligned_asynchronous_execution_skips_the_actions_whose_moment_has_passed(parts):

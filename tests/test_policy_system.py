@@ -213,4 +213,4 @@ def test_checkpoint_whose_config_does_not_match_the_diagram_names_the_field(tmp_
     with pytest.raises(ValueError, match="video_tokens"):
         load_policy_model(tmp_path / "tiny")
     with pytest.raises(ValueError, match="video_tokens"):
-        build_world(Scenario(commander="rolling", policy=PolicyConfig(checkpoint=str(tmp_path / "tiny"))))
+        build_world(Scenario(commander=PolicyConfig(checkpoint=str(tmp_path / "tiny"))))

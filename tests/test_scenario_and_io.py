@@ -9,16 +9,18 @@ import pytest
 from rwam_drake import simulate
 from rwam_drake.experiments import loop_bench
 from rwam_drake.io import atomic_write, atomic_write_json, progress_bar
-from rwam_drake.scenario import MotionPerturbation, PolicyConfig, Scenario, WorldConfig, plant_config
+from rwam_drake.scenario import (ExpertConfig, ExpertLatentConfig, MotionPerturbation, PolicyConfig, Scenario, WorldConfig,
+                                 plant_config)
 
 
 def test_a_scenario_round_trips_through_yaml_and_a_file(tmp_path):
-    s = Scenario(task="bead_pour", seed=7, commander="joint",
-                 policy=PolicyConfig(untrained=True, latency_ms="measured", instruction="pour it"),
+    s = Scenario(task="bead_pour", seed=7,
+                 commander=PolicyConfig(method="joint", untrained=True, latency_ms="measured", instruction="pour it"),
                  world=WorldConfig(plant=plant_config(0.002), keep_frames=False))
     assert Scenario.from_yaml(s.to_yaml()) == s
-    p = Scenario(commander="expert_latent", perturbation=MotionPerturbation(arms_rad=0.03, legs_rad=0.01, seed=4))
+    p = Scenario(commander=ExpertLatentConfig(perturbation=MotionPerturbation(arms_rad=0.03, legs_rad=0.01, seed=4)))
     assert Scenario.from_yaml(p.to_yaml()) == p
+    assert "commander: !PolicyConfig" in s.to_yaml() and "commander: !ExpertLatentConfig" in p.to_yaml()
     s.save(tmp_path / "run.yaml")
     assert Scenario.load(tmp_path / "run.yaml") == s
 
@@ -26,15 +28,16 @@ def test_a_scenario_round_trips_through_yaml_and_a_file(tmp_path):
 @pytest.mark.parametrize("text, needle", [
     ("tsk: plate_stack", "tsk"),                          # a misspelt field is named
     ("task: plate_stacking", "plate_stack"),              # an unknown task lists the valid ones
-    ("commander: random", "expert"),                      # an unknown commander too
-    ("commander: rolling\nworld: {camera: false}", "world.camera"),
-    ("policy: {latency_ms: -5}", "latency"),
-    ("commander: expert_latent\nperturbation: {arms_rad: -0.1}", "perturbation.arms_rad"),
-    ("commander: expert\nperturbation: {arms_rad: 0.03}", "expert_latent"),  # only that commander perturbs
-    ("expert_plan_offset_m: [0.0, 0.01]", "3 finite numbers"),
-    ("commander: rolling\nexpert_plan_offset_m: [0.0, 0.0, 0.01]", "expert commanders only"),
-    ("expert_grip_slack_m: 0.2", "expert_grip_slack_m"),
-    ("commander: rolling\nexpert_grip_yaw_rad: 0.2", "expert_grip_yaw_rad.*expert commanders only"),
+    ("commander: !Random {}", "Random"),                  # an unknown commander type is named
+    ("commander: !PolicyConfig {method: warp}", "rolling"),  # an unknown method lists the valid ones
+    ("commander: !PolicyConfig {}\nworld: {camera: false}", "world.camera"),
+    ("commander: !PolicyConfig {latency_ms: -5}", "latency"),
+    ("commander: !ExpertLatentConfig {perturbation: {arms_rad: -0.1}}", "perturbation.arms_rad"),
+    ("commander: !ExpertConfig {perturbation: {arms_rad: 0.03}}", "perturbation"),  # only expert_latent perturbs
+    ("commander: {plan_offset_m: [0.0, 0.01]}", "3 finite numbers"),
+    ("commander: !PolicyConfig {plan_offset_m: [0.0, 0.0, 0.01]}", "plan_offset_m"),  # the expert's probe only
+    ("commander: {grip_slack_m: 0.2}", "grip_slack_m"),
+    ("commander: !ReplayConfig {}", "commander.data"),
 ])
 def test_a_bad_scenario_names_the_field(text, needle):
     with pytest.raises(ValueError, match=needle):
@@ -53,7 +56,7 @@ def test_the_expert_plans_from_object_poses_shifted_by_the_plan_offset(monkeypat
     task.make_expert_plan = lambda poses: poses
     true = task.initial_object_poses()
     for offset in ([0.0, 0.0, 0.0], [0.004, -0.01, 0.005]):
-        planned = world._planner(SimpleNamespace(task=task, scenario=Scenario(expert_plan_offset_m=offset)))
+        planned = world._planner(SimpleNamespace(task=task, scenario=Scenario(commander=ExpertConfig(plan_offset_m=offset))))
         for name, T in true.items():
             assert np.allclose(planned[name][:3, 3] - T[:3, 3], offset) and np.allclose(planned[name][:3, :3], T[:3, :3])
     assert np.allclose(task.initial_object_poses()["plate_left"], true["plate_left"])  # the scene is not moved
@@ -69,8 +72,9 @@ def test_a_loosened_grip_moves_each_palm_out_and_turns_both_only_where_the_hands
     monkeypatch.setattr(planner, "ExpertPlanner", lambda plan: plan)
     task = make_task("plate_stack", 3)
     plain = world._planner(SimpleNamespace(task=task, scenario=Scenario()))
-    loose = world._planner(SimpleNamespace(task=task, scenario=Scenario(expert_grip_slack_m=0.01)))
-    turned = world._planner(SimpleNamespace(task=task, scenario=Scenario(expert_grip_yaw_rad=np.deg2rad(90 - 1e-9))))
+    loose = world._planner(SimpleNamespace(task=task, scenario=Scenario(commander=ExpertConfig(grip_slack_m=0.01))))
+    turned = world._planner(SimpleNamespace(task=task, scenario=Scenario(
+        commander=ExpertConfig(grip_yaw_rad=np.deg2rad(90 - 1e-9)))))
     gap = lambda wp: np.linalg.norm(np.subtract(*[T[:3, 3] for T in wp.palms.values()]))  # noqa: E731
     touching = [i for i, wp in enumerate(plain) if wp.contact]
     assert touching and all(np.isclose(gap(loose[i]) - gap(plain[i]), 0.02) for i in touching)
@@ -99,7 +103,7 @@ def test_simulate_runs_a_saved_scenario_and_records_it(tmp_path, capsys):
     assert ran.seed == 5 and ran.task == "plate_stack" and ran.world == Scenario.load(path).world
     with pytest.raises(SystemExit):  # an override that cannot work names the field
         simulate.main(["--scenario", str(path), "--policy", "rolling", "--untrained", "--async", "--no-progress"])
-    assert "policy.asynchronous" in capsys.readouterr().err
+    assert "commander.asynchronous" in capsys.readouterr().err
 
 
 def test_the_world_is_drakes_own_configs_and_a_bad_one_names_its_field(tmp_path):

@@ -153,9 +153,9 @@ def test_replayed_joint_targets_reproduce_the_recorded_latents_through_the_codec
     from rwam_drake.episode import action_log, run_episode
     from rwam_drake.scenario import ReplayConfig, Scenario, WorldConfig
     ep = dataset.load_episodes(demos)[0]
-    sc = Scenario(task=ep.meta["task_name"], seed=int(ep.meta["seed"]), commander="replay",
+    sc = Scenario(task=ep.meta["task_name"], seed=int(ep.meta["seed"]),
                   world=WorldConfig(camera=False, keep_frames=False),
-                  replay=ReplayConfig(data=str(demos), episode=0, targets=True))
+                  commander=ReplayConfig(data=str(demos), episode=0, targets=True))
     run = run_episode(sc, 0.8, progress=False)
     n = len(ep.actions) - 1  # the last frame has no next command
     played = action_log(run.world, run.context)[1:n + 1]
@@ -163,9 +163,9 @@ def test_replayed_joint_targets_reproduce_the_recorded_latents_through_the_codec
     # each body target, encoded against the decoder's command, is the expert's latent to within one FSQ level
     # (the expert encodes its planned ticks, the replay a straight line to the same end)
     assert np.max(np.abs(played[:, :64] - ep.actions[:n, :64])) <= 2 / 31 + 1e-6
-    with pytest.raises(ValueError, match="replay.targets"):
-        Scenario(task=sc.task, seed=sc.seed, commander="replay",
-                 replay=ReplayConfig(data=str(demos), targets=True, smooth_actions=3)).validate()
+    with pytest.raises(ValueError, match="commander.targets"):
+        Scenario(task=sc.task, seed=sc.seed,
+                 commander=ReplayConfig(data=str(demos), targets=True, smooth_actions=3)).validate()
 
 
 def test_a_fine_tuned_run_starts_from_the_given_runs_weights_and_normalization(trained, demos, tmp_path, capsys):
@@ -300,15 +300,15 @@ def test_a_replayed_episode_repeats_its_recorded_actions_and_states(demos):
     from rwam_drake.episode import action_log, run_episode
     from rwam_drake.scenario import ReplayConfig, Scenario, WorldConfig
     ep = dataset.load_episodes(demos)[0]
-    sc = Scenario(task=ep.meta["task_name"], seed=int(ep.meta["seed"]), commander="replay",
-                  world=WorldConfig(camera=False, keep_frames=False), replay=ReplayConfig(data=str(demos), episode=0))
+    sc = Scenario(task=ep.meta["task_name"], seed=int(ep.meta["seed"]),
+                  world=WorldConfig(camera=False, keep_frames=False), commander=ReplayConfig(data=str(demos), episode=0))
     run = run_episode(sc, 0.8, progress=False)
     n = len(ep.actions)
     np.testing.assert_allclose(action_log(run.world, run.context)[1:n + 1], ep.actions, atol=1e-6)
     states = run.world.state_logger.FindLog(run.context).data().T[:n]
     _, _, q, _, _ = run.world.layer.layout.split(states.T)
     np.testing.assert_allclose(q.T, ep.states, atol=1e-5)  # the simulator repeats the recording
-    wrong = Scenario(task=sc.task, seed=sc.seed + 1, commander="replay", replay=sc.replay)
+    wrong = Scenario(task=sc.task, seed=sc.seed + 1, commander=sc.commander)
     with pytest.raises(ValueError, match="recorded in"):
         run_episode(wrong, 0.1, progress=False)
 

@@ -1,14 +1,14 @@
 """Worlds the tests build: a scenario in one call, and a plate_stack scene driven by a given expert plan."""
-from rwam_drake.scenario import PolicyConfig, Scenario, WorldConfig
+from rwam_drake.scenario import LEARNED_POLICIES, Scenario, WorldConfig, commander_for
 from rwam_drake.tasks.plate_stack import PlateStack
 from rwam_drake.world import build_world
 
 
 def scenario(task="plate_stack", seed=0, commander="expert", camera=False, untrained=None, **world_kw) -> Scenario:
     """A scenario; learned commanders get an untrained (seeded) policy unless ``untrained=False``."""
-    learned = commander in ("rolling", "joint", "fast")
-    policy = PolicyConfig(untrained=learned if untrained is None else untrained)
-    return Scenario(task=task, seed=seed, commander=commander, policy=policy,
+    learned = commander in LEARNED_POLICIES
+    config = commander_for(commander, untrained=untrained is not False) if learned else commander_for(commander)
+    return Scenario(task=task, seed=seed, commander=config,
                     world=WorldConfig(camera=camera or learned, keep_frames=False, **world_kw))
 
 

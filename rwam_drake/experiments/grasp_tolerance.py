@@ -6,11 +6,11 @@
 For each axis and each signed offset, on the same seeds, plus the unoffset plan once:
 
 * x, y, z: the expert plans as if every object lay that far [mm] from where it is
-  (``Scenario.expert_plan_offset_m``; the scene stays put);
+  (``ExpertConfig.plan_offset_m``; the scene stays put);
 * w: at every contact waypoint each palm stands that far [mm] further out than planned, a looser
-  squeeze (negative: deeper; ``Scenario.expert_grip_slack_m``);
+  squeeze (negative: deeper; ``ExpertConfig.grip_slack_m``);
 * r: at every contact waypoint both palms are turned by that many degrees about the vertical through
-  their midpoint (``Scenario.expert_grip_yaw_rad``; ``--offsets-mm`` read as degrees).
+  their midpoint (``ExpertConfig.grip_yaw_rad``; ``--offsets-mm`` read as degrees).
 
 A learned policy that imitates the expert misplaces its hands by some millimetres and squeezes less
 firmly; this tells which of its errors the task forgives. Each episode's row is written atomically to ``DIR/episodes/`` as it

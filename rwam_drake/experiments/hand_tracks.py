@@ -42,14 +42,12 @@ def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, t
     learned policy's sampling noise (None: the episode seed)."""
     from rwam_drake import g1
     from rwam_drake.episode import run_episode
-    from rwam_drake.scenario import LEARNED_POLICIES, PolicyConfig, Scenario, WorldConfig
+    from rwam_drake.scenario import LEARNED_POLICIES, Scenario, WorldConfig, commander_for
     set_threads(threads)
     learned = commander in LEARNED_POLICIES
-    scenario = Scenario(task=task, seed=seed, commander=commander,
-                        policy=PolicyConfig(checkpoint=checkpoint if learned else None,
-                                            noise_seed=noise_seed if learned else None,
-                                            noise_scale=noise_scale if learned else 1.0),
-                        world=WorldConfig(camera=learned, keep_frames=False))
+    config = (commander_for(commander, checkpoint=checkpoint, noise_seed=noise_seed, noise_scale=noise_scale)
+              if learned else commander_for(commander))
+    scenario = Scenario(task=task, seed=seed, commander=config, world=WorldConfig(camera=learned, keep_frames=False))
     from pydrake.math import RollPitchYaw
     rows = {"t": [], "palms": {s: [] for s in SIDES}, "palm_rpy": {s: [] for s in SIDES}, "objects": {}}
 

@@ -110,8 +110,8 @@ def main(argv=None) -> int:
         checkpoint = shipped_checkpoint(p, args.method, "pass --checkpoint RUN (or --untrained)")
     if checkpoint is not None and args.untrained:
         p.error("--untrained and --checkpoint exclude each other")
-    scenario = Scenario(task=args.task, seed=args.seed, commander=args.method,
-                        policy=PolicyConfig(checkpoint=checkpoint, untrained=args.untrained),
+    scenario = Scenario(task=args.task, seed=args.seed,
+                        commander=PolicyConfig(method=args.method, checkpoint=checkpoint, untrained=args.untrained),
                         world=WorldConfig(keep_frames=True))
     cycles: list[dict] = []
 
@@ -128,7 +128,7 @@ def main(argv=None) -> int:
     r = ep.result
     K = ep.world.policy.runtime.K
     chunk_s = K * g1.CONTROL_PERIOD_S
-    vision = load_vision(scenario.policy.vision_dir)[0]
+    vision = load_vision(scenario.commander.vision_dir)[0]
     images, errors, held = panels(cycles, ep.world.recorder.frames(ep.context), ep.world.recorder.times(ep.context),
                             vision, chunk_s)
     if not images:

@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     from rwam_drake.episode import digests
     from rwam_drake.g1 import CONTROL_PERIOD_S
     from rwam_drake.io import atomic_write_json
-    from rwam_drake.scenario import LEARNED_POLICIES, PolicyConfig, Scenario, WorldConfig, plant_config
+    from rwam_drake.scenario import LEARNED_POLICIES, PolicyConfig, Scenario, WorldConfig, commander_for, plant_config
     p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.loop_bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="rolling", choices=LEARNED_POLICIES)
@@ -56,10 +56,11 @@ def main(argv=None) -> int:
     add_time_step_arg(p)
     args = p.parse_args(argv)
     set_threads(args.threads)
-    scenario = Scenario(task="plate_stack", seed=0, commander=args.policy,
-                        policy=PolicyConfig(checkpoint=args.checkpoint, untrained=args.checkpoint is None,
-                                            latency_ms=args.latency, asynchronous=args.asynchronous,
-                                            align_async=args.align_async),
+    commander = commander_for(args.policy)
+    if args.policy in LEARNED_POLICIES:
+        commander = PolicyConfig(method=args.policy, checkpoint=args.checkpoint, untrained=args.checkpoint is None,
+                                 latency_ms=args.latency, asynchronous=args.asynchronous, align_async=args.align_async)
+    scenario = Scenario(task="plate_stack", seed=0, commander=commander,
                         world=WorldConfig(keep_frames=False, weld_pelvis=args.weld_pelvis,
                                           plant=plant_config(args.time_step_ms / 1000)))
     world, ctx, wall, _ = run(scenario, args.seconds, False)

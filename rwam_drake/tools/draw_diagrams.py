@@ -18,10 +18,10 @@ from rwam_drake.io import REPO_ROOT as REPO  # noqa: E402
 
 
 def diagram_dot(task: str, policy: str = "rolling", depth: int = 1) -> str:
-    from rwam_drake.scenario import PolicyConfig, Scenario, WorldConfig
+    from rwam_drake.scenario import LEARNED_POLICIES, Scenario, WorldConfig, commander_for
     from rwam_drake.world import build_world
-    scenario = Scenario(task=task, commander=policy, policy=PolicyConfig(untrained=True),
-                        world=WorldConfig(keep_frames=False))
+    commander = commander_for(policy, untrained=True) if policy in LEARNED_POLICIES else commander_for(policy)
+    scenario = Scenario(task=task, commander=commander, world=WorldConfig(keep_frames=False))
     return build_world(scenario).diagram.GetGraphvizString(max_depth=depth)
 
 

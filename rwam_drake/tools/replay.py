@@ -25,11 +25,11 @@ def replay_episode(data: str, episode: int, smooth_actions: int, noise_std: floa
     from rwam_drake.scenario import ReplayConfig, Scenario, WorldConfig
     set_threads(threads)
     meta = dataset.load_episodes(data)[episode].meta
-    scenario = Scenario(task=meta["task_name"], seed=int(meta["seed"]), commander="replay",
+    scenario = Scenario(task=meta["task_name"], seed=int(meta["seed"]),
                         layout_scale=float(meta.get("layout_scale", 1.0)),  # the scene it was recorded in
                         world=WorldConfig(camera=False, keep_frames=False),
-                        replay=ReplayConfig(data=str(data), episode=episode, smooth_actions=smooth_actions,
-                                            noise_std=noise_std, targets=targets))
+                        commander=ReplayConfig(data=str(data), episode=episode, smooth_actions=smooth_actions,
+                                               noise_std=noise_std, targets=targets))
     result = run_episode(scenario, progress=False).result
     return {"episode": episode, "task": result.task, "seed": result.seed, "targets": targets,
             "smooth_actions": smooth_actions,
