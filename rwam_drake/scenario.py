@@ -82,6 +82,12 @@ class WorldConfig:
                              f"{g1.IMAGE_HEIGHT} (the frame encoder's input), got {cam.width}x{cam.height}")
         if not cam.fps > 0:
             raise ValueError(f"scenario field 'world.head_camera.fps' must be > 0, got {cam.fps!r}")
+        default = head_camera_config()
+        for name in ("capture_offset", "output_delay", "rgb", "depth", "label", "show_rgb", "background"):
+            if repr(getattr(cam, name)) != repr(getattr(default, name)):  # fields the station's camera has no use for
+                raise ValueError(f"scenario field 'world.head_camera.{name}' is not used by the station's head camera "
+                                 f"(an unsampled RgbdSensor that renders when asked): leave it at "
+                                 f"{getattr(default, name)!r}")
         for name in ("X_PB", "X_BC", "X_BD"):
             X = getattr(cam, name).GetDeterministicValue()
             if getattr(cam, name).base_frame or not X.IsExactlyIdentity():

@@ -113,7 +113,8 @@ def test_the_world_is_drakes_own_configs_and_a_bad_one_names_its_field(tmp_path)
     for text, needle in (("world: {plant: {time_step: -1}}", "world.plant.time_step"),
                          ("world: {plant: {discrete_contact_approximation: lagged}}", "sap"),
                          ("world: {head_camera: {width: 640}}", "320x224"),
-                         ("world: {head_camera: {X_PB: {translation: [0, 0, 1]}}}", "X_PB")):
+                         ("world: {head_camera: {X_PB: {translation: [0, 0, 1]}}}", "X_PB"),
+                         ("world: {head_camera: {output_delay: 0.05}}", "output_delay.*not used")):
         with pytest.raises(ValueError, match=needle):
             Scenario.from_yaml(text).validate()
     for text in ("", "task: [unclosed", "seed: zero"):
