@@ -3,7 +3,9 @@ for a simulated Unitree G1 humanoid with Dex3 hands.
 
 Layout: ``rwam_drake.wam`` is the Drake-free torch core (schedule, sampler, model, loss);
 ``rwam_drake.robots`` loads the G1 into Drake and Pinocchio; ``rwam_drake.systems`` holds the Drake
-LeafSystems; ``rwam_drake.tasks`` the task scenes; ``simulate`` / ``bench`` are command-line entry points.
+LeafSystems; ``rwam_drake.tasks`` the task scenes; ``evaluation`` / ``training`` the libraries behind the commands.
+The user's commands are ``simulate``, ``collect``, ``train`` and ``evaluate``; ``rwam_drake.tools`` holds the
+task author's, ``rwam_drake.experiments`` the paper's experiments.
 """
 import os
 

@@ -5,6 +5,16 @@ from __future__ import annotations
 import argparse
 
 
+def parse_tasks(p: argparse.ArgumentParser, text: str, flag: str = "--tasks") -> tuple[str, ...]:
+    """``all`` or comma-separated task names -> the tasks; a parser error naming the unknown ones."""
+    from rwam_drake.tasks import TASKS
+    tasks = tuple(TASKS) if text.strip() == "all" else tuple(t.strip() for t in text.split(",") if t.strip())
+    unknown = [t for t in tasks if t not in TASKS]
+    if unknown or not tasks:
+        p.error(f"{flag}: unknown task(s) {unknown}; valid tasks: {', '.join(TASKS)} (or all)")
+    return tasks
+
+
 def parse_seeds(text: str) -> list[int]:
     """``"0-19"``, ``"0,3,5-7"`` or ``"4"`` -> a list of seeds (argparse ``type=``)."""
     out = []
@@ -172,12 +182,11 @@ def add_layout_scale_arg(p: argparse.ArgumentParser, help: str) -> None:
 def shipped_checkpoint(p: argparse.ArgumentParser, method: str, hint: str = "pass --checkpoint") -> str:
     """The shipped weights/policy directory for a learned ``method`` without --checkpoint; a parser error
     naming what is shipped when it was trained for another method, or when none is."""
-    from rwam_drake.io import shipped_policy
-    shipped = shipped_policy()
-    if shipped is None or shipped[0] != method:
-        have = f"the shipped policy is {shipped[0]}" if shipped else "no trained policy is shipped in weights/policy"
-        p.error(f"no checkpoint for {method}: {hint} ({have})")
-    return shipped[1]
+    from rwam_drake.io import shipped_checkpoint_for
+    try:
+        return shipped_checkpoint_for(method, hint)
+    except ValueError as e:
+        p.error(str(e))
 
 
 def run_jobs(fn, jobs: list[tuple], workers: int | None, on_result) -> None:

@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
-from rwam_drake.cli import (add_threads_arg, add_time_step_arg, positive_int, positive_seconds,
+from rwam_drake.cli import (add_threads_arg, parse_tasks, add_time_step_arg, positive_int, positive_seconds,
                             run_jobs, set_threads)
 
 
@@ -37,7 +37,7 @@ def plan_episodes(tasks: list[str], episodes: int, seed_start: int) -> list[tupl
 
 
 def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: float, duration_s, threads: int,
-                    perturb_rad: tuple = (0.0, 0.0, 0.0), layout_scale: float = 1.0) -> dict:
+                    perturb_rad: tuple = (0.0, 0.0, 0.0)) -> dict:
     """Run one expert_latent episode with the camera recording and stage it under ``root``."""
     from rwam_drake import dataset
     from rwam_drake.episode import demonstration, run_episode
@@ -46,12 +46,11 @@ def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: floa
     arms, waist, legs = perturb_rad
     commander = ExpertLatentConfig(perturbation=MotionPerturbation(arms_rad=arms, waist_rad=waist, legs_rad=legs))
     scenario = Scenario(task=task, seed=seed, commander=commander,
-                        world=WorldConfig(keep_frames=True, plant=plant_config(time_step_s)),
-                        layout_scale=layout_scale)
+                        world=WorldConfig(keep_frames=True, plant=plant_config(time_step_s)))
     ep = run_episode(scenario, duration_s, progress=False)
     record = {"pos": pos, "task": task, "seed": seed, "instruction": ep.world.task.instruction,
               "success": ep.result.success, "end_reason": ep.result.reason, "sim_s": ep.result.sim_s,
-              "wall_s": round(ep.result.wall_s, 2), "layout_scale": layout_scale, "scenario": scenario.to_yaml()}
+              "wall_s": round(ep.result.wall_s, 2), "layout_scale": 1.0, "scenario": scenario.to_yaml()}
     dataset.stage_episode(root, record, demonstration(ep))
     return record
 
@@ -99,10 +98,7 @@ def main(argv=None) -> int:
     add_threads_arg(p)
     add_time_step_arg(p)
     args = p.parse_args(argv)
-    tasks = list(TASKS) if args.tasks == "all" else [t.strip() for t in args.tasks.split(",") if t.strip()]
-    unknown = [t for t in tasks if t not in TASKS]
-    if unknown:
-        p.error(f"--tasks: unknown task(s) {unknown}; valid tasks: {', '.join(TASKS)}")
+    tasks = list(parse_tasks(p, args.tasks))
     if args.seed_start < dataset.TRAIN_SEED_START:
         p.error(f"--seed-start {args.seed_start}: training seeds must be >= {dataset.TRAIN_SEED_START} "
                 f"(seeds below are evaluation seeds)")

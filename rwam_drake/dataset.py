@@ -128,7 +128,7 @@ def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = 
                 raise ValueError(f"{root}: holds a collection with another plan ({len(old['plan'])} episodes, "
                                  f"keep_failed={old['keep_failed']}, perturb_rad={old.get('perturb_rad')}, "
                                  f"layout_scale={old.get('layout_scale', 1.0)}); "
-                                 f"choose another --out or the same options")
+                                 f"choose another --out, or resume with the same options")
             return
         atomic_write_json(path, {**rec, "episodes": []})
         (root / "staging").mkdir(exist_ok=True)

@@ -23,10 +23,8 @@ from pathlib import Path
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
 from rwam_drake.cli import (add_async_arg, add_threads_arg, add_time_step_arg, add_window_args, latency_ms,
-                            positive_int, window_set)
-
-CHOICES = ("rolling", "joint", "fast", "expert")
-
+                            parse_tasks, positive_int, window_set)
+from rwam_drake.evaluation import METHOD_CHOICES, PAPER_STEP_BUDGET
 
 def evaluation_latency(text: str):
     """--latency: none, measured, milliseconds, or ``paper`` (``evaluation.PAPER_LATENCY_MS`` per method)."""
@@ -36,8 +34,8 @@ def evaluation_latency(text: str):
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.evaluate", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--tasks", default="all", help="comma-separated tasks or 'all' (plate_stack, doll_place, bead_pour)")
-    p.add_argument("--methods", default="rolling", help=f"comma-separated, from {', '.join(CHOICES)}")
+    p.add_argument("--tasks", default="all", help="comma-separated tasks, or all (the default)")
+    p.add_argument("--methods", default="rolling", help=f"comma-separated, from {', '.join(METHOD_CHOICES)}")
     p.add_argument("--rollouts", type=int, default=20, help="rollouts per task: evaluation seeds 0..N-1 (default 20)")
     p.add_argument("--checkpoint", action="append", default=[], help="DIR, or METHOD=DIR (repeatable)")
     p.add_argument("--untrained", action="store_true", help="randomly initialised policies (a pipeline baseline)")
@@ -55,8 +53,9 @@ def make_parser() -> argparse.ArgumentParser:
                    help="also run Rolling-WAM at each of these window sizes (DIR/window_ablation.png)")
     p.add_argument("--window-rollouts", type=positive_int, default=3, metavar="N",
                    help="rollouts per task and W for --window-sweep (default 3)")
-    p.add_argument("--window-budget", type=positive_int, default=16, metavar="N",
-                   help="--window-sweep's denoising-step budget: N = W floor(budget / W) (default 16, the paper's)")
+    p.add_argument("--window-budget", type=positive_int, default=PAPER_STEP_BUDGET, metavar="N",
+                   help=f"--window-sweep's denoising-step budget: N = W floor(budget / W) (default "
+                        f"{PAPER_STEP_BUDGET}, the paper's)")
     add_threads_arg(p)
     add_time_step_arg(p)
     return p
@@ -74,8 +73,7 @@ def checkpoints_arg(p: argparse.ArgumentParser, values: list[str], methods: list
 
 def config_from_args(p: argparse.ArgumentParser, args):
     from rwam_drake.evaluation import EvalConfig
-    from rwam_drake.tasks import TASKS
-    tasks = tuple(TASKS) if args.tasks == "all" else tuple(t.strip() for t in args.tasks.split(",") if t.strip())
+    tasks = parse_tasks(p, args.tasks)
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     if args.window_sweep and ("rolling" not in methods or args.untrained):
         p.error("--window-sweep is Rolling-WAM's ablation: it needs --methods with rolling and a trained checkpoint")

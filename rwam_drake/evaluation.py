@@ -26,9 +26,12 @@ from rwam_drake.wam.config import METHODS
 EXPERT = "expert"  # the scripted expert: the table's reference row (no checkpoint, no replanning)
 # The per-update latencies the paper reports on an A100 (its RoboTwin efficiency figure), per method.
 PAPER_LATENCY_MS = {"rolling": 215.0, "joint": 978.0, "fast": 548.0}
+PAPER_STEP_BUDGET = 16  # the window ablation (Sec. IV-D): N = W floor(16 / W) denoising steps at every W
 
 __all__ = ["EvalConfig", "Summary", "SettingsMismatch", "evaluate", "rollout", "resolve_checkpoints",
-           "denoiser_evals", "cycle_flops", "window_sweep", "rolling_meta", "trained_windows", "EXPERT", "PAPER_LATENCY_MS"]
+           "denoiser_evals", "cycle_flops", "window_sweep", "rolling_meta", "trained_windows", "EXPERT", "PAPER_LATENCY_MS",
+           "PAPER_STEP_BUDGET", "METHOD_CHOICES"]
+METHOD_CHOICES = METHODS + (EXPERT,)
 
 
 class SettingsMismatch(ValueError):
@@ -100,12 +103,18 @@ def run_settings(policy: dict, time_step_s: float) -> dict:
     return out
 
 
+# settings records kept that no run asks any more, at the value they always had then
+RETIRED_SETTINGS = {"noise_scale": 1.0}
+
+
 def mismatched_setting(record: dict, asked: dict):
     """The first setting in which a stored rollout record differs from ``asked`` (``run_settings``), as
-    (field, recorded, asked), or None. A record without settings matches nothing."""
+    (field, recorded, asked), or None. A record kept without its settings (before they were recorded)
+    matches nothing: ("settings", "not recorded", "recorded")."""
     have = record.get("settings")
     if have is None:
-        return "settings", None, "recorded"
+        return "settings", "not recorded", "recorded"
+    have = {k: v for k, v in have.items() if not (k in RETIRED_SETTINGS and v == RETIRED_SETTINGS[k])}
     for name in sorted(set(have) | set(asked)):
         if have.get(name) != asked.get(name):
             return name, have.get(name), asked.get(name)
@@ -147,18 +156,12 @@ def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bo
 def resolve_checkpoints(methods, given: dict, untrained: bool) -> dict:
     """method -> checkpoint directory for each learned method: the one given, else the shipped policy
     when it was trained for that method; a ValueError naming what is missing otherwise."""
-    from rwam_drake.io import shipped_policy
+    from rwam_drake.io import shipped_checkpoint_for
     if untrained:
         return {m: None for m in methods if m != EXPERT}
     out = {}
     for m in (m for m in methods if m != EXPERT):
-        path = given.get(m)
-        if path is None:
-            shipped = shipped_policy()
-            if shipped is None or shipped[0] != m:
-                have = f"the shipped policy is {shipped[0]}" if shipped else "no trained policy is shipped"
-                raise ValueError(f"no checkpoint for {m}: give one ({have})")
-            path = shipped[1]
+        path = given.get(m) or shipped_checkpoint_for(m)
         if not (Path(path) / "config.json").is_file():
             raise ValueError(f"checkpoint {path!r} for {m}: not a checkpoint directory (config.json missing)")
         out[m] = str(path)

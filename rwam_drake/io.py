@@ -37,6 +37,16 @@ def shipped_policy() -> tuple[str, str] | None:
     return None if method is None else (method, str(shipped))
 
 
+def shipped_checkpoint_for(method: str, hint: str = "give a checkpoint") -> str:
+    """The shipped weights/policy directory when it was trained for ``method``; a ValueError naming what is
+    shipped otherwise."""
+    shipped = shipped_policy()
+    if shipped is None or shipped[0] != method:
+        have = f"the shipped policy is {shipped[0]}" if shipped else "no trained policy is shipped in weights/policy"
+        raise ValueError(f"no checkpoint for {method}: {hint} ({have})")
+    return shipped[1]
+
+
 def cache_root() -> Path:
     """Where rebuildable caches live (``$RWAM_CACHE`` or ``<repo>/.cache``)."""
     return Path(os.environ.get("RWAM_CACHE", REPO_ROOT / ".cache"))
@@ -122,6 +132,17 @@ def progress_bar(enabled: bool = True, iterable=None, **tqdm_kwargs):
     carriage-return updates); ``enabled=False`` turns it off everywhere."""
     from tqdm import tqdm
     return tqdm(iterable, disable=None if enabled else True, **tqdm_kwargs)
+
+
+def load_typed_yaml(schema, text: str, source: str):
+    """``schema`` from YAML through Drake's ``yaml_load_typed``: unknown fields, wrong types and bad YAML
+    become one ValueError naming ``source``."""
+    from pydrake.common.yaml import yaml_load_typed
+    from yaml import YAMLError  # the parser pydrake's loader uses
+    try:
+        return yaml_load_typed(schema=schema, data=text)
+    except (RuntimeError, ValueError, TypeError, YAMLError) as e:
+        raise ValueError(f"{source}: {e}") from None
 
 
 def cpu_name() -> str:

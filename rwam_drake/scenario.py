@@ -83,7 +83,8 @@ class WorldConfig:
         if not cam.fps > 0:
             raise ValueError(f"scenario field 'world.head_camera.fps' must be > 0, got {cam.fps!r}")
         default = head_camera_config()
-        for name in ("capture_offset", "output_delay", "rgb", "depth", "label", "show_rgb", "background"):
+        for name in ("capture_offset", "output_delay", "rgb", "depth", "label", "show_rgb", "background",
+                     "renderer_class", "do_compress", "lcm_bus"):
             if repr(getattr(cam, name)) != repr(getattr(default, name)):  # fields the station's camera has no use for
                 raise ValueError(f"scenario field 'world.head_camera.{name}' is not used by the station's head camera "
                                  f"(an unsampled RgbdSensor that renders when asked): leave it at "
@@ -244,6 +245,9 @@ class PolicyConfig:
                              "(measured or milliseconds)")
         if self.align_async and not self.asynchronous:
             raise ValueError("scenario field 'commander.align_async' needs 'commander.asynchronous' (and a latency)")
+        if self.checkpoint is not None and self.untrained:
+            raise ValueError("scenario fields 'commander.checkpoint' and 'commander.untrained' exclude each other "
+                             "(a checkpoint's weights, or a seeded random initialisation)")
         ns = self.noise_scale
         if not (_finite(ns) and 0.0 <= ns <= 2.0):
             raise ValueError(f"scenario field 'commander.noise_scale' must lie in [0, 2] (1 = the paper's sampler), "
@@ -267,6 +271,25 @@ def commander_for(name: str, **fields) -> Commander:
     if name not in types:
         raise ValueError(f"unknown policy {name!r}; valid policies: {', '.join(POLICIES)}")
     return types[name](**fields)
+
+
+def _refuse_old_format(text: str, source: str) -> None:
+    """A scenario written before the commander was typed (``commander: rolling`` beside ``policy:``) names
+    the new form instead of failing on a field it cannot place."""
+    import yaml
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return  # the typed loader reports the syntax error
+    if not isinstance(raw, dict):
+        return
+    old = [k for k in ("policy", "replay", "perturbation", "expert_plan_offset_m", "expert_grip_slack_m",
+                       "expert_grip_yaw_rad") if k in raw]
+    if isinstance(raw.get("commander"), str) or old or "time_step_s" in (raw.get("world") or {}):
+        raise ValueError(f"{source}: an older scenario format ({', '.join(old) or 'commander: ' + str(raw.get('commander'))}"
+                         f"): the commander is now a typed config, e.g. 'commander: !PolicyConfig {{method: rolling, "
+                         f"checkpoint: weights/policy}}' or '!ExpertLatentConfig {{perturbation: ...}}', and the plant's "
+                         f"step is 'world: {{plant: {{time_step: 0.005}}}}' (docs/integration.md)")
 
 
 @dataclass
@@ -314,14 +337,11 @@ class Scenario:
 
     @classmethod
     def from_yaml(cls, text: str, source: str = "scenario") -> "Scenario":
-        from pydrake.common.yaml import yaml_load_typed
-        from yaml import YAMLError  # the parser pydrake's loader uses
+        from rwam_drake.io import load_typed_yaml
         if not text.strip():
             raise ValueError(f"{source}: the scenario is empty (expected YAML fields such as 'task: plate_stack')")
-        try:
-            return yaml_load_typed(schema=cls, data=text)
-        except (RuntimeError, ValueError, TypeError, YAMLError) as e:  # unknown field, wrong type, bad YAML
-            raise ValueError(f"{source}: {e}") from None
+        _refuse_old_format(text, source)
+        return load_typed_yaml(cls, text, source)
 
     def save(self, path) -> Path:
         from rwam_drake.io import atomic_write_text

@@ -64,6 +64,15 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
+def given_flags(argv) -> set[str]:
+    """The flags on the command line (whatever their value: ``--seed 0`` counts): what overrides a
+    ``--scenario`` file's fields."""
+    p = make_parser()
+    for action in p._actions:
+        action.default = argparse.SUPPRESS
+    return set(vars(p.parse_args(argv)))
+
+
 def default_policy(checkpoint):
     """(policy, checkpoint) when --policy is not given: the shipped Rolling-WAM, else the scripted expert."""
     if checkpoint is not None:  # the method the checkpoint was trained for (a missing config fails at load)
@@ -83,28 +92,32 @@ POLICY_FLAGS = {"checkpoint": "checkpoint", "untrained": "untrained", "latency":
                 "window": "window", "num_steps": "num_steps"}
 
 
-def scenario_file(parser: argparse.ArgumentParser, args) -> Scenario:
-    """``--scenario FILE``, with every flag given on the command line overriding its field."""
+def scenario_file(parser: argparse.ArgumentParser, args, given: set) -> Scenario:
+    """``--scenario FILE``, with every flag in ``given`` (those on the command line) overriding its field."""
     try:
         scenario = Scenario.load(args.scenario)
     except (FileNotFoundError, ValueError) as e:
         parser.error(str(e))
-    given = [f for f in ("task", "seed", "policy", "meshcat", "time_step_ms", *POLICY_FLAGS)
-             if getattr(args, f) != parser.get_default(f)]
     if "task" in given:
         scenario.task = args.task
     if "seed" in given:
         scenario.seed = args.seed
-    if "policy" in given and args.policy != scenario.name:  # another commander, with its defaults
-        scenario.commander = commander_for(args.policy)
+    if "policy" in given and args.policy != scenario.name:
+        if scenario.learned and args.policy in LEARNED_POLICIES:  # another method, the same settings
+            scenario.commander.method = args.policy
+        else:
+            scenario.commander = commander_for(args.policy)
     policy_flags = [f for f in POLICY_FLAGS if f in given]
     if policy_flags and not scenario.learned:
         parser.error(f"{', '.join('--' + f.replace('_', '-') for f in policy_flags)}: these set a learned policy's "
                      f"fields; the scenario's commander is {scenario.name!r}")
     for f in policy_flags:
         setattr(scenario.commander, POLICY_FLAGS[f], getattr(args, f))
+    c = scenario.commander
+    if scenario.learned and c.checkpoint is None and not c.untrained:
+        c.checkpoint = shipped_checkpoint(parser, c.method, "give --checkpoint PATH, or --untrained")
     if "meshcat" in given:
-        scenario.world.meshcat = True
+        scenario.world.meshcat = args.meshcat
     if "time_step_ms" in given:
         scenario.world.plant.time_step = args.time_step_ms / 1000
     if args.video is not None:
@@ -115,9 +128,9 @@ def scenario_file(parser: argparse.ArgumentParser, args) -> Scenario:
         parser.error(f"--scenario {args.scenario}: {e}")
 
 
-def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
+def scenario_from_args(parser: argparse.ArgumentParser, args, given: set = frozenset()) -> Scenario:
     if args.scenario is not None:
-        return scenario_file(parser, args)
+        return scenario_file(parser, args, given)
     if args.task is None:
         parser.error("--task is required (or --scenario FILE)")
     if args.policy is None:
@@ -148,7 +161,8 @@ def scenario_from_args(parser: argparse.ArgumentParser, args) -> Scenario:
 def main(argv=None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
-    scenario = scenario_from_args(parser, args)
+    given = given_flags(argv)
+    scenario = scenario_from_args(parser, args, given)
     set_threads(args.threads)
     if args.save_scenario:
         scenario.save(args.save_scenario)

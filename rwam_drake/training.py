@@ -27,7 +27,9 @@ from rwam_drake.wam.presets import PRESETS
 __all__ = ["TrainConfig", "TrainError", "train", "lr_at", "ema_decay_at", "code_version", "RUN_FIELDS"]
 
 # Fields that say how a run executes, not what it trains: they may change between a run and its resume.
-RUN_FIELDS = ("out", "threads", "ckpt_every", "log_every", "snapshot_every", "progress")
+# (Not threads: the thread count changes the arithmetic's order, so a resume with another one would not reach
+# the weights of an uninterrupted run.)
+RUN_FIELDS = ("out", "ckpt_every", "log_every", "snapshot_every", "progress")
 
 
 class TrainError(ValueError):
@@ -73,6 +75,7 @@ class TrainConfig:
                   (self.steps >= 1 and self.batch >= 1, "steps/batch", ">= 1"),
                   (0.0 <= self.ema < 1.0, "ema", "a decay in [0, 1)"),
                   (self.lr >= 0, "lr", ">= 0"),
+                  (self.threads >= 1, "threads", ">= 1"),
                   (self.snapshot_every >= 0 and self.ckpt_every >= 1 and self.log_every >= 1,
                    "snapshot_every/ckpt_every/log_every", ">= 0 / >= 1 / >= 1"),
                   (self.chunk_len is None or self.chunk_len >= 1, "chunk_len", ">= 1"),
@@ -86,6 +89,8 @@ class TrainConfig:
                 got = {n: getattr(self, n, None) for n in name.split("/")}
                 raise TrainError(f"TrainConfig.{name}: expected {want}, got "
                                  + ", ".join(f"{k}={v!r}" for k, v in got.items()))
+        if self.windows is not None:  # a set: the draw is uniform over distinct sizes, in one order
+            self.windows = sorted(set(self.windows))
         return self
 
     def to_dict(self) -> dict:
@@ -98,12 +103,11 @@ class TrainConfig:
     @classmethod
     def from_yaml(cls, text: str, source: str = "train config") -> "TrainConfig":
         """A typed config (unknown fields and wrong types are refused by name, as Drake's ``yaml_load_typed``)."""
-        from pydrake.common.yaml import yaml_load_typed
-        from yaml import YAMLError  # the parser pydrake's loader uses
+        from rwam_drake.io import load_typed_yaml
         try:
-            return yaml_load_typed(schema=cls, data=text)
-        except (RuntimeError, ValueError, TypeError, YAMLError) as e:  # unknown field, wrong type, bad YAML
-            raise TrainError(f"{source}: {e}") from None
+            return load_typed_yaml(cls, text, source)
+        except ValueError as e:
+            raise TrainError(str(e)) from None
 
     @classmethod
     def load(cls, path) -> "TrainConfig":
@@ -294,6 +298,19 @@ def check_resume(cfg: TrainConfig, run: Path) -> None:
                          f"give another --out, or the same settings to resume")
 
 
+def check_inputs(run: Path, inputs: dict) -> None:
+    """A resumed run must see what it started with: the number of ranks, the datasets' and the frame
+    encoder's digests (the same paths may hold other bytes)."""
+    path = run / "train_inputs.json"
+    if not path.is_file():
+        return
+    old = json.loads(path.read_text())
+    for key in sorted(set(old) | set(inputs)):
+        if old.get(key) != inputs.get(key):
+            raise TrainError(f"{run} was trained with {key}={old.get(key)!r}, this run has {key}={inputs.get(key)!r}: "
+                             f"give another --out, or resume with the same data, frame encoder and ranks")
+
+
 class _Run:
     """The model, its optimizer and average, and the step they are at (resumed from ``trainer_state.pt``)."""
 
@@ -393,7 +410,7 @@ def train(cfg: TrainConfig, stop_after: int | None = None) -> Path:
     ``simulate --checkpoint RUN`` needs), ``train_config.yaml``, ``train_log.jsonl``, ``loss.png``.
     ``stop_after``: stop after that step as if interrupted (tests). ``TrainError`` for a config that
     cannot run, before any step."""
-    from rwam_drake.io import atomic_write_text
+    from rwam_drake.io import atomic_write_json, atomic_write_text
     from rwam_drake.wam import save_checkpoint, set_torch_threads
     from rwam_drake.windows import WindowData
     cfg.validate()
@@ -414,9 +431,12 @@ def train(cfg: TrainConfig, stop_after: int | None = None) -> Path:
         raise TrainError(f"--data {' '.join(map(str, cfg.data))}: {e}") from None
     log("[train] tasks: " + ", ".join(f"{t} {n} frames ({100 * n / len(windows_data):.0f}%)"
                                       for t, n in windows_data.frames_per_task().items()))
+    check_inputs(run, inputs := {"ranks": world, "data_sha256": [src["sha256"] for src in data.sources],
+                                 "vision_sha256": data.vision_key})
     run.mkdir(parents=True, exist_ok=True)
     if rank == 0:
         atomic_write_text(run / "train_config.yaml", cfg.to_yaml())
+        atomic_write_json(run / "train_inputs.json", inputs)
     r = _Run(cfg, wcfg, init, device, log)
     net = r.model
     if world > 1:

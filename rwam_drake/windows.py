@@ -140,7 +140,7 @@ class WindowData:
 
     def __init__(self, episodes: list[dataset.EpisodeData], latents: list[np.ndarray], chunk_len: int, window: int,
                  text_vocab: int, text_len: int, norm: Normalization | None = None, smooth_actions: int = 1,
-                 on_plan_labels: bool = True, command_state: bool = False, action_space: str = "latent"):
+                 command_state: bool = False, action_space: str = "latent"):
         if not episodes:
             raise ValueError("the dataset holds no episodes")
         from rwam_drake import g1
@@ -166,7 +166,7 @@ class WindowData:
         self.actions = [smooth_latents(self.norm.actions(a), smooth_actions) for a in labels]
         # on-plan labels exist as latents only (DART episodes); joint_targets train on the recorded commands
         self.on_plan = [smooth_latents(self.norm.actions(e.on_plan_actions), smooth_actions)
-                        if on_plan_labels and e.on_plan_actions is not None and action_space == "latent" else None
+                        if e.on_plan_actions is not None and action_space == "latent" else None
                         for e in episodes]
         self.states = [self.norm.state(s) for s in states]
         self.latents = latents

@@ -12,7 +12,7 @@ PY=.venv/bin/python
 RUN=runs/rolling_jt_v1
 $PY -m rwam_drake.collect --tasks plate_stack --episodes 50 --workers 2 --out datasets/plate_v4
 $PY -m rwam_drake.collect --tasks doll_place,bead_pour --episodes 50 --workers 2 --out datasets/doll_bead_v1
-# --threads 2 and --snapshot-every 1500 change how it runs, not what it trains (the shipped run used both)
+# the shipped run used --threads 2 (the thread count changes the arithmetic's order) and --snapshot-every 1500
 $PY -m rwam_drake.train --data datasets/plate_v4 datasets/doll_bead_v1 --out "$RUN" --threads 2 --snapshot-every 1500
 $PY -m rwam_drake.evaluate --checkpoint "$RUN" --rollouts 20 --workers 2 --video 3 --out "$RUN/eval"
 echo "trained $RUN; results: $RUN/eval/results.md"

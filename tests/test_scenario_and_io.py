@@ -156,3 +156,21 @@ def test_progress_bars_stay_silent_when_stderr_is_not_a_terminal():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stderr == ""
     assert progress_bar(False, total=3).disable
+
+
+def test_flags_beside_a_scenario_file_override_it_even_back_to_their_defaults(tmp_path, capsys):
+    path, js = tmp_path / "run.yaml", tmp_path / "out.json"
+    Scenario(task="doll_place", seed=3, commander=PolicyConfig(method="rolling", untrained=True, latency_ms=30.0),
+             world=WorldConfig(plant=plant_config(0.002))).save(path)
+    assert simulate.main(["--scenario", str(path), "--seed", "0", "--latency", "none", "--time-step-ms", "5",
+                          "--policy", "joint", "--duration", "0.2", "--json", str(js), "--no-progress"]) == 0
+    ran = Scenario.from_yaml(json.loads(js.read_text())["scenario"])
+    assert (ran.seed, ran.commander.latency_ms, ran.world.plant.time_step) == (0, None, 0.005)
+    assert (ran.name, ran.commander.untrained) == ("joint", True)  # another method keeps the file's settings
+
+
+def test_a_scenario_in_the_older_format_names_the_new_one():
+    for text in ("commander: rolling\npolicy: {untrained: true}", "world: {time_step_s: 0.002}",
+                 "expert_plan_offset_m: [0, 0, 0.01]"):
+        with pytest.raises(ValueError, match="older scenario format.*PolicyConfig"):
+            Scenario.from_yaml(text)

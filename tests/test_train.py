@@ -448,3 +448,18 @@ def test_a_run_is_resumed_only_with_its_own_recipe(trained, demos, capsys):
         assert e.value.code == 2 and f"was trained with {field}=" in err, err
     # how it executes may change: more threads, another logging cadence
     assert train.main(["--data", str(demos), "--out", str(trained)] + TRAIN + ["--log-every", "3"]) == 0
+
+
+def test_a_resume_must_see_the_data_it_started_with(demos, tmp_path, capsys):
+    import shutil
+    data, run = tmp_path / "demos", tmp_path / "run"
+    shutil.copytree(demos, data)
+    assert train.main(["--data", str(data), "--out", str(run), "--stop-after", "2"] + TRAIN) == 0
+    inputs = json.loads((run / "train_inputs.json").read_text())
+    assert inputs["ranks"] == 1 and len(inputs["data_sha256"][0]) == 64 and len(inputs["vision_sha256"]) == 64
+    shutil.rmtree(data)
+    collect.main(["--tasks", "plate_stack", "--episodes", "1", "--duration", "0.4", "--keep-failed", "--no-progress",
+                  "--out", str(data)])  # other bytes under the same path
+    with pytest.raises(SystemExit) as e:
+        train.main(["--data", str(data), "--out", str(run)] + TRAIN)
+    assert e.value.code == 2 and "data_sha256" in capsys.readouterr().err

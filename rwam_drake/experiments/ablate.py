@@ -22,7 +22,7 @@ import json
 import sys
 from pathlib import Path
 
-from rwam_drake.cli import add_threads_arg, positive_int
+from rwam_drake.cli import add_threads_arg, parse_tasks, positive_int
 from rwam_drake.stats import evaluation_row, paired_change
 
 
@@ -123,7 +123,6 @@ def variant_arg(text: str) -> tuple[str, str]:
 def main(argv=None) -> int:
     from rwam_drake.evaluation import EvalConfig, evaluate
     from rwam_drake.io import write_report
-    from rwam_drake.tasks import TASKS
     p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.ablate", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--variant", type=variant_arg, action="append", required=True, metavar="NAME=RUN",
@@ -139,7 +138,7 @@ def main(argv=None) -> int:
     if len(variants) != len(args.variant):
         p.error("--variant: each NAME must be given once")
     metas = {name: check_rolling(p, f"--variant {name}={run}", run) for name, run in variants.items()}
-    tasks = tuple(TASKS) if args.tasks == "all" else tuple(t.strip() for t in args.tasks.split(",") if t.strip())
+    tasks = parse_tasks(p, args.tasks)
     out = Path(args.out)
     for name, run in variants.items():
         print(f"[ablate] {name}: {training_variant(metas[name])}", flush=True)

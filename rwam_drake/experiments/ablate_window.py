@@ -17,14 +17,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from rwam_drake.cli import add_threads_arg, positive_int, window_set
-
-PAPER_STEP_BUDGET = 16  # Sec. IV-D: N = W floor(16 / W) at every W
+from rwam_drake.cli import add_threads_arg, parse_tasks, positive_int, window_set
+from rwam_drake.evaluation import PAPER_STEP_BUDGET
 
 
 def main(argv=None) -> int:
     from rwam_drake.evaluation import EvalConfig, rolling_meta, window_sweep
-    from rwam_drake.tasks import TASKS
     p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.ablate_window", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", required=True, help="a rolling checkpoint (ideally trained with --windows)")
@@ -42,7 +40,7 @@ def main(argv=None) -> int:
         rolling_meta(args.checkpoint)
     except ValueError as e:
         p.error(f"--checkpoint {args.checkpoint}: {e}")
-    tasks = tuple(TASKS) if args.tasks == "all" else tuple(t.strip() for t in args.tasks.split(",") if t.strip())
+    tasks = parse_tasks(p, args.tasks)
     out = Path(args.out)
     cfg = EvalConfig(out=str(out), tasks=tasks, rollouts=args.rollouts, checkpoints={"rolling": args.checkpoint},
                      workers=args.workers, threads=args.threads, progress=not args.no_progress)

@@ -4,8 +4,8 @@
 For each chosen episode the sampler runs as it does in closed loop (one cycle per K frames, the rolling
 window carried from cycle to cycle, the policy's own noise seed) but on the recorded observations
 (teacher forcing): the frame latent and the state at frame k give the chunk for frames k .. k + K - 1,
-which is compared with the recorded actions there (smoothed as the run's labels were,
-``--smooth-actions`` in ``train``). Errors are mean squared errors in the normalized action
+which is compared with the recorded actions there (smoothed as the run's labels were, the
+``smooth_actions`` its config.json records). Errors are mean squared errors in the normalized action
 space the model is trained in (1.0 = no better than the dataset mean), for the motion latent and the
 hand commands, per task, for the first (initialization) cycle and the rolling ones.
 
@@ -195,7 +195,7 @@ def main(argv=None) -> int:
     p.add_argument("--checkpoint", default=None, help="a trained run directory (model.safetensors + config.json)")
     p.add_argument("--regression-baseline", action="store_true",
                    help="instead: fit an MLP regressor on the other episodes and score it on the chosen ones")
-    add_smooth_actions_arg(p, "labels for --regression-baseline (see train)")
+    add_smooth_actions_arg(p, "labels for --regression-baseline: their centred N-frame average (odd; 1 = as recorded)")
     p.add_argument("--baseline-steps", type=int, default=2000, help="training steps of the regression baseline")
     p.add_argument("--data", required=True, help="a LeRobotDataset v3.0 directory of G1 demonstrations")
     p.add_argument("--every", type=int, default=10, help="take every n-th episode (default 10)")

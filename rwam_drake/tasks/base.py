@@ -92,8 +92,9 @@ def pose_yaw(xyz, yaw: float = 0.0) -> np.ndarray:
     return T
 
 
-# Training demonstrations may spread the objects wider than the evaluation layouts (``collect
-# --layout-scale``) so that a cloned policy learns to follow them; beyond 3x objects leave the reach.
+# A layout may spread the objects wider than the evaluation layouts (``expert_eval --layout-scale``, a
+# diagnostic of the experts; wider training layouts did not help, docs/history.md); beyond 3x objects
+# leave the reach.
 MAX_LAYOUT_SCALE = 3.0
 
 

@@ -42,7 +42,7 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=positive_seconds, default=None, help="stop each episode after this many simulated seconds")
     p.add_argument("--plan-offset-mm", type=_offset_mm, default=(0.0, 0.0, 0.0), metavar="X,Y,Z",
                    help="the expert plans as if every object lay this far (world x, y, z, mm) from where it is")
-    add_layout_scale_arg(p, help="widen the objects' position jitter S times (as collect --layout-scale; default 1)")
+    add_layout_scale_arg(p, help="widen the objects' position jitter S times (a diagnostic: evaluation and training use 1)")
     add_threads_arg(p)
     add_time_step_arg(p)
     args = p.parse_args(argv)

@@ -5,9 +5,9 @@ Each episode runs in the scene it was recorded in (its task and seed) with the `
 (``systems.replay.ActionReplay`` -> ``SonicDecoder``). It answers two questions about a dataset's actions:
 do they still do the task open loop (a deterministic simulator repeats the recording), and how much
 error can they take: ``--smooth-actions N`` averages the motion latent over N centred frames (what
-``train --smooth-actions N`` trains on), ``--noise-std S`` adds white noise of S x the dataset's action std
+the retired ``train --smooth-actions N`` trained on), ``--noise-std S`` adds white noise of S x the dataset's action std
 to it (a policy's error, for scale). ``--targets`` plays the episode's joint targets instead (its next-frame
-decoder commands and hand commands, what ``train --action-space joint_targets`` trains on), each encoded
+decoder commands and hand commands, what ``train`` trains on by default), each encoded
 against the decoder's command: does that path do the task?"""
 from __future__ import annotations
 

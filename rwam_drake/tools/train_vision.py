@@ -1,7 +1,7 @@
 """Train the head-camera frame autoencoder: ``python -m rwam_drake.tools.train_vision [--out weights/vision]``.
 
 Frames are rendered kinematically (no dynamics): the task's diagram with its head camera, the robot
-posed along the scripted expert's motion and along random smooth motions (``train_codec``), the plates
+posed along the scripted expert's motion and along random smooth motions (``rwam_drake.expert_motion``), the plates
 at their seeded poses or scattered on the table. Seeded, single-threaded: reproduces the shipped
 weights. Rendered frames are cached in ``.cache/vision_frames``, keyed by the sources they depend on
 (``render_source_key``), so a change to the robot meshes, camera, task or planner renders them anew.
@@ -26,7 +26,8 @@ def render_source_key(task: str) -> str:
     """Hash of the sources the rendered frames depend on: robot (meshes), camera, task scene, planner."""
     import hashlib
     src = REPO_ROOT / "rwam_drake"
-    files = [src / "robots.py", src / "systems" / "camera.py", src / "tasks" / "base.py", src / "tasks" / f"{task}.py",
+    files = [src / "robots.py", src / "systems" / "camera.py", src / "scenario.py", src / "tasks" / "base.py",
+             src / "tasks" / f"{task}.py",
              src / "planner.py", src / "kinematics.py"]
     return hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()[:12]
 

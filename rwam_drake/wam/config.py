@@ -48,7 +48,7 @@ class WamConfig:
     depth: int = 4
     heads: int = 4
     video_width: int = 128  # d_v, also the shared joint-attention width
-    action_width: int = 128  # d_a, the action expert's width (the defaults are the WAM-S preset, the shipped size)
+    action_width: int = 64  # d_a, narrower action expert (the shipped WAM-S preset widens it to 128)
     mlp_ratio: float = 4.0
     action_mlp_ratio: float = 4.0
     state_tokens: int = 2  # the 43-d state is projected to this many conditioning tokens
