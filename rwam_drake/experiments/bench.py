@@ -18,66 +18,22 @@ import os
 import platform
 import time
 
-import numpy as np
 import torch
 
 from rwam_drake.wam.presets import WAM_T
 from rwam_drake.io import cpu_name, progress_bar
+from rwam_drake.speed import cpu_times, time_methods
 from rwam_drake.wam.config import METHODS, WamConfig
 from rwam_drake.wam import MoTDenoiser, set_torch_threads
-from rwam_drake.wam.flops import flops_per_cycle
-from rwam_drake.wam.sampler import Observation, WindowSampler
 from rwam_drake.wam.schedule import steps_for_window
 
 __all__ = ["run_benchmark", "main"]
 
 
-def _cpu_times() -> dict | None:
-    """Aggregate CPU jiffies from /proc/stat (Linux): busy, idle and steal (time taken by the VM host)."""
-    try:
-        with open("/proc/stat") as f:
-            v = [int(x) for x in f.readline().split()[1:]]
-    except (OSError, ValueError):
-        return None
-    return {"busy": sum(v[:3]) + sum(v[5:7]), "idle": v[3] + v[4], "steal": v[7] if len(v) > 7 else 0}
-
-
-def _observations(cfg: WamConfig, n: int, seed: int) -> list[Observation]:
-    rng = np.random.default_rng(seed)
-    return [Observation(rng.standard_normal((cfg.video_tokens, cfg.video_dim)).astype(np.float32),
-                        rng.standard_normal(cfg.state_dim).astype(np.float32), "stack the plates on the table")
-            for _ in range(n)]
-
-
 def _time_methods(model, cfg, window, num_steps, cycles, warmup, seed, desc, quiet):
     """Interleaved timing of all methods at one (W, N). Returns {method: stats}."""
-    samplers = {m: WindowSampler(model, method=m, seed=seed, window=window, num_steps=num_steps) for m in METHODS}
-    obs = _observations(cfg, cycles + warmup + 1, seed)
-    for s in samplers.values():  # initialization cycle (N steps for rolling) + warm-up: not timed
-        for i in range(warmup + 1):
-            s.next_chunk(obs[i])
-    times = {m: [] for m in METHODS}
-    evals = {m: set() for m in METHODS}
-    for i in progress_bar(not quiet, range(cycles), desc=desc, leave=False):
-        k = i % len(METHODS)
-        for m in METHODS[k:] + METHODS[:k]:  # rotate the order every cycle
-            t0 = time.perf_counter()
-            samplers[m].next_chunk(obs[warmup + 1 + i])
-            times[m].append((time.perf_counter() - t0) * 1e3)
-            evals[m].add(samplers[m].last_info["model_evals"])
-    out = {}
-    for m in METHODS:
-        if samplers[m].last_info["mode"] == "init":
-            raise RuntimeError("timed an initialization cycle")  # cannot happen: warm-up >= 1 cycle
-        n_evals, flops = flops_per_cycle(cfg, m, window if m == "rolling" else 1, num_steps)
-        assert evals[m] == {n_evals}, (m, evals[m], n_evals)
-        t = np.asarray(times[m])
-        out[m] = {"median_ms": float(np.median(t)), "p90_ms": float(np.percentile(t, 90)),
-                  "mean_ms": float(t.mean()), "min_ms": float(t.min()), "model_evals_per_cycle": n_evals,
-                  "flops_per_cycle": int(flops), "horizon_actions": (window if m == "rolling" else 1) * cfg.chunk_len,
-                  "cycles_timed": int(len(t)), "max_ms": float(t.max()),
-                  "times_ms": [round(float(x), 3) for x in t]}
-    return out
+    bar = lambda it: progress_bar(not quiet, it, desc=desc, leave=False)  # noqa: E731
+    return time_methods(model, cfg, window, num_steps, cycles, warmup, seed, bar)
 
 
 def _ratios(res: dict) -> dict:
@@ -106,7 +62,7 @@ def run_benchmark(cfg: WamConfig, cycles: int = 20, warmup: int = 3, threads: in
                 p.add_(0.02 * torch.randn(p.shape, generator=g))
     model = model.eval()
     load_before = os.getloadavg() if hasattr(os, "getloadavg") else None
-    cpu_before = _cpu_times()
+    cpu_before = cpu_times()
     t_start = time.time()
     main_res = _time_methods(model, cfg, cfg.window, cfg.num_steps, cycles, warmup, seed, "default config", quiet)
     result = {
@@ -124,7 +80,7 @@ def run_benchmark(cfg: WamConfig, cycles: int = 20, warmup: int = 3, threads: in
         res = _time_methods(model, cfg, W, N, sweep_cycles or cycles, warmup, seed, f"W={W}", quiet)
         sweep.append({"W": W, "N": N, "methods": res, "ratios": _ratios(res)})
     result["window_sweep"] = sweep
-    cpu_after = _cpu_times()
+    cpu_after = cpu_times()
     cpu_delta = ({k: cpu_after[k] - cpu_before[k] for k in cpu_after} if cpu_before and cpu_after else None)
     result["machine"] = {
         "cpu": cpu_name(), "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
