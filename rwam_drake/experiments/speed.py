@@ -32,7 +32,8 @@ def make_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, help="folder for speed.json and speed.md")
     p.add_argument("--task", default="doll_place", help="the closed loop's scene (default doll_place)")
-    p.add_argument("--seconds", type=positive_seconds, default=8.0, help="simulated seconds per commander (default 8)")
+    p.add_argument("--seconds", type=positive_seconds, default=16.0,
+                   help="simulated seconds per commander (default 16: the shipped policy's doll_place seed 0 succeeds at 15.8 s)")
     p.add_argument("--commanders", default="expert,expert_latent,rolling",
                    help="comma-separated (default expert,expert_latent,rolling: the shipped policy)")
     p.add_argument("--train-steps", type=positive_int, default=10, help="training steps timed (default 10)")
