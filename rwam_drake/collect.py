@@ -75,9 +75,32 @@ def _parse_shard(text: str) -> tuple[int, int]:
     return i, n
 
 
-def main(argv=None) -> int:
+def run_shard(args, root: Path, plan) -> None:
+    """Run this shard's episodes not yet staged."""
     from rwam_drake import dataset
     from rwam_drake.io import progress_bar
+    shard_i, shard_n = args.shard
+    done = dataset.staged_positions(root)
+    todo = [e for e in plan if e[0] % shard_n == shard_i and e[0] not in done]
+    print(f"[collect] {root}: {len(plan)} planned, {len(done)} already staged, {len(todo)} to run "
+          f"(shard {shard_i}/{shard_n})", flush=True)
+    step_s = args.time_step_ms / 1000
+    bar = progress_bar(not args.no_progress, total=len(todo), unit="episode", desc="collect")
+
+    def report(rec):
+        bar.update(1)
+        bar.write(f"[collect] {rec['task']} seed {rec['seed']}: success={rec['success']} reason={rec['end_reason']} "
+                  f"sim_s={rec['sim_s']:.1f} wall_s={rec['wall_s']:.0f}")  # a line per episode, bar or not
+        sys.stdout.flush()
+
+    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb)
+            for pos, task, seed in todo]
+    run_jobs(collect_episode, jobs, args.workers, report)
+    bar.close()
+
+
+def main(argv=None) -> int:
+    from rwam_drake import dataset
     from rwam_drake.tasks import TASKS
     p = argparse.ArgumentParser(prog="python -m rwam_drake.collect", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -103,30 +126,22 @@ def main(argv=None) -> int:
         p.error(f"--seed-start {args.seed_start}: training seeds must be >= {dataset.TRAIN_SEED_START} "
                 f"(seeds below are evaluation seeds)")
     root = Path(args.out)
+    from rwam_drake.io import check_writable
+    try:
+        check_writable(root / "collection.json", "--out")
+    except ValueError as e:
+        p.error(str(e))
     plan = plan_episodes(tasks, args.episodes, args.seed_start)
     try:
         dataset.init_collection(root, plan, keep_failed=args.keep_failed, perturb_rad=args.perturb)
     except ValueError as e:
         p.error(str(e))
-    shard_i, shard_n = args.shard
-    done = dataset.staged_positions(root)
-    todo = [e for e in plan if e[0] % shard_n == shard_i and e[0] not in done]
-    print(f"[collect] {root}: {len(plan)} planned, {len(done)} already staged, {len(todo)} to run "
-          f"(shard {shard_i}/{shard_n})", flush=True)
-    step_s = args.time_step_ms / 1000
-    bar = progress_bar(not args.no_progress, total=len(todo), unit="episode", desc="collect")
     t0 = time.perf_counter()
-
-    def report(rec):
-        bar.update(1)
-        bar.write(f"[collect] {rec['task']} seed {rec['seed']}: success={rec['success']} reason={rec['end_reason']} "
-                  f"sim_s={rec['sim_s']:.1f} wall_s={rec['wall_s']:.0f}")  # a line per episode, bar or not
-        sys.stdout.flush()
-
-    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb)
-            for pos, task, seed in todo]
-    run_jobs(collect_episode, jobs, args.workers, report)
-    bar.close()
+    try:
+        with dataset.writer_lock(root, args.shard):
+            run_shard(args, root, plan)
+    except dataset.CollectionBusy as e:  # another process collects this shard
+        p.error(str(e))
     summary = dataset.publish(root)
     print(f"[collect] {summary['episodes']} episodes / {summary['frames']} frames in the dataset, "
           f"{len(summary['failed'])} failed{' (kept)' if args.keep_failed else ' and left out'}, "

@@ -107,6 +107,37 @@ def _locked(root: Path):
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
+class CollectionBusy(RuntimeError):
+    """Another process is collecting the same shard of a dataset."""
+
+
+@contextmanager
+def writer_lock(root, shard: tuple[int, int] = (0, 1)):
+    """Held by the one process that collects ``shard`` (I, N) of ``root`` for as long as it runs: a second
+    writer of the same shard is refused (``CollectionBusy``, naming the holder's PID) instead of running the same
+    episodes beside it. Shards of a job array (other I) take their own locks."""
+    import os
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    path = root / f".writer-{shard[0]}-of-{shard[1]}.lock"
+    with open(path, "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "another process"
+            raise CollectionBusy(f"{root}: shard {shard[0]}/{shard[1]} is being collected by {holder} "
+                               f"({path}); wait for it, or give another --out") from None
+        f.seek(0)
+        f.truncate()
+        f.write(f"pid {os.getpid()}\n")
+        f.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
 def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = False,
                     perturb_rad: tuple = (0.0, 0.0, 0.0), layout_scale: float = 1.0) -> None:
     """Create ``root`` for ``plan`` [(position, task, seed)], or check that an existing collection there

@@ -27,7 +27,12 @@ def checkpoint_method(directory) -> str | None:
     """The method (rolling, joint, fast) a checkpoint directory's config.json was trained for, or None
     when it has no config.json."""
     cfg = Path(directory) / "config.json"
-    return json.loads(cfg.read_text())["config"].get("method", "rolling") if cfg.is_file() else None
+    if not cfg.is_file():
+        return None
+    try:
+        return json.loads(cfg.read_text())["config"].get("method", "rolling")
+    except (json.JSONDecodeError, KeyError, TypeError, AttributeError) as e:
+        raise ValueError(f"{cfg}: not a checkpoint config (expected JSON with a 'config' object: {e})") from None
 
 
 def shipped_policy() -> tuple[str, str] | None:
@@ -64,11 +69,26 @@ def atomic_write(path, write: Callable[[str], None], suffix: str = ".tmp") -> Pa
         write(tmp)
         os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the permissions open() would
         os.replace(tmp, path)
+    except OSError as e:  # a full disk, a read-only folder: the old file stays, and the error names the path
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise OSError(e.errno, f"could not write {path}: {e.strerror or e}") from e
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
     return path
+
+
+def check_writable(path, what: str = "output") -> Path:
+    """Refuse, before any work, an output path whose folder cannot be created or written (ValueError)."""
+    folder = Path(path).parent if Path(path).suffix else Path(path)
+    probe = folder
+    while not probe.exists():
+        probe = probe.parent
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise ValueError(f"{what} {path}: {probe} is not writable")
+    return Path(path)
 
 
 def atomic_write_text(path, text: str) -> Path:

@@ -53,6 +53,7 @@ from rwam_drake.vision import FrameAutoencoder
 from rwam_drake.wam import MoTDenoiser, Observation, WamConfig, WindowSampler, WindowState, load_checkpoint
 from rwam_drake.wam.text import tokenize
 
+MAX_JOINT_RAD = 4 * np.pi  # a bound on any joint position the policy is given (the G1's limits lie within ±3 rad)
 # The fields a policy checkpoint must agree on with the G1 interface (the error names the field);
 # action_dim must also match the config's action_space (78 for "latent", 43 for "joint_targets").
 INTERFACE = {"action_dim": (g1.ACTION_SIZE, g1.TARGET_ACTION_SIZE), "state_dim": g1.STATE_DIMS,
@@ -288,6 +289,9 @@ class WamPolicy:
             raise ValueError(f"WamPolicy: {STATE_KEY!r} must hold the {g1.STATE_DIM} joint positions, got shape {q.shape}")
         if not np.all(np.isfinite(q)):
             raise ValueError(f"WamPolicy: {STATE_KEY!r} holds NaN/inf (entries {np.flatnonzero(~np.isfinite(q))[:5].tolist()})")
+        if np.max(np.abs(q)) > MAX_JOINT_RAD:  # no joint turns that far: a unit or wiring error, not a state
+            raise ValueError(f"WamPolicy: {STATE_KEY!r} holds joint positions beyond ±{MAX_JOINT_RAD:g} rad (entries "
+                             f"{np.flatnonzero(np.abs(q) > MAX_JOINT_RAD)[:5].tolist()}, largest {np.max(np.abs(q)):.3g})")
         command = None
         if self.observes_command:
             if COMMAND_KEY not in observation:
@@ -338,6 +342,11 @@ class WamPolicy:
                     predicted_video=out.predicted_video.astype(np.float64),
                     observation_latent=np.asarray(obs.latent, np.float64))
         chunk = out.action_chunk if self.normalization is None else self.normalization.actions_back(out.action_chunk)
+        if not np.all(np.isfinite(chunk)):  # never emit a non-finite action: say what the cycle was given
+            bad = [name for name, v in (("observation latent", obs.latent), ("state", obs.state))
+                   if not np.all(np.isfinite(np.asarray(v, np.float32)))]
+            raise ValueError(f"WamPolicy: cycle {s.cycle - 1} gave non-finite actions (non-finite inputs after the "
+                             f"float32 cast: {', '.join(bad) or 'none'}; largest |state| {np.max(np.abs(obs.state)):.3g})")
         return s, chunk.astype(np.float64)
 
     def _latency_ms(self, s: PolicyState) -> float:

@@ -23,7 +23,7 @@ import os
 import sys
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
-from rwam_drake.cli import (add_latency_arg, add_threads_arg, add_window_args, add_time_step_arg, positive_seconds, set_threads,
+from rwam_drake.cli import (add_latency_arg, seed_int, add_threads_arg, add_window_args, add_time_step_arg, positive_seconds, set_threads,
                             shipped_checkpoint)
 from rwam_drake.io import checkpoint_method, shipped_policy
 from rwam_drake.scenario import LEARNED_POLICIES, POLICIES, PolicyConfig, Scenario, WorldConfig, commander_for, plant_config
@@ -33,6 +33,8 @@ def _writable(path: str) -> str:
     parent = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(parent):
         raise argparse.ArgumentTypeError(f"folder {parent!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):  # say so now, not after the whole episode
+        raise argparse.ArgumentTypeError(f"folder {parent!r} is not writable")
     return path
 
 
@@ -46,7 +48,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--save-scenario", type=_writable, default=None, help="write this run's scenario as YAML")
     p.add_argument("--policy", default=None, choices=POLICIES,
                    help="who drives the robot (default: the shipped trained policy in weights/policy, else expert)")
-    p.add_argument("--seed", type=int, default=0, help="scene randomization seed (default 0)")
+    p.add_argument("--seed", type=seed_int, default=0, help="scene randomization seed (default 0)")
     p.add_argument("--duration", type=positive_seconds, default=None, help="stop after this many simulated seconds "
                    "(default: the task's time limit)")
     p.add_argument("--video", type=_writable, default=None, help="write the head-camera frames (10 Hz) as mp4")
@@ -134,7 +136,10 @@ def scenario_from_args(parser: argparse.ArgumentParser, args, given: set = froze
     if args.task is None:
         parser.error("--task is required (or --scenario FILE)")
     if args.policy is None:
-        args.policy, args.checkpoint = default_policy(args.checkpoint)
+        try:
+            args.policy, args.checkpoint = default_policy(args.checkpoint)
+        except ValueError as e:  # an unreadable config.json
+            parser.error(f"--checkpoint: {e}")
     learned = args.policy in LEARNED_POLICIES
     if learned and args.checkpoint is None and not args.untrained:
         args.checkpoint = shipped_checkpoint(parser, args.policy, "pass --checkpoint PATH, or --untrained to run a "
@@ -158,6 +163,15 @@ def scenario_from_args(parser: argparse.ArgumentParser, args, given: set = froze
     return Scenario(task=args.task, seed=args.seed, commander=commander, world=world)
 
 
+def duration_note(scenario: Scenario, duration_s) -> str | None:
+    """A word when ``--duration`` asks past the task's own time limit (the episode ends there)."""
+    from rwam_drake.tasks import make_task
+    limit = make_task(scenario.task, scenario.seed).time_limit_s
+    if duration_s is not None and duration_s > limit:
+        return f"NOTE: --duration {duration_s:g} s is past {scenario.task}'s time limit: the episode ends by {limit:g} s"
+    return None
+
+
 def main(argv=None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
@@ -173,6 +187,9 @@ def main(argv=None) -> int:
     if scenario.learned and scenario.commander.untrained:
         print(f"NOTE: --untrained: the {scenario.name} policy is a randomly initialised denoiser "
               f"(seed {scenario.seed}); its actions are not a trained behaviour", file=sys.stderr)
+    note = duration_note(scenario, args.duration)
+    if note:
+        print(note, file=sys.stderr)
     try:
         ep = run_episode(scenario, args.duration, progress=not args.no_progress)
     except (FileNotFoundError, ValueError) as e:  # bad checkpoint / instruction: a clear message, status 2

@@ -15,7 +15,7 @@ import dataclasses
 import sys
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
-from rwam_drake.cli import window_set
+from rwam_drake.cli import seed_int, window_set
 
 S = argparse.SUPPRESS  # a flag not given leaves the config's field as it is
 
@@ -43,7 +43,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--lr", type=float, help="peak learning rate (default 1e-3)")
     p.add_argument("--weight-decay", type=float, help="AdamW weight decay (default 1e-2)")
     p.add_argument("--ema", type=float, metavar="DECAY", help="EMA decay of the written weights (default 0.999; 0 = off)")
-    p.add_argument("--seed", type=int, help="seed of the initialization, batches and noise (default 0)")
+    p.add_argument("--seed", type=seed_int, help="seed of the initialization, batches and noise (default 0)")
     p.add_argument("--windows", type=window_set, metavar="W1-W2|W,W,...",
                    help="rolling only: draw the window size W per step from these (the window ablation)")
     p.add_argument("--a2a", action="store_true", help="ablation: action tokens attend across chunks")

@@ -17,7 +17,7 @@ def digest_tree(root):
     """SHA-256 of every dataset file (the collection log's wall times excluded)."""
     out = {}
     for p in sorted(root.rglob("*")):
-        if p.is_file() and p.name != ".lock":
+        if p.is_file() and not p.name.startswith((".lock", ".writer-")):  # locks are bookkeeping, not data
             data = p.read_bytes()
             if p.name == "rwam_collection.json" or (p.parent.name == "staging" and p.suffix == ".json"):
                 d = json.loads(data)

@@ -25,7 +25,7 @@ import sys
 import numpy as np
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_threads_arg, positive_seconds, set_threads
+from rwam_drake.cli import add_threads_arg, positive_seconds, seed_int, set_threads
 
 TILE = (160, 112)  # width, height of one panel tile (half the camera's 320 x 224)
 
@@ -84,7 +84,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.imagine", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", required=True, choices=sorted(TASKS))
-    p.add_argument("--seed", type=int, default=0, help="scene randomization seed (default 0)")
+    p.add_argument("--seed", type=seed_int, default=0, help="scene randomization seed (default 0)")
     p.add_argument("--method", default="rolling", choices=("rolling", "joint"), help="a method that predicts video")
     p.add_argument("--checkpoint", default=None, help="a trained run directory (default: the shipped weights/policy)")
     p.add_argument("--untrained", action="store_true", help="a randomly initialised policy (a pipeline check only)")

@@ -58,8 +58,12 @@ def config_from_fields(cls, raw: dict, cfg_path):
 
 
 def load_state_checked(model, w_path, cfg_path, device="cpu"):
-    """Load safetensors weights into ``model``; a missing, unexpected or mis-shaped tensor is named."""
-    state = load_file(str(w_path), device=str(device))
+    """Load safetensors weights into ``model``; an unreadable file, a missing, unexpected or mis-shaped tensor
+    is named."""
+    try:
+        state = load_file(str(w_path), device=str(device))
+    except Exception as e:  # safetensors raises its own error types for a truncated or corrupt file
+        raise ValueError(f"{w_path}: not a readable safetensors file ({type(e).__name__}: {e})") from None
     own = model.state_dict()
     missing = sorted(set(own) - set(state))
     unexpected = sorted(set(state) - set(own))
@@ -87,6 +91,13 @@ def load_checkpoint(path, expected_config: WamConfig | None = None, device="cpu"
     """
     meta, cfg_path, w_path = read_weights_meta(path, WEIGHTS_NAME)
     config = WamConfig.from_dict(meta["config"], source=str(cfg_path))
+    extra = meta.get("extra", {})
+    for name in ("method", "action_space", "window", "num_steps", "chunk_len"):
+        recorded = extra.get(name)
+        own = getattr(config, name) if name != "window" or config.method == "rolling" else 1
+        if recorded is not None and recorded != own:
+            raise ValueError(f"{cfg_path}: fields disagree: config.{name} is {getattr(config, name)!r}, "
+                             f"extra.{name} is {recorded!r} (an edited or mixed checkpoint)")
     if expected_config is not None:
         for name in WamConfig.ARCH_FIELDS:
             a, b = getattr(config, name), getattr(expected_config, name)
