@@ -102,6 +102,39 @@ def load_policy_model(checkpoint=None, untrained: bool = False, seed: int = 0,
     return model, info
 
 
+def load_policy(checkpoint="weights/policy", instruction: str | None = None, seed: int = 0, *, untrained: bool = False,
+                method: str | None = None, codec=None, codec_dir=None, vision_dir=None, **runtime) -> "WamPolicy":
+    """A ready ``WamPolicy`` from a checkpoint: its model, its normalization, the frame encoder it was
+    trained with (checked against the checkpoint's ``vision_sha256``) and the codec a joint-target model
+    encodes with (``codec``, else ``codec_dir``'s). ``instruction`` defaults to the checkpoint's first task's;
+    ``runtime`` takes ``WamPolicy``'s execution options (``latency_ms``, ``asynchronous``, ``window``, ...).
+    ``untrained``: a seeded random initialisation instead (``method`` picks its sampler). A trained model
+    without its normalization is refused: it would act on unscaled inputs. The policy's ``source`` says where
+    its model came from (``load_policy_model``'s info)."""
+    from rwam_drake.codec import load_codec
+    from rwam_drake.vision import load_vision, vision_weights_digest
+    if untrained:
+        checkpoint = None
+    model, info = load_policy_model(checkpoint, untrained, seed, method=method)
+    extra = info.get("extra", {})
+    if checkpoint is not None:
+        if "normalization" not in info:
+            raise ValueError(f"{checkpoint}/config.json: no 'extra.normalization': a trained model needs the "
+                             f"statistics its inputs were scaled with")
+        trained_with = extra.get("vision_sha256")
+        if trained_with is not None and trained_with != vision_weights_digest(vision_dir):
+            raise ValueError(f"{checkpoint}: config field 'vision_sha256' names another frame encoder than "
+                             f"{vision_dir or 'weights/vision'}: pass the one the policy was trained with (vision_dir)")
+    if instruction is None:
+        from rwam_drake.tasks import make_task
+        task = next(iter(extra.get("task_frames") or {"plate_stack": 0}))
+        instruction = make_task(task, 0).instruction
+    policy = WamPolicy(model, load_vision(vision_dir)[0], instruction, method=method or model.config.method, seed=seed,
+                       normalization=info.get("normalization"), codec=codec or load_codec(codec_dir)[0], **runtime)
+    policy.source = info
+    return policy
+
+
 def parse_latency_ms(value):
     """The one latency convention: None / "none" / 0 (chunks take effect at once), "measured" (their
     wall-clock compute time) or a number of milliseconds >= 0. Returns None, "measured" or ms (float)."""

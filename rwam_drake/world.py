@@ -210,21 +210,16 @@ def add_replay(st: Station) -> Commander:
 def add_wam_policy(st: Station) -> Commander:
     """A learned policy (Rolling-WAM or a baseline, ``PolicyConfig.method``) on the head camera."""
     from rwam_drake.codec import load_codec
-    from rwam_drake.policy import WamPolicy, load_policy_model
+    from rwam_drake.policy import load_policy
     from rwam_drake.systems.policy import RollingWamPolicy
-    from rwam_drake.vision import load_vision, vision_weights_digest
     sc, cfg, b = st.scenario, st.scenario.commander, st.builder
     noise_seed = sc.seed if cfg.noise_seed is None else cfg.noise_seed
-    model, info = load_policy_model(cfg.checkpoint, cfg.untrained, noise_seed, method=cfg.method)
-    trained_with = info.get("extra", {}).get("vision_sha256")
-    if trained_with is not None and trained_with != vision_weights_digest(cfg.vision_dir):
-        raise ValueError(f"{cfg.checkpoint}: config field 'vision_sha256' names another frame encoder than "
-                         f"{cfg.vision_dir or 'weights/vision'}: pass the one the policy was trained with (vision_dir)")
-    codec = load_codec(cfg.codec_dir)[0]
-    runtime = WamPolicy(model, load_vision(cfg.vision_dir)[0], cfg.instruction or st.task.instruction,
-                        method=cfg.method, seed=noise_seed, latency_ms=cfg.latency_ms, asynchronous=cfg.asynchronous,
-                        normalization=info.get("normalization"), window=cfg.window, num_steps=cfg.num_steps,
-                        noise_scale=cfg.noise_scale, codec=codec, align_async=cfg.align_async)
+    codec = load_codec(cfg.codec_dir)[0]  # the decoder's too
+    runtime = load_policy(cfg.checkpoint, cfg.instruction or st.task.instruction, noise_seed, untrained=cfg.untrained,
+                          method=cfg.method, codec=codec, vision_dir=cfg.vision_dir,
+                          latency_ms=cfg.latency_ms, asynchronous=cfg.asynchronous, window=cfg.window,
+                          num_steps=cfg.num_steps, noise_scale=cfg.noise_scale, align_async=cfg.align_async)
+    info = runtime.source
     policy = b.AddSystem(RollingWamPolicy(st.plant, st.instance, runtime))
     policy.set_name(f"{cfg.method}_wam_policy")
     b.Connect(st.camera.color_image_output_port(), policy.GetInputPort("camera_image"))

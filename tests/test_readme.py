@@ -49,3 +49,26 @@ def test_every_module_the_current_docs_name_exists():
         [p for p in (ROOT / "docs").glob("*.md") if p.name != "history.md"]
     named = {m for p in pages for m in re.findall(r"python -m (rwam_drake[\w.]*)", p.read_text())}
     assert named and [m for m in sorted(named) if importlib.util.find_spec(m) is None] == []
+
+
+def test_the_readme_python_snippet_runs_as_written_and_acts_as_simulate_does():
+    """The snippet, given the observation the diagram's policy saw at t = 0 (doll_place, seed 0: the
+    snippet's instruction and default seed), emits the action the diagram's policy emitted then."""
+    import numpy as np
+
+    from pydrake.systems.analysis import Simulator
+    from rwam_drake.policy import COMMAND_KEY, IMAGE_KEY, STATE_KEY
+    from rwam_drake.scenario import PolicyConfig, Scenario, WorldConfig
+    from rwam_drake.world import build_world, initialize
+    snippet = re.findall(r"```python\n(.*?)```", README, flags=re.S)
+    assert len(snippet) == 1
+    world = build_world(Scenario(task="doll_place", seed=0, commander=PolicyConfig(checkpoint="weights/policy"),
+                                 world=WorldConfig(keep_frames=False)))
+    ctx = world.diagram.CreateDefaultContext()
+    initialize(world, ctx)
+    seen, observe = [], world.policy.observe
+    world.policy.observe = lambda context: seen.append(observe(context)) or seen[-1]  # what the policy saw
+    Simulator(world.diagram, ctx).AdvanceTo(0.005)  # the policy's update at t = 0: its first action
+    ns = {"rgb": seen[0][IMAGE_KEY], "q": seen[0][STATE_KEY], "command": seen[0][COMMAND_KEY]}
+    exec(snippet[0], ns)
+    np.testing.assert_array_equal(ns["action"], world.diagram.GetOutputPort("action").Eval(ctx))
