@@ -132,3 +132,13 @@ def test_a_failed_write_names_the_path_and_leaves_the_old_file(tmp_path):
     with pytest.raises(OSError, match=f"could not write {target}"):
         atomic_write(target, full_disk)
     assert target.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["r.json"]
+
+
+def test_a_trained_model_without_its_normalization_is_not_built(tmp_path):
+    from rwam_drake.policy import load_policy
+    from rwam_drake.wam import MoTDenoiser, WamConfig, save_checkpoint
+    cfg = WamConfig()
+    save_checkpoint(tmp_path / "ck", MoTDenoiser(cfg), cfg)  # no extra.normalization
+    with pytest.raises(ValueError, match="normalization"):
+        load_policy(tmp_path / "ck")
+    assert load_policy("weights/policy").normalization is not None
