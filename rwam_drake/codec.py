@@ -214,6 +214,12 @@ def save_codec(path_dir, codec: MotionCodec, extra: dict | None = None) -> Path:
     return save_weights_dir(path_dir, "codec.safetensors", codec.state_dict(), meta)
 
 
+def codec_weights_digest(path_dir=None) -> str:
+    """SHA-256 of a codec directory's weights file: which codec a policy's actions were made with."""
+    import hashlib
+    return hashlib.sha256((Path(path_dir if path_dir is not None else WEIGHTS_DIR) / "codec.safetensors").read_bytes()).hexdigest()
+
+
 def load_codec(path_dir=None) -> tuple[MotionCodec, dict]:
     """Load a codec directory (default: the shipped ``weights/codec``). Returns (codec.eval(), extra)."""
     from rwam_drake.wam.checkpoint import config_from_fields, load_state_checked, read_weights_meta

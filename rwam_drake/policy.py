@@ -106,12 +106,13 @@ def load_policy(checkpoint="weights/policy", instruction: str | None = None, see
                 method: str | None = None, codec=None, codec_dir=None, vision_dir=None, **runtime) -> "WamPolicy":
     """A ready ``WamPolicy`` from a checkpoint: its model, its normalization, the frame encoder it was
     trained with (checked against the checkpoint's ``vision_sha256``) and the codec a joint-target model
-    encodes with (``codec``, else ``codec_dir``'s). ``instruction`` defaults to the checkpoint's first task's;
+    encodes with (``codec``, loaded from ``codec_dir``, else ``codec_dir``'s; checked against the checkpoint's
+    ``codec_sha256`` where it records one). ``instruction`` defaults to the checkpoint's first task's;
     ``runtime`` takes ``WamPolicy``'s execution options (``latency_ms``, ``asynchronous``, ``window``, ...).
     ``untrained``: a seeded random initialisation instead (``method`` picks its sampler). A trained model
     without its normalization is refused: it would act on unscaled inputs. The policy's ``source`` says where
     its model came from (``load_policy_model``'s info)."""
-    from rwam_drake.codec import load_codec
+    from rwam_drake.codec import codec_weights_digest, load_codec
     from rwam_drake.vision import load_vision, vision_weights_digest
     if untrained:
         checkpoint = None
@@ -125,6 +126,10 @@ def load_policy(checkpoint="weights/policy", instruction: str | None = None, see
         if trained_with is not None and trained_with != vision_weights_digest(vision_dir):
             raise ValueError(f"{checkpoint}: config field 'vision_sha256' names another frame encoder than "
                              f"{vision_dir or 'weights/vision'}: pass the one the policy was trained with (vision_dir)")
+        codec_digest = extra.get("codec_sha256")  # recorded since issue 35; older checkpoints carry none
+        if codec_digest is not None and codec_digest != codec_weights_digest(codec_dir):
+            raise ValueError(f"{checkpoint}: config field 'codec_sha256' names another codec than "
+                             f"{codec_dir or 'weights/codec'}: pass the one the policy was trained with (codec_dir)")
     if instruction is None:
         from rwam_drake.tasks import make_task
         task = next(iter(extra.get("task_frames") or {"plate_stack": 0}))

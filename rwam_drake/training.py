@@ -272,7 +272,7 @@ def run_metadata(cfg: TrainConfig, wcfg, data: _Data, windows_data, init, world:
             "chunk_len": wcfg.chunk_len, "normalization": windows_data.norm.to_dict(),
             "dataset": {"path": ",".join(map(str, cfg.data)), "episodes": len(data.episodes),
                         "frames": len(windows_data), "sha256": digest, **({} if single else {"sources": sources})},
-            "vision_sha256": data.vision_key, "seed": cfg.seed, "smooth_actions": 1, "ema": cfg.ema,
+            "vision_sha256": data.vision_key, "codec_sha256": _codec_digest(), "seed": cfg.seed, "smooth_actions": 1, "ema": cfg.ema,
             "train_windows": None if cfg.windows is None else list(cfg.windows),
             "task_frames": windows_data.frames_per_task(), "task_weights": None,
             "on_plan_labels": any(e.on_plan_actions is not None for e in data.episodes),
@@ -282,6 +282,13 @@ def run_metadata(cfg: TrainConfig, wcfg, data: _Data, windows_data, init, world:
                        "schedule": "cosine", "steps": cfg.steps, "batch_per_rank": cfg.batch, "ranks": world,
                        "beta": wcfg.beta, "rho": wcfg.rho, "lambda_video": wcfg.lambda_video,
                        "lambda_action": wcfg.lambda_action}}
+
+
+def _codec_digest() -> str:
+    """The shipped codec's digest: the one that made the demonstrations' actions and that the runtime
+    encodes with (``load_policy`` checks it)."""
+    from rwam_drake.codec import codec_weights_digest
+    return codec_weights_digest()
 
 
 def check_resume(cfg: TrainConfig, run: Path) -> None:

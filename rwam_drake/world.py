@@ -216,7 +216,7 @@ def add_wam_policy(st: Station) -> Commander:
     noise_seed = sc.seed if cfg.noise_seed is None else cfg.noise_seed
     codec = load_codec(cfg.codec_dir)[0]  # the decoder's too
     runtime = load_policy(cfg.checkpoint, cfg.instruction or st.task.instruction, noise_seed, untrained=cfg.untrained,
-                          method=cfg.method, codec=codec, vision_dir=cfg.vision_dir,
+                          method=cfg.method, codec=codec, codec_dir=cfg.codec_dir, vision_dir=cfg.vision_dir,
                           latency_ms=cfg.latency_ms, asynchronous=cfg.asynchronous, window=cfg.window,
                           num_steps=cfg.num_steps, noise_scale=cfg.noise_scale, align_async=cfg.align_async)
     info = runtime.source

@@ -142,3 +142,13 @@ def test_a_trained_model_without_its_normalization_is_not_built(tmp_path):
     with pytest.raises(ValueError, match="normalization"):
         load_policy(tmp_path / "ck")
     assert load_policy("weights/policy").normalization is not None
+
+
+def test_a_policy_refuses_another_codec_than_it_was_trained_with(tmp_path):
+    from rwam_drake.policy import load_policy
+    ck = copy_policy(tmp_path)
+    meta = json.loads((ck / "config.json").read_text())
+    meta["extra"]["codec_sha256"] = "0" * 64  # as if trained beside another codec
+    (ck / "config.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="codec_sha256"):
+        load_policy(ck)
