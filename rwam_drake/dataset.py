@@ -233,7 +233,6 @@ def _tasks_table(tasks: dict[str, int]):
 def _publish_episode(root: Path, stage: Path, e: int, r: dict, start: int, tasks: dict, optional: list):
     """Write one staged episode's data file; return its columns, image pixels, episodes-table row and path."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
     pos, n = r["pos"], r["length"]
     cols = {STATE_KEY: np.load(stage / f"p{pos:05d}_state.npy"),
             ACTION_KEY: np.load(stage / f"p{pos:05d}_action.npy"),
@@ -250,7 +249,7 @@ def _publish_episode(root: Path, stage: Path, e: int, r: dict, start: int, tasks
                       "timestamp": pa.array(cols["timestamp"], pa.float32()),
                       **{k: pa.array(cols[k], pa.int64()) for k in ("frame_index", "episode_index", "index", "task_index")}})
     path = data_path(root, pos)
-    atomic_write(path, lambda tmp, t=table: pq.write_table(t, tmp), suffix=".parquet")
+    atomic_write(path, lambda tmp, t=table: _write_parquet(t, tmp), suffix=".parquet")
     cf = _chunk_file(pos)
     row = {"episode_index": e, "tasks": [r["instruction"]], "length": n,
            "data/chunk_index": cf["chunk_index"], "data/file_index": cf["file_index"],
@@ -271,7 +270,6 @@ def _publish_episode(root: Path, stage: Path, e: int, r: dict, start: int, tasks
 def publish(root) -> dict:
     """Rebuild the dataset's tables from ``staging/`` (episodes in plan order). Returns a summary."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
     root = Path(root)
     with _locked(root):
         coll = json.loads((root / COLLECTION).read_text())
@@ -307,8 +305,8 @@ def publish(root) -> dict:
         n_frames = start
         if episodes:
             atomic_write(root / "meta/episodes/chunk-000/file-000.parquet",
-                         lambda tmp: pq.write_table(pa.Table.from_pylist(episodes), tmp), suffix=".parquet")
-            atomic_write(root / "meta/tasks.parquet", lambda tmp: pq.write_table(_tasks_table(tasks), tmp), suffix=".parquet")
+                         lambda tmp: _write_parquet(pa.Table.from_pylist(episodes), tmp), suffix=".parquet")
+            atomic_write(root / "meta/tasks.parquet", lambda tmp: _write_parquet(_tasks_table(tasks), tmp), suffix=".parquet")
             stats = {IMAGE_KEY: _image_stats(np.concatenate(pixels), sum(min(8, r["length"]) for r in kept))}
             stats.update({k: _stats(np.concatenate(v).reshape(n_frames, -1)) for k, v in columns.items()})
             atomic_write_json(root / "meta/stats.json", stats)
@@ -322,8 +320,56 @@ def publish(root) -> dict:
                                                "length", "sim_s", "wall_s")} for r in records]
         coll["failed"] = [{k: r[k] for k in ("pos", "task", "seed", "end_reason")} for r in failed]
         atomic_write_json(root / COLLECTION, coll)
+        atomic_write_json(root / CHECKSUMS, {"sha256": _file_digests(root)})  # last: it vouches for the rest
     return {"episodes": len(episodes), "frames": n_frames, "failed": coll["failed"],
             "missing": len(coll["plan"]) - len(records)}
+
+
+CHECKSUMS = "meta/checksums.json"  # sha256 of every data, video and episodes/tasks file (this project's, beside LeRobot's)
+
+
+def _write_parquet(table, path) -> None:
+    import pyarrow.parquet as pq
+    pq.write_table(table, path, write_page_checksum=True)  # a flipped byte is an error when read, not a value
+
+
+def _dataset_files(root: Path) -> list[Path]:
+    return sorted([*root.glob("data/chunk-*/file-*.parquet"), *root.glob("videos/*/chunk-*/file-*.mp4"),
+                   *root.glob("meta/episodes/chunk-*/file-*.parquet"), root / "meta/tasks.parquet"])
+
+
+def _file_digests(root: Path) -> dict[str, str]:
+    import hashlib
+    return {str(f.relative_to(root)): hashlib.sha256(f.read_bytes()).hexdigest() for f in _dataset_files(root)
+            if f.is_file()}
+
+
+def verify_dataset(root) -> None:
+    """Check every data, video and metadata file of a published dataset against ``meta/checksums.json``;
+    a ValueError names the first file that is missing, unlisted or changed."""
+    root = Path(root)
+    listed_path = root / CHECKSUMS
+    if not listed_path.is_file():
+        raise ValueError(f"{root}: no {CHECKSUMS} (published before checksums were recorded, or not by "
+                         f"rwam_drake.collect): rerun collect with the same --out to republish it, or skip the check "
+                         f"(train --no-verify)")
+    listed = json.loads(listed_path.read_text())["sha256"]
+    have = _file_digests(root)
+    for name in sorted(set(listed) | set(have)):
+        if name not in have:
+            raise ValueError(f"{root / name}: listed in {CHECKSUMS} but missing")
+        if name not in listed:
+            raise ValueError(f"{root / name}: not listed in {CHECKSUMS} (a file added after publishing)")
+        if have[name] != listed[name]:
+            raise ValueError(f"{root / name}: its sha256 differs from {CHECKSUMS}: the file changed after publishing")
+
+
+def _read_parquet(path):
+    import pyarrow.parquet as pq
+    try:
+        return pq.read_table(path, page_checksum_verification=True)
+    except (OSError, ValueError) as e:  # pyarrow's errors for a corrupt file or page
+        raise ValueError(f"{path}: not a readable parquet file ({e})") from None
 
 
 # ------------------------------------------------------------------ reading
@@ -350,7 +396,6 @@ class EpisodeData:
 def load_episodes(root) -> list[EpisodeData]:
     """The episodes of a LeRobotDataset v3.0 directory with the G1 features (this project's, or made
     elsewhere in the same layout). Errors name the file and the field."""
-    import pyarrow.parquet as pq
     root = Path(root)
     info_path = root / "meta/info.json"
     if not info_path.is_file():
@@ -366,16 +411,16 @@ def load_episodes(root) -> list[EpisodeData]:
         if got is None or list(got.get("shape", [])) != want[key]["shape"]:
             raise ValueError(f"{info_path}: feature {key!r} must have shape {want[key]['shape']}, "
                              f"got {None if got is None else got.get('shape')}")
-    task_rows = pq.read_table(root / "meta/tasks.parquet").to_pylist()
+    task_rows = _read_parquet(root / "meta/tasks.parquet").to_pylist()
     text_key = "task" if task_rows and "task" in task_rows[0] else "__index_level_0__"
     tasks = {int(r["task_index"]): r[text_key] for r in task_rows}
     rows = []
     for f in sorted((root / "meta/episodes").glob("chunk-*/file-*.parquet")):
-        rows += pq.read_table(f).to_pylist()
+        rows += _read_parquet(f).to_pylist()
     out = []
     for row in sorted(rows, key=lambda r: r["episode_index"]):
         dpath = root / info["data_path"].format(chunk_index=row["data/chunk_index"], file_index=row["data/file_index"])
-        table = pq.read_table(dpath).to_pydict()
+        table = _read_parquet(dpath).to_pydict()
         sel = [i for i, e in enumerate(table["episode_index"]) if e == row["episode_index"]]
         states = np.asarray([table[STATE_KEY][i] for i in sel], np.float32)
         actions = np.asarray([table[ACTION_KEY][i] for i in sel], np.float32)

@@ -57,6 +57,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--snapshot-every", type=int, help="also write RUN/snapshots/step_N every this many steps")
     p.add_argument("--stop-after", type=int, default=None, help="stop (as if interrupted) after this step (tests)")
     p.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    p.add_argument("--no-verify", dest="verify", action="store_false",
+                   help="skip checking the datasets' files against their published sha256 (meta/checksums.json)")
     return p
 
 

@@ -29,7 +29,7 @@ __all__ = ["TrainConfig", "TrainError", "train", "lr_at", "ema_decay_at", "code_
 # Fields that say how a run executes, not what it trains: they may change between a run and its resume.
 # (Not threads: the thread count changes the arithmetic's order, so a resume with another one would not reach
 # the weights of an uninterrupted run.)
-RUN_FIELDS = ("out", "ckpt_every", "log_every", "snapshot_every", "progress")
+RUN_FIELDS = ("out", "ckpt_every", "log_every", "snapshot_every", "progress", "verify")
 
 
 class TrainError(ValueError):
@@ -64,6 +64,7 @@ class TrainConfig:
     log_every: int = 10
     snapshot_every: int = 0                 # also write RUN/snapshots/step_N every this many steps (0: never)
     progress: bool = True
+    verify: bool = True                     # check every dataset file against its published sha256 first
 
     def validate(self) -> "TrainConfig":
         """Raise a ``TrainError`` naming the field that cannot work."""
@@ -203,6 +204,9 @@ def load_data(cfg: TrainConfig, progress: bool) -> _Data:
     from rwam_drake.windows import dataset_digest, frame_latents
     try:
         specs = [dataset.split_data_spec(spec) for spec in cfg.data]
+        if cfg.verify:
+            for root, _ in specs:
+                dataset.verify_dataset(root)
         per_root = [dataset.select_tasks(root, dataset.load_episodes(root), tasks) for root, tasks in specs]
     except (FileNotFoundError, ValueError) as e:
         raise TrainError(f"--data: {e}") from None

@@ -152,3 +152,22 @@ def test_a_policy_refuses_another_codec_than_it_was_trained_with(tmp_path):
     (ck / "config.json").write_text(json.dumps(meta))
     with pytest.raises(ValueError, match="codec_sha256"):
         load_policy(ck)
+
+
+def test_a_corrupted_dataset_is_refused_naming_the_file(tmp_path, capsys):
+    from rwam_drake import dataset, train
+    root = tmp_path / "demos"
+    assert collect.main(["--tasks", "doll_place", "--episodes", "1", "--duration", "0.4", "--keep-failed",
+                         "--no-progress", "--out", str(root)]) == 0
+    dataset.verify_dataset(root)  # as published
+    data = next(root.glob("data/chunk-*/file-*.parquet"))
+    raw = bytearray(data.read_bytes())
+    raw[len(raw) // 3: len(raw) // 3 + 200] = bytes(200)  # 200 bytes zeroed inside the state/action pages
+    data.write_bytes(bytes(raw))
+    args = ["--data", str(root), "--out", str(tmp_path / "run"), "--preset", "WAM-T", "--steps", "1", "--no-progress"]
+    with pytest.raises(SystemExit) as e:
+        train.main(args)
+    assert e.value.code == 2 and f"{data}: its sha256 differs" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # unchecked, the reader still refuses the corrupt page
+        train.main(args + ["--no-verify"])
+    assert str(data) in capsys.readouterr().err
