@@ -1,0 +1,56 @@
+"""A long job stopped by SIGINT at a random (seeded) moment, then rerun, ends with the bytes of an
+uninterrupted run: collection (the dataset) and training (the weights)."""
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import torch
+from safetensors.torch import load_file
+
+from test_collect import ARGS, digest_tree
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def interrupted(argv: list[str], started: Path, seed: int) -> int:
+    """Run ``python -m argv``; once ``started`` exists (the job is under way), wait a seeded random moment
+    and send SIGINT. Returns the exit code."""
+    proc = subprocess.Popen([sys.executable, "-m", *argv], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    deadline = time.monotonic() + 300
+    while not started.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(random.Random(seed).uniform(0.0, 0.5))
+    proc.send_signal(signal.SIGINT)
+    return proc.wait(timeout=300)
+
+
+def test_a_collection_stopped_by_sigint_and_rerun_is_the_uninterrupted_one(tmp_path):
+    from rwam_drake import collect
+    whole, halves = tmp_path / "whole", tmp_path / "halves"
+    assert collect.main(ARGS + ["--out", str(whole)]) == 0
+    rc = interrupted(["rwam_drake.collect", *ARGS, "--out", str(halves)], halves / "staging" / "p00000.json", seed=1)
+    assert rc != 0 and not (halves / "staging" / "p00001.json").exists()  # stopped during the second episode
+    assert collect.main(ARGS + ["--out", str(halves)]) == 0
+    assert digest_tree(halves) == digest_tree(whole)
+
+
+def test_a_training_run_stopped_by_sigint_and_rerun_reaches_the_uninterrupted_weights(tmp_path):
+    from rwam_drake import collect, train
+    demos = tmp_path / "demos"
+    assert collect.main(["--tasks", "doll_place", "--episodes", "1", "--duration", "0.8", "--keep-failed",
+                         "--no-progress", "--out", str(demos)]) == 0
+    args = ["--data", str(demos), "--preset", "WAM-T", "--steps", "400", "--batch", "4", "--ckpt-every", "5",
+            "--no-progress", "--threads", "1"]
+    assert train.main(args + ["--out", str(tmp_path / "whole")]) == 0
+    halves = tmp_path / "halves"
+    rc = interrupted(["rwam_drake.train", *args, "--out", str(halves)], halves / "trainer_state.pt", seed=2)
+    step = torch.load(halves / "trainer_state.pt", weights_only=False)["step"]
+    assert rc != 0 and not (halves / "model.safetensors").exists() and 0 < step < 400  # stopped mid-run
+    assert train.main(args + ["--out", str(halves)]) == 0
+    a, b = (load_file(tmp_path / r / "model.safetensors") for r in ("whole", "halves"))
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
