@@ -94,15 +94,15 @@ def config_from_args(p: argparse.ArgumentParser, args):
 
 
 def main(argv=None) -> int:
-    from rwam_drake.evaluation import evaluate, window_sweep
+    from rwam_drake import evaluation
     p = make_parser()
     args = p.parse_args(argv)
     cfg = config_from_args(p, args)
     try:
-        evaluate(cfg)
+        evaluation.evaluate(cfg)
         if args.window_sweep:
             out = Path(args.out)
-            window_sweep(replace(cfg, methods=("rolling",), rollouts=args.window_rollouts, video=0),
+            evaluation.window_sweep(replace(cfg, methods=("rolling",), rollouts=args.window_rollouts, video=0),
                          args.window_sweep, args.window_budget, out / "window_sweep", out)
     except ValueError as e:  # a checkpoint that is missing, settings that differ from a resumed run's
         p.error(str(e))

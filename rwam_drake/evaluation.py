@@ -1,7 +1,7 @@
-"""Closed-loop evaluation as a library: ``evaluate(EvalConfig(...)) -> Summary``.
+"""Closed-loop evaluation as a library: ``evaluation.evaluate(EvalConfig(...)) -> Summary``.
 
-    from rwam_drake.evaluation import EvalConfig, evaluate
-    summary = evaluate(EvalConfig(out="runs/eval", rollouts=5, workers=2))
+    from rwam_drake import evaluation
+    summary = evaluation.evaluate(evaluation.EvalConfig(out="runs/eval", rollouts=5, workers=2))
     summary.methods["rolling"]["average_success_rate"]
 
 Rollout r of a task runs evaluation seed r (``rwam_drake.dataset.EVAL_SEEDS``, never collected). Each

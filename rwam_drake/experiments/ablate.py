@@ -121,7 +121,7 @@ def variant_arg(text: str) -> tuple[str, str]:
 
 
 def main(argv=None) -> int:
-    from rwam_drake.evaluation import EvalConfig, evaluate
+    from rwam_drake import evaluation
     from rwam_drake.io import write_report
     p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.ablate", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -143,9 +143,10 @@ def main(argv=None) -> int:
     for name, run in variants.items():
         print(f"[ablate] {name}: {training_variant(metas[name])}", flush=True)
         try:
-            evaluate(EvalConfig(out=str(out / name), tasks=tasks, methods=("rolling",), rollouts=args.rollouts,
-                                checkpoints={"rolling": run}, workers=args.workers, threads=args.threads,
-                                progress=not args.no_progress))
+            cfg = evaluation.EvalConfig(out=str(out / name), tasks=tasks, methods=("rolling",), rollouts=args.rollouts,
+                                        checkpoints={"rolling": run}, workers=args.workers, threads=args.threads,
+                                        progress=not args.no_progress)
+            evaluation.evaluate(cfg)
         except ValueError as e:
             print(f"error: --variant {name}={run}: {e}", file=sys.stderr)
             return 1

@@ -10,32 +10,18 @@ time is the number to quote."""
 from __future__ import annotations
 
 import argparse
-import cProfile
 import json
 import pstats
 import sys
-import time
 
 import rwam_drake  # noqa: F401
 from rwam_drake.cli import add_latency_arg, add_threads_arg, add_time_step_arg, positive_seconds, set_threads
 
 
 def run(scenario, seconds: float, profile: bool):
-    from pydrake.systems.analysis import Simulator
-    from rwam_drake.world import build_world, initialize
-    world = build_world(scenario)
-    ctx = world.diagram.CreateDefaultContext()
-    initialize(world, ctx)
-    sim = Simulator(world.diagram, ctx)
-    sim.Initialize()
-    prof = cProfile.Profile() if profile else None
-    t0 = time.perf_counter()
-    if prof:
-        prof.enable()
-    sim.AdvanceTo(seconds)
-    if prof:
-        prof.disable()
-    wall = time.perf_counter() - t0
+    """(world, context, wall seconds, profile) of ``seconds`` of the diagram (``speed.simulate``)."""
+    from rwam_drake.speed import simulate
+    world, ctx, wall, _, prof = simulate(scenario, seconds, profile)
     return world, ctx, wall, prof
 
 
