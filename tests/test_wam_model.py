@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from rwam_drake.wam.presets import WAM_T
-from rwam_drake.wam import (DenoiserOutput, MoTDenoiser, WamConfig, attention_mask, context_flops, denoiser_flops,
+from rwam_drake.wam import (DenoiserOutput, MoTDenoiser, WamConfig, attention_bias, attention_mask, context_flops, denoiser_flops,
                             load_checkpoint, save_checkpoint, set_torch_threads, tokenize)
 
 set_torch_threads(1)
@@ -277,3 +277,9 @@ def test_core_imports_no_pydrake():
 
     code = "import sys, rwam_drake.wam, rwam_drake.experiments.bench; assert 'pydrake' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_attention_bias_is_the_boolean_mask_as_zero_or_minus_infinity():
+    mask = attention_mask(4, 2, 4, 2, 3)
+    bias = attention_bias(4, 2, 4, 2, 3, False, True, True)
+    assert bias.dtype == torch.float32 and torch.equal(bias == 0, mask) and torch.isneginf(bias[~mask]).all()

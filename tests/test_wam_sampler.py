@@ -270,3 +270,23 @@ def test_the_noise_scale_multiplies_every_fresh_draw_and_zero_makes_sampling_det
         np.testing.assert_allclose(w_half.video[-1], 0.5 * w1.video[-1], rtol=1e-6)
     with pytest.raises(ValueError, match="noise_scale"):
         WindowSampler(model, method=method, noise_scale=-0.1)
+
+
+@pytest.mark.parametrize("method", ["rolling", "joint", "fast"])
+def test_cached_noise_level_modulations_give_the_uncached_chunks_bitwise(method):
+    """The sampler computes each noise level's modulations once; an evaluation without the cache gives
+    the same bits, and a change of the weights (in place, as an optimizer step does) is seen at once."""
+    model = make_model()
+    obs = observations(model.config, 4)
+    cached = WindowSampler(model, method=method, seed=2)
+    first = [cached.next_chunk(o) for o in obs]
+    uncached = WindowSampler(model, method=method, seed=2)
+    uncached._levels = lambda s, n_video: None  # denoise computes the levels itself
+    assert all(np.array_equal(a, uncached.next_chunk(o)) for a, o in zip(first, obs))
+    with torch.no_grad():
+        model.blocks[0].action.ada[-1].weight.add_(0.5)
+    cached.reset(2)
+    fresh = WindowSampler(model, method=method, seed=2)
+    changed = [cached.next_chunk(o) for o in obs]
+    assert all(np.array_equal(a, fresh.next_chunk(o)) for a, o in zip(changed, obs))
+    assert not np.array_equal(changed[0], first[0])

@@ -23,6 +23,12 @@ Two ways to run it, numerically equivalent (tested to 1e-5):
   ``encode_context`` + ``denoise``: the clean obs/text/state tokens are run once per replanning cycle and
                      their per-layer keys/values are reused by every denoising step (inference).
 Both return a ``DenoiserOutput(video, action)``. FLOP counts live in ``flops.py``.
+
+Everything that depends on the noise levels alone (the sigma embeddings and every adaLN modulation) is
+computed by ``levels`` into a ``Levels``; ``denoise`` takes one, so a sampler whose schedule repeats the
+same levels every cycle computes them once (``WindowSampler`` caches them). Masks are passed to attention
+as additive float biases (0 / -inf), built once: what SDPA would otherwise convert a boolean mask to on
+every call.
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ from torch import nn
 
 from .config import WamConfig
 
-__all__ = ["MoTDenoiser", "DenoiserOutput", "Context", "attention_mask"]
+__all__ = ["MoTDenoiser", "DenoiserOutput", "Context", "Levels", "attention_mask", "attention_bias"]
 
 
 # ----------------------------------------------------------------------------- small helpers
@@ -97,6 +103,17 @@ def attention_mask(n_obs: int, n_video_chunks: int, video_tokens: int, n_action_
     return allowed
 
 
+@lru_cache(maxsize=64)
+def attention_bias(*mask_args) -> torch.Tensor:
+    """``attention_mask(*mask_args)`` as the additive float mask SDPA applies (0 where allowed, -inf not)."""
+    return bias_of(attention_mask(*mask_args))
+
+
+def bias_of(mask: torch.Tensor) -> torch.Tensor:
+    """A boolean attention mask as an additive float32 mask: SDPA's own conversion, done once."""
+    return torch.zeros(mask.shape).masked_fill_(~mask, float("-inf"))
+
+
 def _heads(x: torch.Tensor, heads: int) -> torch.Tensor:
     """(B, L, H*hd) -> (B, H, L, hd)."""
     B, L, D = x.shape
@@ -135,10 +152,14 @@ class Expert(nn.Module):
         k, v = self.cross_kv(cond).chunk(2, dim=-1)
         return _heads(k, self.heads), _heads(v, self.heads)
 
-    def cross(self, x: torch.Tensor, kv, cond_mask: torch.Tensor) -> torch.Tensor:
+    def modulation(self, c: torch.Tensor) -> tuple:
+        """c (B, C, width), one noise embedding per chunk -> 9 x (B, C, 1, width)."""
+        return self.ada(c).unsqueeze(2).chunk(9, dim=-1)
+
+    def cross(self, x: torch.Tensor, kv, cond_bias: torch.Tensor) -> torch.Tensor:
         """x: (B, L, width) attends to the conditioning tokens."""
         q = _heads(self.cross_q(x), self.heads)
-        return self.cross_out(_merge(F.scaled_dot_product_attention(q, kv[0], kv[1], attn_mask=cond_mask)))
+        return self.cross_out(_merge(F.scaled_dot_product_attention(q, kv[0], kv[1], attn_mask=cond_bias)))
 
 
 class MoTBlock(nn.Module):
@@ -149,22 +170,26 @@ class MoTBlock(nn.Module):
         self.video = Expert(dv, dv, dv, cfg.heads, cfg.mlp_ratio)
         self.action = Expert(da, dv, dv, cfg.heads, cfg.action_mlp_ratio)
 
-    def forward(self, xv, xa, cv, ca, mask, cond_kv_v, cond_kv_a, cond_mask, prefix_kv=None):
-        """xv (B, Cv, Tv, dv), xa (B, Ca, K, da); cv (B, Cv, dv), ca (B, Ca, da): per-chunk noise embeddings.
+    def modulation(self, cv: torch.Tensor, ca: torch.Tensor) -> tuple:
+        """(video, action) modulations of this layer from the per-chunk noise embeddings (None: no chunks)."""
+        return tuple(ex.modulation(c) if c.shape[1] else None for ex, c in ((self.video, cv), (self.action, ca)))
+
+    def forward(self, xv, xa, mod, bias, cond_kv_v, cond_kv_a, cond_bias, prefix_kv=None):
+        """xv (B, Cv, Tv, dv), xa (B, Ca, K, da); ``mod``: this layer's ``modulation`` of their chunks' noise
+        levels; ``bias``: the additive joint-attention mask (None: all), ``cond_bias`` the conditioning's.
 
         Either stream may be empty (Cv = 0: Fast-WAM; Ca = 0: the observation-only prefix pass); an empty
         stream costs nothing. ``prefix_kv``: cached (k, v) of the clean observation tokens, prepended to the
         keys. Returns the updated streams and this layer's own (k, v) (for filling the cache).
         """
-        streams = [(name, ex, x, c) for name, ex, x, c in
-                   (("video", self.video, xv, cv), ("action", self.action, xa, ca)) if x.shape[1]]
+        streams = [(name, ex, x, m) for name, ex, x, m in
+                   (("video", self.video, xv, mod[0]), ("action", self.action, xa, mod[1])) if x.shape[1]]
         cond_kv = {"video": cond_kv_v, "action": cond_kv_a}
         B = xv.shape[0]
         mods, hs = [], []
-        for _, ex, x, c in streams:
-            mod = ex.ada(c).unsqueeze(2).chunk(9, dim=-1)  # 9 x (B, C, 1, width), one per chunk
-            shift_msa, scale_msa = mod[:2]
-            mods.append(mod)
+        for _, ex, x, mod_x in streams:
+            shift_msa, scale_msa = mod_x[:2]
+            mods.append(mod_x)
             hs.append(ex.qkv(modulate(ex.norm1(x), shift_msa, scale_msa).flatten(1, 2)))  # (B, C*T, 3*dv)
         lengths = [h.shape[1] for h in hs]
         qkv = torch.cat(hs, dim=1) if len(hs) > 1 else hs[0]
@@ -174,7 +199,7 @@ class MoTBlock(nn.Module):
             k = torch.cat([prefix_kv[0], k], dim=2)
             v = torch.cat([prefix_kv[1], v], dim=2)
         # --- ONE masked joint attention over [prefix | video | action]
-        o = _merge(F.scaled_dot_product_attention(q, k, v, attn_mask=mask)).split(lengths, dim=1)
+        o = _merge(F.scaled_dot_product_attention(q, k, v, attn_mask=bias)).split(lengths, dim=1)
         out = {"video": xv, "action": xa}
         for (name, ex, x, _), mod, o_s in zip(streams, mods, o):
             (shift_msa, scale_msa, gate_msa, shift_mca, scale_mca, gate_mca,
@@ -182,7 +207,7 @@ class MoTBlock(nn.Module):
             x = x + gate_msa * ex.attn_out(o_s).view_as(x)
             # --- per-expert cross-attention to text + proprioception, then MLP
             h = modulate(ex.norm2(x), shift_mca, scale_mca).flatten(1, 2)
-            x = x + gate_mca * ex.cross(h, cond_kv[name], cond_mask).view_as(x)
+            x = x + gate_mca * ex.cross(h, cond_kv[name], cond_bias).view_as(x)
             out[name] = x + gate_mlp * ex.mlp(modulate(ex.norm3(x), shift_mlp, scale_mlp))
         return out["video"], out["action"], own_kv
 
@@ -194,8 +219,11 @@ class FinalLayer(nn.Module):
         self.ada = nn.Sequential(nn.SiLU(), nn.Linear(width, 2 * width))
         self.linear = nn.Linear(width, out_dim)
 
-    def forward(self, x: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-        shift, scale = self.ada(c).unsqueeze(2).chunk(2, dim=-1)
+    def modulation(self, c: torch.Tensor) -> tuple:
+        return self.ada(c).unsqueeze(2).chunk(2, dim=-1)
+
+    def forward(self, x: torch.Tensor, mod: tuple) -> torch.Tensor:
+        shift, scale = mod
         return self.linear(modulate(self.norm(x), shift, scale))
 
 
@@ -208,6 +236,16 @@ class Context:
     cond_kv_action: list  # per layer: (k, v) for the action expert
     cond_mask: torch.Tensor  # (B, 1, 1, Lc) bool, False at text padding
     obs_hidden: torch.Tensor  # (B, Tv, d_v) observation features after the last layer
+    cond_bias: torch.Tensor | None = None  # cond_mask as an additive float mask
+
+
+class Levels(NamedTuple):
+    """What one denoiser evaluation derives from its chunks' noise levels alone: the modulation of every
+    layer (``MoTBlock.modulation``) and of both output layers. ``MoTDenoiser.levels`` computes it."""
+
+    blocks: list  # per layer: (video modulation or None, action modulation or None)
+    video_out: tuple | None  # FinalLayer modulation of the video chunks (None without video)
+    action_out: tuple
 
 
 class DenoiserOutput(NamedTuple):
@@ -293,7 +331,14 @@ class MoTDenoiser(nn.Module):
         cond_mask = valid[:, None, None, :]
         kv_v = [blk.video.cond_kv(cond) for blk in self.blocks]
         kv_a = [blk.action.cond_kv(cond) for blk in self.blocks]
-        return kv_v, kv_a, cond_mask
+        return kv_v, kv_a, cond_mask, bias_of(cond_mask)
+
+    def levels(self, sigma_video: torch.Tensor, sigma_action: torch.Tensor) -> Levels:
+        """The ``Levels`` of video chunks at ``sigma_video`` (B, Cv) and action chunks at ``sigma_action``
+        (B, Ca); either may have no chunks."""
+        cv, ca = self.sigma_video(sigma_video), self.sigma_action(sigma_action)
+        return Levels([blk.modulation(cv, ca) for blk in self.blocks],
+                      self.video_out.modulation(cv) if cv.shape[1] else None, self.action_out.modulation(ca))
 
     def _check(self, obs_latent=None, video=None, actions=None, sigma=None):
         cfg = self.config
@@ -315,23 +360,24 @@ class MoTDenoiser(nn.Module):
         """Run the clean prefix once: obs latent (B, Tv, Dv), text ids (B, Lt), state (B, state_dim)."""
         self._check(obs_latent=obs_latent)
         B = obs_latent.shape[0]
-        kv_v, kv_a, cond_mask = self._conditioning(text_ids, state)
+        kv_v, kv_a, cond_mask, cond_bias = self._conditioning(text_ids, state)
         xv = self._embed_video(obs_latent[:, None], first_chunk=0)  # (B, 1, Tv, dv)
         xa = obs_latent.new_zeros(B, 0, self.config.chunk_len, self.config.action_width)
         cv = self.sigma_video(obs_latent.new_zeros(B, 1))  # observation tokens: sigma = 0
         ca = obs_latent.new_zeros(B, 0, self.config.action_width)
         obs_kv = []
         for blk, kvv, kva in zip(self.blocks, kv_v, kv_a):
-            xv, xa, own = blk(xv, xa, cv, ca, None, kvv, kva, cond_mask)
+            xv, xa, own = blk(xv, xa, blk.modulation(cv, ca), None, kvv, kva, cond_bias)
             obs_kv.append(own)
-        return Context(obs_kv, kv_v, kv_a, cond_mask, xv[:, 0])
+        return Context(obs_kv, kv_v, kv_a, cond_mask, xv[:, 0], cond_bias)
 
     def denoise(self, ctx: Context, video: torch.Tensor | None, actions: torch.Tensor, sigma: torch.Tensor,
-                actions_see_video: bool = True) -> DenoiserOutput:
+                actions_see_video: bool = True, levels: Levels | None = None) -> DenoiserOutput:
         """One denoiser evaluation with a cached context.
 
         video (B, C, Tv, Dv) or None (Fast-WAM: no future-video tokens), actions (B, C, K, A),
-        sigma (B, C) noise level of each chunk (shared by its video and actions).
+        sigma (B, C) noise level of each chunk (shared by its video and actions). ``levels``: this sigma's
+        ``levels(sigma[:, :Cv], sigma)``, if the caller holds it (computed here otherwise).
         """
         self._check(video=video, actions=actions, sigma=sigma)
         cfg = self.config
@@ -340,14 +386,14 @@ class MoTDenoiser(nn.Module):
         xv = (self._embed_video(video, first_chunk=1) if video is not None
               else actions.new_zeros(B, 0, cfg.video_tokens, cfg.video_width))
         xa = self._embed_actions(actions)
-        cv = self.sigma_video(sigma[:, :Cv])
-        ca = self.sigma_action(sigma)
-        mask = attention_mask(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
-                              cfg.a2a_bidirectional, actions_see_video, obs_queries=False).to(actions.device)
-        for blk, kvv, kva, pkv in zip(self.blocks, ctx.cond_kv_video, ctx.cond_kv_action, ctx.obs_kv):
-            xv, xa, _ = blk(xv, xa, cv, ca, mask, kvv, kva, ctx.cond_mask, prefix_kv=pkv)
-        v_act = self.action_out(xa, ca)
-        v_vid = self.video_out(xv, cv) if video is not None else None
+        lv = self.levels(sigma[:, :Cv], sigma) if levels is None else levels
+        bias = attention_bias(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
+                              cfg.a2a_bidirectional, actions_see_video, False).to(actions.device)
+        cond_bias = bias_of(ctx.cond_mask) if ctx.cond_bias is None else ctx.cond_bias
+        for blk, mod, kvv, kva, pkv in zip(self.blocks, lv.blocks, ctx.cond_kv_video, ctx.cond_kv_action, ctx.obs_kv):
+            xv, xa, _ = blk(xv, xa, mod, bias, kvv, kva, cond_bias, prefix_kv=pkv)
+        v_act = self.action_out(xa, lv.action_out)
+        v_vid = self.video_out(xv, lv.video_out) if video is not None else None
         return DenoiserOutput(v_vid, v_act)
 
     # --------------------------------------------------------------- single-pass (training) path
@@ -359,16 +405,16 @@ class MoTDenoiser(nn.Module):
         cfg = self.config
         B, C = actions.shape[:2]
         Cv = 0 if video is None else C
-        kv_v, kv_a, cond_mask = self._conditioning(text_ids, state)
+        kv_v, kv_a, _, cond_bias = self._conditioning(text_ids, state)
         obs = self._embed_video(obs_latent[:, None], first_chunk=0)
         xv = obs if video is None else torch.cat([obs, self._embed_video(video, first_chunk=1)], dim=1)
         xa = self._embed_actions(actions)
         cv = self.sigma_video(torch.cat([sigma.new_zeros(B, 1), sigma[:, :Cv]], dim=1))
         ca = self.sigma_action(sigma)
-        mask = attention_mask(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
-                              cfg.a2a_bidirectional, actions_see_video, obs_queries=True).to(actions.device)
+        bias = attention_bias(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
+                              cfg.a2a_bidirectional, actions_see_video, True).to(actions.device)
         for blk, kvv, kva in zip(self.blocks, kv_v, kv_a):
-            xv, xa, _ = blk(xv, xa, cv, ca, mask, kvv, kva, cond_mask)
-        v_act = self.action_out(xa, ca)
-        v_vid = self.video_out(xv[:, 1:], cv[:, 1:]) if video is not None else None
+            xv, xa, _ = blk(xv, xa, blk.modulation(cv, ca), bias, kvv, kva, cond_bias)
+        v_act = self.action_out(xa, self.action_out.modulation(ca))
+        v_vid = self.video_out(xv[:, 1:], self.video_out.modulation(cv[:, 1:])) if video is not None else None
         return DenoiserOutput(v_vid, v_act)

@@ -138,6 +138,8 @@ class WindowSampler:
         self.n_video_chunks = 0 if self.method == "fast" else self.W
         self.video_shape = (self.n_video_chunks, cfg.video_tokens, cfg.video_dim)
         self.action_shape = (self.W, cfg.chunk_len, cfg.action_dim)
+        self._levels_cache: dict = {}
+        self._levels_weights: tuple | None = None
         self.reset(seed)
 
     # ----------------------------------------------------------------- functional core
@@ -184,6 +186,21 @@ class WindowSampler:
         return self.model.encode_context(torch.from_numpy(latent)[None], torch.from_numpy(ids)[None],
                                          torch.from_numpy(state)[None])
 
+    def _levels(self, s: torch.Tensor, n_video: int):
+        """The model's ``Levels`` at the noise levels ``s`` (1, C): the schedule visits the same few levels
+        every cycle, so they are computed once per sampler and weights (a change of any parameter, in place
+        or by replacement, empties the cache)."""
+        weights = tuple((p.data_ptr(), p._version) for p in self.model.parameters())
+        if weights != self._levels_weights:
+            self._levels_cache.clear()
+            self._levels_weights = weights
+        key = (s.numpy().tobytes(), n_video)
+        if key not in self._levels_cache:
+            if len(self._levels_cache) >= 64:  # a schedule has at most N + W distinct levels: never reached
+                self._levels_cache.clear()
+            self._levels_cache[key] = self.model.levels(s[:, :n_video], s)
+        return self._levels_cache[key]
+
     def _integrate(self, ctx, video, actions, taus, levels):
         """Euler steps of eq. (5) from taus[0] to taus[-1]; returns final (video, actions, x0-video, evals)."""
         with_video = video is not None
@@ -194,7 +211,8 @@ class WindowSampler:
             sig_next = levels(tau_next)
             s = torch.from_numpy(sig.astype(np.float32))[None]  # (1, C)
             ds = torch.from_numpy((sig_next - sig).astype(np.float32))[None, :, None, None]
-            f_vid, f_act = self.model.denoise(ctx, video, actions, s, actions_see_video=see_video)
+            f_vid, f_act = self.model.denoise(ctx, video, actions, s, actions_see_video=see_video,
+                                              levels=self._levels(s, video.shape[1] if with_video else 0))
             if with_video:
                 x0_video = video - s[:, :, None, None] * f_vid  # clean estimate x = x_sigma - sigma v
                 video = video + ds * f_vid
