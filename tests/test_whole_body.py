@@ -47,6 +47,21 @@ def test_balance_corrector_leaves_the_standing_pose_alone_and_pulls_a_leaning_co
     assert not np.allclose(fixed, lean)
 
 
+def test_balance_corrector_answers_a_repeated_target_from_its_memo_without_sharing_it(pin):
+    bal = BalanceCorrector(pin, margin_m=0.02)
+    lean = g1.default_joint_positions()
+    for s in ("left", "right"):
+        lean[g1.joint_index(f"{s}_ankle_pitch_joint")] -= 0.25
+    first, margin = bal.correct(lean)
+    first[:] = 0.0  # the caller owns what it gets
+    again, margin2 = bal.correct(lean.copy())
+    fresh, margin3 = BalanceCorrector(pin, margin_m=0.02).correct(lean)
+    np.testing.assert_array_equal(again, fresh)
+    assert margin2 == margin3 == margin
+    other, _ = bal.correct(g1.default_joint_positions())
+    np.testing.assert_array_equal(other, g1.default_joint_positions())
+
+
 def test_support_polygon_contains_the_standing_com(pin):
     q = pin.configuration([0, 0, PELVIS_HEIGHT_M], [1, 0, 0, 0], g1.default_joint_positions())
     assert signed_distance_inside(support_polygon(pin, q), pin.com(q)[:2]) > 0.03

@@ -103,6 +103,7 @@ class BalanceCorrector:
 
     def __init__(self, pin: robots.G1Pinocchio, margin_m: float = 0.02):
         self.pin, self.margin = pin, margin_m
+        self._last: tuple[bytes, np.ndarray, float] | None = None  # the 100 Hz layer sees each 50 Hz target twice
         self.synergies = np.zeros((2, NUM_JOINTS))
         for s in ("left", "right"):
             self.synergies[0, g1.joint_index(f"{s}_ankle_pitch_joint")] = 1.0
@@ -121,7 +122,15 @@ class BalanceCorrector:
         return com[:2], _convex_hull(np.array(poly))
 
     def correct(self, joints: np.ndarray) -> tuple[np.ndarray, float]:
-        """The corrected 43 joint positions and the CoM's margin inside the polygon afterwards [m]."""
+        """The corrected 43 joint positions and the CoM's margin inside the polygon afterwards [m]. A pure
+        function of ``joints``: a repeat of the last call's joints returns its result (a copy)."""
+        key = np.asarray(joints, np.float64).tobytes()
+        if self._last is None or self._last[0] != key:
+            out, margin = self._correct(joints)
+            self._last = (key, np.array(out, np.float64), margin)
+        return self._last[1].copy(), self._last[2]
+
+    def _correct(self, joints: np.ndarray) -> tuple[np.ndarray, float]:
         com, poly = self._com_and_polygon_in_foot_frame(joints)
         inner = shrink_polygon(poly, self.margin)
         if signed_distance_inside(inner, com) >= 0:
