@@ -23,6 +23,11 @@ def test_a_truncated_weights_file_is_named(tmp_path):
     ck = copy_policy(tmp_path)
     data = (ck / "model.safetensors").read_bytes()
     (ck / "model.safetensors").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ValueError, match="model.safetensors: its sha256 differs"):
+        load_checkpoint(ck)
+    meta = json.loads((ck / "config.json").read_text())
+    del meta["weights_sha256"]  # a checkpoint from before the digest was recorded
+    (ck / "config.json").write_text(json.dumps(meta))
     with pytest.raises(ValueError, match="model.safetensors: not a readable safetensors file"):
         load_checkpoint(ck)
 
@@ -171,3 +176,14 @@ def test_a_corrupted_dataset_is_refused_naming_the_file(tmp_path, capsys):
     with pytest.raises(SystemExit):  # unchecked, the reader still refuses the corrupt page
         train.main(args + ["--no-verify"])
     assert str(data) in capsys.readouterr().err
+
+
+def test_a_weights_file_that_is_not_the_one_its_config_names_is_refused(tmp_path):
+    from rwam_drake.policy import load_policy
+    ck = copy_policy(tmp_path)
+    meta = json.loads((ck / "config.json").read_text())
+    assert len(meta["weights_sha256"]) == 64  # recorded for the shipped weights too
+    meta["weights_sha256"] = "0" * 64  # as if the weights file were swapped for another run's
+    (ck / "config.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="weights_sha256"):
+        load_policy(ck)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -13,7 +14,7 @@ from .config import WamConfig
 from .model import MoTDenoiser
 
 __all__ = ["save_checkpoint", "load_checkpoint", "save_weights_dir", "read_weights_meta", "load_state_checked",
-           "config_from_fields", "WEIGHTS_NAME", "CONFIG_NAME", "FORMAT_VERSION"]
+           "config_from_fields", "file_sha256", "WEIGHTS_NAME", "CONFIG_NAME", "FORMAT_VERSION"]
 
 WEIGHTS_NAME = "model.safetensors"
 CONFIG_NAME = "config.json"
@@ -22,14 +23,20 @@ FORMAT_VERSION = 1
 
 def save_weights_dir(path_dir, weights_name: str, state_dict: dict, meta: dict,
                      tensor_metadata: dict | None = None) -> Path:
-    """Write ``path_dir/weights_name`` (safetensors) and ``path_dir/config.json`` (``meta``), each atomically.
-    Shared by every model the project ships (denoiser, motion codec, frame autoencoder)."""
+    """Write ``path_dir/weights_name`` (safetensors) and ``path_dir/config.json`` (``meta`` and the weights
+    file's ``weights_sha256``), each atomically. Shared by every model the project ships (denoiser, motion
+    codec, frame autoencoder)."""
     d = Path(path_dir)
     d.mkdir(parents=True, exist_ok=True)
     tensors = {k: v.detach().cpu().contiguous() for k, v in state_dict.items()}
     atomic_write(d / weights_name, lambda p: save_file(tensors, p, metadata=tensor_metadata))
+    meta = {**meta, "weights_sha256": file_sha256(d / weights_name)}
     atomic_write_text(d / CONFIG_NAME, json.dumps(meta, indent=2, sort_keys=True))
     return d
+
+
+def file_sha256(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def read_weights_meta(path_dir, weights_name: str, what: str = "checkpoint", hint: str = "") -> tuple[dict, Path, Path]:
@@ -46,6 +53,10 @@ def read_weights_meta(path_dir, weights_name: str, what: str = "checkpoint", hin
         raise ValueError(f"{cfg_path}: not valid JSON ({e})") from None
     if not isinstance(meta.get("config"), dict):
         raise ValueError(f"{cfg_path}: missing field 'config'")
+    recorded = meta.get("weights_sha256")  # absent in directories written before it was recorded
+    if recorded is not None and recorded != file_sha256(w_path):
+        raise ValueError(f"{w_path}: its sha256 differs from {cfg_path}'s weights_sha256 (a replaced or "
+                         f"corrupted weights file, or a config.json of other weights)")
     return meta, cfg_path, w_path
 
 
