@@ -325,7 +325,7 @@ def check_inputs(run: Path, inputs: dict) -> None:
 class _Run:
     """The model, its optimizer and average, and the step they are at (resumed from ``trainer_state.pt``)."""
 
-    def __init__(self, cfg: TrainConfig, wcfg, init, device, log):
+    def __init__(self, cfg: TrainConfig, wcfg, init, device, log, inputs: dict):
         import torch
         from rwam_drake.wam import MoTDenoiser
         with torch.random.fork_rng():
@@ -338,9 +338,18 @@ class _Run:
         self.ema = copy.deepcopy(self.model).requires_grad_(False) if cfg.ema > 0 else None
         self.published = self.ema if self.ema is not None else self.model  # what snapshots and the checkpoint hold
         self.start = 0
+        # The state carries its own recipe and inputs: it is refused beside another run's train_config.yaml.
+        self.identity = {"train_config": {k: v for k, v in cfg.to_dict().items() if k not in RUN_FIELDS},
+                         "inputs": inputs}
         path = Path(cfg.out) / "trainer_state.pt"
         if path.exists():
             state = torch.load(path, map_location=device, weights_only=False)
+            for part, mine in self.identity.items():
+                theirs = state.get(part, mine)  # states written before rwam_drake recorded them
+                for key in sorted(set(mine) | set(theirs)):
+                    if mine.get(key) != theirs.get(key):
+                        raise TrainError(f"{path} was trained with {key}={theirs.get(key)!r}, this run asks "
+                                         f"{key}={mine.get(key)!r}: give another --out, or the same settings to resume")
             if (self.ema is not None) != ("ema" in state):
                 raise TrainError(f"{path} was written {'with' if 'ema' in state else 'without'} an EMA; "
                                  f"resume it the same way")
@@ -354,7 +363,7 @@ class _Run:
     def save_state(self, run: Path, step: int) -> None:
         import torch
         from rwam_drake.io import atomic_write
-        state = {"model": self.model.state_dict(), "optimizer": self.opt.state_dict(), "step": step}
+        state = {"model": self.model.state_dict(), "optimizer": self.opt.state_dict(), "step": step, **self.identity}
         if self.ema is not None:
             state["ema"] = self.ema.state_dict()
         atomic_write(run / "trainer_state.pt", lambda tmp: torch.save(state, tmp), suffix=".pt")
@@ -448,7 +457,7 @@ def train(cfg: TrainConfig, stop_after: int | None = None) -> Path:
     if rank == 0:
         atomic_write_text(run / "train_config.yaml", cfg.to_yaml())
         atomic_write_json(run / "train_inputs.json", inputs)
-    r = _Run(cfg, wcfg, init, device, log)
+    r = _Run(cfg, wcfg, init, device, log, inputs)
     net = r.model
     if world > 1:
         from torch.nn.parallel import DistributedDataParallel

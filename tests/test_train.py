@@ -1,6 +1,7 @@
 """Training: the shipped recipe by default, a typed config that flags override and a run saves, resume to the
 same weights (and only with the same recipe), two DDP replicas that agree, a checkpoint that records where it
 came from and refuses another sampling method."""
+import dataclasses
 import json
 import os
 import subprocess
@@ -72,6 +73,20 @@ def test_a_resumed_run_reaches_the_same_weights(trained, demos, tmp_path):
     assert train.main(["--data", str(demos), "--out", str(run)] + TRAIN) == 0
     a, b = load_file(trained / "model.safetensors"), load_file(run / "model.safetensors")
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_the_trainer_state_carries_its_recipe_and_refuses_another_one_beside_a_rewritten_config(demos, tmp_path, capsys):
+    run = tmp_path / "run"
+    assert train.main(["--data", str(demos), "--out", str(run), "--stop-after", "6"] + TRAIN) == 0
+    state = torch.load(run / "trainer_state.pt", weights_only=False)
+    saved = training.TrainConfig.load(run / "train_config.yaml")
+    assert state["train_config"]["lr"] == saved.lr and len(state["inputs"]["data_sha256"][0]) == 64
+    other = dataclasses.replace(saved, lr=saved.lr / 2)
+    (run / "train_config.yaml").write_text(other.to_yaml())  # as if another run's config landed here
+    with pytest.raises(SystemExit) as e:
+        train.main(["--data", str(demos), "--out", str(run)] + TRAIN + ["--lr", str(other.lr)])
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and "trainer_state.pt was trained with lr=" in err
 
 
 def test_ema_writes_the_averaged_weights_resumes_exactly_and_snapshots_the_run(demos, tmp_path):
