@@ -28,7 +28,7 @@ from pathlib import Path
 
 import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
 from rwam_drake.cli import (add_threads_arg, parse_tasks, add_time_step_arg, positive_int, positive_seconds,
-                            run_jobs, set_threads)
+                            run_jobs, set_threads, shard_arg)
 
 
 def plan_episodes(tasks: list[str], episodes: int, seed_start: int) -> list[tuple[int, str, int]]:
@@ -63,16 +63,6 @@ def _parse_perturb(text: str) -> tuple[float, float, float]:
     if len(vals) != 3 or min(vals) < 0:
         raise argparse.ArgumentTypeError(f"--perturb {text!r}: expected ARMS,WAIST,LEGS in rad (>= 0), e.g. 0.04,0.02,0.01")
     return vals
-
-
-def _parse_shard(text: str) -> tuple[int, int]:
-    try:
-        i, n = (int(v) for v in text.split("/"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--shard {text!r}: expected I/N, e.g. 0/4") from None
-    if not (n >= 1 and 0 <= i < n):
-        raise argparse.ArgumentTypeError(f"--shard {text!r}: expected 0 <= I < N")
-    return i, n
 
 
 def run_shard(args, root: Path, plan) -> None:
@@ -111,7 +101,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True, help="dataset directory (created; an existing one is resumed)")
     p.add_argument("--workers", type=positive_int, default=None,
                    help="run each episode in a fresh process, this many at a time (default: all in this process)")
-    p.add_argument("--shard", type=_parse_shard, default=(0, 1), metavar="I/N", help="take plan positions p with p %% N == I")
+    p.add_argument("--shard", type=shard_arg, default=(0, 1), metavar="I/N", help="take plan positions p with p %% N == I")
     p.add_argument("--duration", type=positive_seconds, default=None, help="cap each episode (smoke runs)")
     p.add_argument("--perturb", type=_parse_perturb, default=(0.0, 0.0, 0.0), metavar="ARMS,WAIST,LEGS",
                    help="recovery data: execute the plan plus smooth joint noise of these amplitudes (rad, std), "
@@ -142,7 +132,11 @@ def main(argv=None) -> int:
             run_shard(args, root, plan)
     except dataset.CollectionBusy as e:  # another process collects this shard
         p.error(str(e))
-    summary = dataset.publish(root)
+    try:
+        summary = dataset.publish(root)
+    except OSError as e:  # e.g. a full disk: the episodes stay in staging/, and a rerun publishes them
+        p.error(f"{e}; the collected episodes are kept in {root / 'staging'}: free the space and rerun the "
+                "same command to publish them (meta/checksums.json, written last, refuses a half-published dataset)")
     print(f"[collect] {summary['episodes']} episodes / {summary['frames']} frames in the dataset, "
           f"{len(summary['failed'])} failed{' (kept)' if args.keep_failed else ' and left out'}, "
           f"{summary['missing']} not yet collected "
