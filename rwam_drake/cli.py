@@ -168,6 +168,17 @@ def add_smooth_actions_arg(p: argparse.ArgumentParser, help: str) -> None:
     p.add_argument("--smooth-actions", type=odd_positive_int, default=1, metavar="N", help=help)
 
 
+def shard_arg(text: str) -> tuple[int, int]:
+    """--shard I/N: this process takes every N-th item of the plan, starting at I (a cluster job array)."""
+    try:
+        i, n = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--shard {text!r}: expected I/N, e.g. 0/4") from None
+    if not (n >= 1 and 0 <= i < n):
+        raise argparse.ArgumentTypeError(f"--shard {text!r}: expected 0 <= I < N")
+    return i, n
+
+
 def positive_int(text: str) -> int:
     """A whole number >= 1 (argparse ``type=``)."""
     if not text.isdigit() or int(text) < 1:

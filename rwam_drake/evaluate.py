@@ -23,7 +23,7 @@ from pathlib import Path
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
 from rwam_drake.cli import (add_async_arg, add_threads_arg, add_time_step_arg, add_window_args, latency_ms,
-                            parse_tasks, positive_int, window_set)
+                            parse_tasks, positive_int, shard_arg, window_set)
 from rwam_drake.evaluation import METHOD_CHOICES, PAPER_STEP_BUDGET
 
 def evaluation_latency(text: str):
@@ -56,6 +56,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--window-budget", type=positive_int, default=PAPER_STEP_BUDGET, metavar="N",
                    help=f"--window-sweep's denoising-step budget: N = W floor(budget / W) (default "
                         f"{PAPER_STEP_BUDGET}, the paper's)")
+    p.add_argument("--shard", type=shard_arg, default=(0, 1), metavar="I/N",
+                   help="run only every N-th rollout of the plan, from the I-th (one job of a cluster array "
+                        "sharing --out); the shard that finds every record written writes the results")
     add_threads_arg(p)
     add_time_step_arg(p)
     return p
@@ -79,6 +82,8 @@ def config_from_args(p: argparse.ArgumentParser, args):
         p.error("--window-sweep is Rolling-WAM's ablation: it needs --methods with rolling and a trained checkpoint")
     if args.window_sweep and (args.window or args.num_steps):
         p.error("--window-sweep sets W and N at every point: drop --window / --num-steps")
+    if args.window_sweep and args.shard != (0, 1):
+        p.error("--window-sweep runs in one process: drop --shard")
     if args.untrained and args.checkpoint:
         p.error("--untrained and --checkpoint exclude each other")
     cfg = EvalConfig(out=args.out, tasks=tasks, methods=methods, rollouts=args.rollouts,
@@ -86,7 +91,7 @@ def config_from_args(p: argparse.ArgumentParser, args):
                      workers=args.workers, video=args.rollouts if args.video_failures else args.video,
                      latency=args.latency, asynchronous=args.asynchronous, align_async=args.align_async,
                      window=args.window, num_steps=args.num_steps, threads=args.threads,
-                     time_step_s=args.time_step_ms / 1000, progress=not args.no_progress)
+                     time_step_s=args.time_step_ms / 1000, progress=not args.no_progress, shard=args.shard)
     try:
         return cfg.validate()
     except ValueError as e:

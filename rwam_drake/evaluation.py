@@ -61,6 +61,7 @@ class EvalConfig:
     threads: int = 1
     time_step_s: float = 0.005
     progress: bool = True
+    shard: tuple[int, int] = (0, 1)  # (I, N): run the plan's rollouts i with i % N == I (a cluster job array)
 
     def validate(self) -> "EvalConfig":
         """Raise a ValueError naming the field that cannot work."""
@@ -76,6 +77,9 @@ class EvalConfig:
             raise ValueError(f"EvalConfig.rollouts must lie in 1..{len(dataset.EVAL_SEEDS)}, got {self.rollouts}")
         if self.untrained and self.checkpoints:
             raise ValueError("EvalConfig.untrained and EvalConfig.checkpoints exclude each other")
+        i, n = self.shard
+        if not (isinstance(i, int) and isinstance(n, int) and n >= 1 and 0 <= i < n):
+            raise ValueError(f"EvalConfig.shard must be (I, N) with 0 <= I < N, got {self.shard!r}")
         if self.asynchronous and self.latency is None:
             raise ValueError("EvalConfig.asynchronous needs a latency (measured, milliseconds or paper)")
         return self
@@ -261,10 +265,11 @@ def execution_caption(latency, asynchronous: bool, aligned: bool = False) -> str
     return f" Execution is latency-aware: each chunk takes effect after {what}; {how}."
 
 
-def evaluate(cfg: EvalConfig) -> Summary:
+def evaluate(cfg: EvalConfig) -> Summary | None:
     """Run (or resume) every rollout of ``cfg``, write ``results.json`` / ``.md`` / ``latency.png`` into
     ``cfg.out`` and return the ``Summary``. ValueError (``SettingsMismatch`` among them) for a config
-    that cannot run, before any rollout."""
+    that cannot run, before any rollout. With ``cfg.shard`` (I, N) only that shard's rollouts run; the
+    results are written (and returned) once every rollout's record is there, else None."""
     from rwam_drake import dataset
     from rwam_drake.cli import run_jobs
     from rwam_drake.io import atomic_write_json, atomic_write_text, progress_bar
@@ -275,8 +280,12 @@ def evaluate(cfg: EvalConfig) -> Summary:
     seeds = list(dataset.EVAL_SEEDS)[:cfg.rollouts]
     plan = [(m, t, s) for m in cfg.methods for t in cfg.tasks for s in seeds]
     todo = _jobs(cfg, ckpts, out, plan)
+    shard_i, shard_n = cfg.shard
+    mine = {job for k, job in enumerate(plan) if k % shard_n == shard_i}
+    todo = [job for job in todo if tuple(job[1:4]) in mine]
     (out / "rollouts").mkdir(parents=True, exist_ok=True)
-    print(f"[evaluate] {len(plan)} rollouts ({len(plan) - len(todo)} already done) -> {out}", flush=True)
+    print(f"[evaluate] {len(plan)} rollouts ({len(plan) - len(todo)} already done"
+          f"{'' if shard_n == 1 else f' or in other shards; this is shard {shard_i}/{shard_n}'}) -> {out}", flush=True)
     bar = progress_bar(cfg.progress, total=len(todo), unit="rollout", desc="evaluate")
     t0 = time.perf_counter()
 
@@ -288,6 +297,11 @@ def evaluate(cfg: EvalConfig) -> Summary:
 
     run_jobs(rollout, todo, cfg.workers, report)
     bar.close()
+    waiting = [job for job in plan if not _record_path(out, *job).exists()]
+    if waiting:  # other shards' rollouts: the last shard to finish writes the results
+        print(f"[evaluate] shard {shard_i}/{shard_n} done; {len(waiting)} of {len(plan)} rollouts are other shards' "
+              f"(results.json is written by the shard that finds them all, or by a rerun without --shard)", flush=True)
+        return None
     records = [json.loads(_record_path(out, *job).read_text()) for job in plan]
     for m in cfg.methods:  # keep the videos of the first N failures (in seed order) of each task
         for t in cfg.tasks:

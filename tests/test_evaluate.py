@@ -179,3 +179,16 @@ def test_the_window_sweep_runs_each_w_with_the_papers_step_rule_and_the_same_set
     assert s["windows"][1]["median_steady_replan_ms"] == pytest.approx(27.0)
     assert json.loads((tmp_path / "window_ablation.json").read_text())["budget"] == 10
     assert (tmp_path / "window_ablation.png").stat().st_size > 1000
+
+
+def test_shards_of_a_job_array_share_the_output_and_the_last_one_writes_the_results(tmp_path, capsys):
+    out = tmp_path / "eval"
+    args = ["--tasks", "plate_stack", "--rollouts", "2", "--untrained", "--out", str(out), "--no-progress"]
+    assert evaluate.main(args + ["--shard", "1/2"]) == 0
+    assert [p.name for p in (out / "rollouts").glob("*.json")] == ["rolling_plate_stack_seed001.json"]
+    assert not (out / "results.json").exists() and "1 of 2 rollouts are other shards'" in capsys.readouterr().out
+    assert evaluate.main(args + ["--shard", "0/2"]) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert res["summary"]["rolling"]["tasks"]["plate_stack"]["rollouts"] == 2
+    with pytest.raises(SystemExit):
+        evaluate.main(args + ["--shard", "2/2"])
