@@ -25,6 +25,10 @@ DOLL_HEAD_AXES = (0.030, 0.030, 0.028)
 DOLL_HEAD_OFFSET = (0.065, 0.0, 0.030)   # head centre in the doll frame
 DOLL_MASS_RANGE = (0.08, 0.14)           # kg
 DOLL_MODULUS = 3e5                       # Pa: plush
+# Tet size of the compliant doll and box meshes. At 1 cm the box floor on the table and a squeeze gave
+# ~480 contact polygons, each a SAP constraint: the episode ran at 0.47x real time; at 4 cm, 0.78x
+# (issue 34, docs/results/probe_physics).
+COMPLIANT_RESOLUTION_M = 0.04
 
 BOX_INNER = (0.17, 0.21)                 # inner x, y size [m]
 BOX_WALL_H = 0.06                        # wall height above the table [m]
@@ -69,7 +73,7 @@ class DollPlace(Task):
         from pydrake.multibody.tree import SpatialInertia, UnitInertia
 
         def props(modulus=None, mu=1.0, dissipation=2.0):
-            return contact_properties(modulus, mu, dissipation, resolution_m=0.02 if modulus is None else 0.01)
+            return contact_properties(modulus, mu, dissipation, resolution_m=0.02 if modulus is None else COMPLIANT_RESOLUTION_M)
 
         add_ground_and_table(plant)
         world = plant.world_body()

@@ -21,6 +21,9 @@ from rwam_drake.tasks.base import SUPPORT_RESOLUTION_M, TABLE_TOP_Z, Task, add_g
 PLATE_RADIUS = 0.055
 PLATE_THICKNESS = 0.025
 PLATE_MASS = 0.15
+# Tet size of the compliant plates: 4 cm (2 cm before) halves the contact polygons of a plate on its
+# stand or on another plate, each a SAP constraint (issue 34, docs/results/probe_physics).
+PLATE_RESOLUTION_M = 0.04
 STAND_RADIUS = {"plate_left": 0.025, "plate_middle": 0.045, "plate_right": 0.025}  # the stack's base is wide
 # The middle plate (the base of the stack, never lifted) sits low; the two outer plates sit high, so
 # the hand that reaches between two plates passes above the middle one.
@@ -101,7 +104,7 @@ class PlateStack(Task):
         for name in PLATES:
             inertia = SpatialInertia.SolidCylinderWithMass(PLATE_MASS, PLATE_RADIUS, PLATE_THICKNESS, [0, 0, 1])
             body = plant.AddRigidBody(name, objects, inertia)
-            p = contact_properties(modulus_pa=2e6, mu=1.0, dissipation=2.0, resolution_m=0.02)
+            p = contact_properties(modulus_pa=2e6, mu=1.0, dissipation=2.0, resolution_m=PLATE_RESOLUTION_M)
             shape = Cylinder(PLATE_RADIUS, PLATE_THICKNESS)
             plant.RegisterCollisionGeometry(body, RigidTransform(), shape, name, p)
             plant.RegisterVisualGeometry(body, RigidTransform(), shape, name, colors[name])
