@@ -290,18 +290,3 @@ def test_cached_noise_level_modulations_give_the_uncached_chunks_bitwise(method)
     changed = [cached.next_chunk(o) for o in obs]
     assert all(np.array_equal(a, fresh.next_chunk(o)) for a, o in zip(changed, obs))
     assert not np.array_equal(changed[0], first[0])
-
-
-@pytest.mark.parametrize("method", ["rolling", "joint", "fast"])
-def test_two_threads_run_the_experts_side_by_side_with_the_one_thread_arithmetic(method):
-    model = make_model()
-    obs = observations(model.config, 4)
-    one = WindowSampler(model, method=method, seed=5)
-    chunks = [one.next_chunk(o) for o in obs]
-    set_torch_threads(2)
-    try:
-        two = WindowSampler(model, method=method, seed=5)
-        assert all(np.array_equal(c, two.next_chunk(o)) for c, o in zip(chunks, obs))
-        assert torch.get_num_threads() == 2  # restored after each cycle
-    finally:
-        set_torch_threads(1)

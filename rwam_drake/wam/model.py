@@ -43,7 +43,6 @@ import torch.nn.functional as F
 from torch import nn
 
 from .config import WamConfig
-from .threads import run_pair
 
 __all__ = ["MoTDenoiser", "DenoiserOutput", "Context", "Levels", "attention_mask", "attention_bias"]
 
@@ -162,24 +161,6 @@ class Expert(nn.Module):
         q = _heads(self.cross_q(x), self.heads)
         return self.cross_out(_merge(F.scaled_dot_product_attention(q, kv[0], kv[1], attn_mask=cond_bias)))
 
-    def joint_qkv(self, x: torch.Tensor, mod: tuple) -> torch.Tensor:
-        """(B, C, T, width) -> this expert's q/k/v for the joint attention, (B, C*T, 3*attn_width)."""
-        return self.qkv(modulate(self.norm1(x), mod[0], mod[1]).flatten(1, 2))
-
-    def after_attention(self, x: torch.Tensor, mod: tuple, o: torch.Tensor, cond_kv, cond_bias) -> torch.Tensor:
-        """The rest of the layer, given this expert's joint-attention output ``o`` (B, C*T, attn_width):
-        gated residual, cross-attention to text + proprioception, then MLP."""
-        shift_mca, scale_mca, gate_mca, shift_mlp, scale_mlp, gate_mlp = mod[3:]
-        x = x + mod[2] * self.attn_out(o).view_as(x)
-        h = modulate(self.norm2(x), shift_mca, scale_mca).flatten(1, 2)
-        x = x + gate_mca * self.cross(h, cond_kv, cond_bias).view_as(x)
-        return x + gate_mlp * self.mlp(modulate(self.norm3(x), shift_mlp, scale_mlp))
-
-
-def _each(f, calls: list[tuple]) -> list:
-    """f over one or both experts' arguments; two run side by side inside ``threads.parallel_streams()``."""
-    return list(run_pair(f, *calls)) if len(calls) == 2 else [f(*c) for c in calls]
-
 
 class MoTBlock(nn.Module):
     def __init__(self, cfg: WamConfig):
@@ -201,11 +182,15 @@ class MoTBlock(nn.Module):
         stream costs nothing. ``prefix_kv``: cached (k, v) of the clean observation tokens, prepended to the
         keys. Returns the updated streams and this layer's own (k, v) (for filling the cache).
         """
-        streams = [(name, ex, x, m, kv) for name, ex, x, m, kv in
-                   (("video", self.video, xv, mod[0], cond_kv_v), ("action", self.action, xa, mod[1], cond_kv_a))
-                   if x.shape[1]]
+        streams = [(name, ex, x, m) for name, ex, x, m in
+                   (("video", self.video, xv, mod[0]), ("action", self.action, xa, mod[1])) if x.shape[1]]
+        cond_kv = {"video": cond_kv_v, "action": cond_kv_a}
         B = xv.shape[0]
-        hs = _each(Expert.joint_qkv, [(ex, x, m) for _, ex, x, m, _ in streams])  # (B, C*T, 3*dv) each
+        mods, hs = [], []
+        for _, ex, x, mod_x in streams:
+            shift_msa, scale_msa = mod_x[:2]
+            mods.append(mod_x)
+            hs.append(ex.qkv(modulate(ex.norm1(x), shift_msa, scale_msa).flatten(1, 2)))  # (B, C*T, 3*dv)
         lengths = [h.shape[1] for h in hs]
         qkv = torch.cat(hs, dim=1) if len(hs) > 1 else hs[0]
         q, k, v = qkv.view(B, sum(lengths), 3, self.heads, -1).permute(2, 0, 3, 1, 4)  # (B, H, L, hd)
@@ -215,9 +200,15 @@ class MoTBlock(nn.Module):
             v = torch.cat([prefix_kv[1], v], dim=2)
         # --- ONE masked joint attention over [prefix | video | action]
         o = _merge(F.scaled_dot_product_attention(q, k, v, attn_mask=bias)).split(lengths, dim=1)
-        new = _each(Expert.after_attention, [(ex, x, m, o_s, kv, cond_bias)
-                                             for (_, ex, x, m, kv), o_s in zip(streams, o)])
-        out = {"video": xv, "action": xa, **{name: x for (name, *_), x in zip(streams, new)}}
+        out = {"video": xv, "action": xa}
+        for (name, ex, x, _), mod, o_s in zip(streams, mods, o):
+            (shift_msa, scale_msa, gate_msa, shift_mca, scale_mca, gate_mca,
+             shift_mlp, scale_mlp, gate_mlp) = mod
+            x = x + gate_msa * ex.attn_out(o_s).view_as(x)
+            # --- per-expert cross-attention to text + proprioception, then MLP
+            h = modulate(ex.norm2(x), shift_mca, scale_mca).flatten(1, 2)
+            x = x + gate_mca * ex.cross(h, cond_kv[name], cond_bias).view_as(x)
+            out[name] = x + gate_mlp * ex.mlp(modulate(ex.norm3(x), shift_mlp, scale_mlp))
         return out["video"], out["action"], own_kv
 
 

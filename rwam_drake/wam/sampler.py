@@ -38,7 +38,6 @@ from .config import METHODS, WamConfig
 from .model import MoTDenoiser
 from .schedule import cycle_taus, init_levels, rolling_levels
 from .text import tokenize
-from .threads import parallel_streams
 
 __all__ = ["Observation", "WindowState", "CycleOutput", "WindowSampler", "cycle_generator"]
 
@@ -223,13 +222,7 @@ class WindowSampler:
 
     @torch.inference_mode()
     def cycle(self, window: WindowState, obs: Observation, cycle_index: int, seed: int | None = None) -> CycleOutput:
-        """One replanning cycle; pure function of (window, obs, cycle_index, seed) and the model weights.
-        With 2 or more torch threads the two experts run side by side (``threads.parallel_streams``): the
-        same bits as at 1 thread."""
-        with parallel_streams():
-            return self._cycle(window, obs, cycle_index, seed)
-
-    def _cycle(self, window: WindowState, obs: Observation, cycle_index: int, seed: int | None) -> CycleOutput:
+        """One replanning cycle; pure function of (window, obs, cycle_index, seed) and the model weights."""
         seed = self.seed if seed is None else int(seed)
         gen = cycle_generator(seed, cycle_index)
         cfg, W = self.config, self.W
