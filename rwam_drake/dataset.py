@@ -42,6 +42,9 @@ VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.m
 COLLECTION = "meta/rwam_collection.json"
 TRAIN_SEED_START = 1000          # demonstrations: seeds 1000 upward
 EVAL_SEEDS = range(0, 100)       # closed-loop evaluation: seeds 0-99 (never collected)
+# Of those: development seeds serve every choice (recipe, checkpoint, flag); test seeds are run once per
+# released model, at the end, and never to choose.
+SEED_SETS = {"dev": range(0, 40), "test": range(40, 80)}
 QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
 
 ACTION_NAMES = [f"motion_latent_{k}" for k in range(g1.LATENT_SIZE)] + [n.replace("_joint", "") for n in g1.HAND_JOINTS]

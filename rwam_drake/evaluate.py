@@ -1,8 +1,10 @@
 """Closed-loop success of learned policies on the evaluation seeds:
-``python -m rwam_drake.evaluate [--checkpoint DIR] [--rollouts 20] [--workers 2] --out DIR``.
+``python -m rwam_drake.evaluate [--checkpoint DIR] [--seeds dev|test|A-B] [--rollouts 20] [--workers 2] --out DIR``.
 
-A thin command over ``rwam_drake.evaluation.evaluate(EvalConfig)``. Rollout r of a task runs evaluation
-seed r (never collected); each rollout's record lands in ``DIR/rollouts/`` as it finishes, so a rerun
+A thin command over ``rwam_drake.evaluation.evaluate(EvalConfig)``. Each task runs the first ``--rollouts``
+seeds of ``--seeds``: the development set 0-39 (the default; every choice is made on it), the test set
+40-79 (run once per released model, at the end, never to choose), or evaluation seeds given; none is ever
+collected, and ``results.json`` names the set. Each rollout's record lands in ``DIR/rollouts/`` as it finishes, so a rerun
 resumes (one asking other settings is refused). ``DIR/results.json`` and ``DIR/results.md`` hold the
 success per task and on average with Wilson 95% intervals, the end reasons, and a table in the shape of
 the paper's G1 table (latency, denoiser evaluations and FLOPs per cycle beside rolling's, real-time
@@ -36,7 +38,10 @@ def make_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help="comma-separated tasks, or all (the default)")
     p.add_argument("--methods", default="rolling", help=f"comma-separated, from {', '.join(METHOD_CHOICES)}")
-    p.add_argument("--rollouts", type=int, default=20, help="rollouts per task: evaluation seeds 0..N-1 (default 20)")
+    p.add_argument("--rollouts", type=int, default=20, help="rollouts per task: the first N seeds of --seeds (default 20)")
+    p.add_argument("--seeds", default="dev", metavar="dev|test|A-B",
+                   help="the seed set: dev (0-39, the default: every choice is made on it), test (40-79: run once per "
+                        "released model, never to choose), or evaluation seeds such as 0-4 or 3,7 (within 0-99)")
     p.add_argument("--checkpoint", action="append", default=[], help="DIR, or METHOD=DIR (repeatable)")
     p.add_argument("--untrained", action="store_true", help="randomly initialised policies (a pipeline baseline)")
     p.add_argument("--out", required=True)
@@ -86,7 +91,9 @@ def config_from_args(p: argparse.ArgumentParser, args):
         p.error("--window-sweep runs in one process: drop --shard")
     if args.untrained and args.checkpoint:
         p.error("--untrained and --checkpoint exclude each other")
-    cfg = EvalConfig(out=args.out, tasks=tasks, methods=methods, rollouts=args.rollouts,
+    if args.seeds == "test":
+        print("[evaluate] test seeds 40-79: run once per released model, at the end; never choose on them", flush=True)
+    cfg = EvalConfig(out=args.out, tasks=tasks, methods=methods, rollouts=args.rollouts, seeds=args.seeds,
                      checkpoints=checkpoints_arg(p, args.checkpoint, list(methods)), untrained=args.untrained,
                      workers=args.workers, video=args.rollouts if args.video_failures else args.video,
                      latency=args.latency, asynchronous=args.asynchronous, align_async=args.align_async,

@@ -4,7 +4,9 @@
     summary = evaluation.evaluate(evaluation.EvalConfig(out="runs/eval", rollouts=5, workers=2))
     summary.methods["rolling"]["average_success_rate"]
 
-Rollout r of a task runs evaluation seed r (``rwam_drake.dataset.EVAL_SEEDS``, never collected). Each
+The rollouts of a task run the first ``rollouts`` seeds of ``seeds``: the development set (0-39, the default),
+the test set (40-79: once per released model, never to choose) or seeds given (``dataset.SEED_SETS``; all
+within ``dataset.EVAL_SEEDS``, never collected), and ``results.json`` names the set. Each
 rollout's record is written atomically to ``out/rollouts/`` as it finishes, so a rerun resumes; a rerun
 that asks other settings is refused (``SettingsMismatch``) rather than mixed in. At the end
 ``out/results.json``, ``out/results.md`` (``rwam_drake.reports``) and ``out/latency.png`` are written.
@@ -49,6 +51,7 @@ class EvalConfig:
     tasks: tuple[str, ...] = ("plate_stack", "doll_place", "bead_pour")
     methods: tuple[str, ...] = ("rolling",)
     rollouts: int = 20
+    seeds: str = "dev"  # "dev" (0-39), "test" (40-79) or seeds within 0-99 ("0-4", "3,7"); the first `rollouts`
     checkpoints: dict = field(default_factory=dict)
     untrained: bool = False
     workers: int | None = None
@@ -75,6 +78,7 @@ class EvalConfig:
             raise ValueError(f"EvalConfig.methods: unknown method(s) {bad}; methods: {', '.join(METHODS + (EXPERT,))}")
         if not 1 <= self.rollouts <= len(dataset.EVAL_SEEDS):
             raise ValueError(f"EvalConfig.rollouts must lie in 1..{len(dataset.EVAL_SEEDS)}, got {self.rollouts}")
+        self.seed_list()  # names what is wrong with the seed set
         if self.untrained and self.checkpoints:
             raise ValueError("EvalConfig.untrained and EvalConfig.checkpoints exclude each other")
         i, n = self.shard
@@ -86,6 +90,23 @@ class EvalConfig:
 
     def latency_for(self, method: str):
         return PAPER_LATENCY_MS.get(method) if self.latency == "paper" else self.latency
+
+    def seed_list(self) -> list[int]:
+        """The evaluation seeds of each task: the first ``rollouts`` of the ``seeds`` set."""
+        from rwam_drake import dataset
+        from rwam_drake.cli import parse_seeds
+        if self.seeds in dataset.SEED_SETS:
+            pool = list(dataset.SEED_SETS[self.seeds])
+        else:
+            try:
+                pool = parse_seeds(str(self.seeds))
+            except Exception:
+                raise ValueError(f"EvalConfig.seeds must be dev, test or seeds such as 0-4, got {self.seeds!r}") from None
+            outside = sorted(s for s in pool if s not in dataset.EVAL_SEEDS)
+            if outside or len(set(pool)) != len(pool):
+                raise ValueError(f"EvalConfig.seeds {self.seeds!r}: evaluation seeds are distinct and lie in "
+                                 f"{dataset.EVAL_SEEDS.start}-{dataset.EVAL_SEEDS.stop - 1}" + (f" (not {outside})" if outside else ""))
+        return pool[:self.rollouts]
 
     def policy_fields(self, method: str, checkpoint) -> dict:
         """The ``PolicyConfig`` fields of one method's rollouts (empty for the expert)."""
@@ -217,7 +238,8 @@ class Summary:
 
     def to_json(self) -> dict:
         c = self.config
-        return {"rollouts_per_task": c.rollouts, "seeds": self.seeds, "checkpoints": self.checkpoints,
+        return {"rollouts_per_task": len(self.seeds), "seed_set": c.seeds, "seeds": self.seeds,
+                "checkpoints": self.checkpoints,
                 "untrained": c.untrained, "latency_ms": c.latency, "asynchronous": c.asynchronous,
                 "align_async": c.align_async, "window": c.window, "num_steps": c.num_steps,
                 "denoiser_evals_per_cycle": self.evals, "flops_per_cycle": self.flops,
@@ -270,14 +292,13 @@ def evaluate(cfg: EvalConfig) -> Summary | None:
     ``cfg.out`` and return the ``Summary``. ValueError (``SettingsMismatch`` among them) for a config
     that cannot run, before any rollout. With ``cfg.shard`` (I, N) only that shard's rollouts run; the
     results are written (and returned) once every rollout's record is there, else None."""
-    from rwam_drake import dataset
     from rwam_drake.cli import run_jobs
     from rwam_drake.io import atomic_write_json, atomic_write_text, progress_bar
     from rwam_drake.reports import eval_markdown, paper_table, plot_latency
     cfg.validate()
     ckpts = resolve_checkpoints(cfg.methods, cfg.checkpoints, cfg.untrained)
     out = Path(cfg.out)
-    seeds = list(dataset.EVAL_SEEDS)[:cfg.rollouts]
+    seeds = cfg.seed_list()
     plan = [(m, t, s) for m in cfg.methods for t in cfg.tasks for s in seeds]
     todo = _jobs(cfg, ckpts, out, plan)
     shard_i, shard_n = cfg.shard

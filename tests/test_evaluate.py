@@ -192,3 +192,19 @@ def test_shards_of_a_job_array_share_the_output_and_the_last_one_writes_the_resu
     assert res["summary"]["rolling"]["tasks"]["plate_stack"]["rollouts"] == 2
     with pytest.raises(SystemExit):
         evaluate.main(args + ["--shard", "2/2"])
+
+
+def test_seed_sets_select_the_seeds_and_the_results_name_the_set(tmp_path, capsys):
+    assert evaluation.EvalConfig(out="x").seed_list() == list(range(20))  # dev: 0-39, the first 20
+    assert evaluation.EvalConfig(out="x", seeds="test", rollouts=40).seed_list() == list(range(40, 80))
+    assert evaluation.EvalConfig(out="x", seeds="5,7").seed_list() == [5, 7]
+    for bad in ("tset", "95-105", "3,3"):
+        with pytest.raises(ValueError, match="EvalConfig.seeds"):
+            evaluation.EvalConfig(out="x", seeds=bad).validate()
+    out = tmp_path / "eval"
+    assert evaluate.main(["--tasks", "doll_place", "--seeds", "test", "--rollouts", "1", "--untrained", "--out", str(out),
+                          "--no-progress"]) == 0
+    assert "never choose on them" in capsys.readouterr().out
+    res = json.loads((out / "results.json").read_text())
+    assert res["seed_set"] == "test" and res["seeds"] == [40] and res["rollouts"][0]["seed"] == 40
+    assert (out / "rollouts" / "rolling_doll_place_seed040.json").exists()
