@@ -61,6 +61,10 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--window-budget", type=positive_int, default=PAPER_STEP_BUDGET, metavar="N",
                    help=f"--window-sweep's denoising-step budget: N = W floor(budget / W) (default "
                         f"{PAPER_STEP_BUDGET}, the paper's)")
+    p.add_argument("--imagination", choices=("carried", "still"), default="carried",
+                   help="still: replace Rolling-WAM's carried video each cycle by the current frame's latent noised "
+                        "to each chunk's level (how much the imagination informs the actions; compare the two "
+                        "evaluations with experiments.compare)")
     p.add_argument("--shard", type=shard_arg, default=(0, 1), metavar="I/N",
                    help="run only every N-th rollout of the plan, from the I-th (one job of a cluster array "
                         "sharing --out); the shard that finds every record written writes the results")
@@ -98,7 +102,8 @@ def config_from_args(p: argparse.ArgumentParser, args):
                      workers=args.workers, video=args.rollouts if args.video_failures else args.video,
                      latency=args.latency, asynchronous=args.asynchronous, align_async=args.align_async,
                      window=args.window, num_steps=args.num_steps, threads=args.threads,
-                     time_step_s=args.time_step_ms / 1000, progress=not args.no_progress, shard=args.shard)
+                     time_step_s=args.time_step_ms / 1000, progress=not args.no_progress, shard=args.shard,
+                     imagination=args.imagination)
     try:
         return cfg.validate()
     except ValueError as e:

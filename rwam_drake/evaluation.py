@@ -65,6 +65,7 @@ class EvalConfig:
     time_step_s: float = 0.005
     progress: bool = True
     shard: tuple[int, int] = (0, 1)  # (I, N): run the plan's rollouts i with i % N == I (a cluster job array)
+    imagination: str = "carried"  # "still": Rolling-WAM's carried video replaced by the still world (a diagnostic)
 
     def validate(self) -> "EvalConfig":
         """Raise a ValueError naming the field that cannot work."""
@@ -81,6 +82,8 @@ class EvalConfig:
         self.seed_list()  # names what is wrong with the seed set
         if self.untrained and self.checkpoints:
             raise ValueError("EvalConfig.untrained and EvalConfig.checkpoints exclude each other")
+        if self.imagination not in ("carried", "still"):
+            raise ValueError(f"EvalConfig.imagination must be carried or still, got {self.imagination!r}")
         i, n = self.shard
         if not (isinstance(i, int) and isinstance(n, int) and n >= 1 and 0 <= i < n):
             raise ValueError(f"EvalConfig.shard must be (I, N) with 0 <= I < N, got {self.shard!r}")
@@ -116,7 +119,7 @@ class EvalConfig:
         return {"checkpoint": checkpoint, "untrained": self.untrained, "latency_ms": lat,
                 "asynchronous": self.asynchronous and lat is not None,
                 "align_async": self.align_async and lat is not None, "window": self.window,
-                "num_steps": self.num_steps}
+                "num_steps": self.num_steps, "imagination": self.imagination}
 
 
 def run_settings(policy: dict, time_step_s: float) -> dict:
@@ -130,6 +133,8 @@ def run_settings(policy: dict, time_step_s: float) -> dict:
 
 # settings records kept that no run asks any more, at the value they always had then
 RETIRED_SETTINGS = {"noise_scale": 1.0}
+# settings added since records began, at the value every record without them ran with
+ADDED_SETTINGS = {"imagination": "carried"}
 
 
 def mismatched_setting(record: dict, asked: dict):
@@ -139,7 +144,8 @@ def mismatched_setting(record: dict, asked: dict):
     have = record.get("settings")
     if have is None:
         return "settings", "not recorded", "recorded"
-    have = {k: v for k, v in have.items() if not (k in RETIRED_SETTINGS and v == RETIRED_SETTINGS[k])}
+    have = {**{k: v for k, v in ADDED_SETTINGS.items() if k in asked},
+            **{k: v for k, v in have.items() if not (k in RETIRED_SETTINGS and v == RETIRED_SETTINGS[k])}}
     for name in sorted(set(have) | set(asked)):
         if have.get(name) != asked.get(name):
             return name, have.get(name), asked.get(name)

@@ -202,7 +202,7 @@ class WamPolicy:
                  seed: int = 0, latency_ms=None, period_s: float = g1.CONTROL_PERIOD_S,
                  latency_tick_s: float = g1.DECODER_PERIOD_S, normalization=None, asynchronous: bool = False,
                  window: int | None = None, num_steps: int | None = None, noise_scale: float = 1.0, codec=None,
-                 align_async: bool = False):
+                 align_async: bool = False, imagination: str = "carried"):
         cfg = model.config
         check_interface(cfg, "model")
         # a joint_targets model's rows are body targets: the codec's encoder turns each into the 78-d action
@@ -218,7 +218,7 @@ class WamPolicy:
         self.vision = vision.eval()
         self.sampler = WindowSampler(self.model, method=method, seed=int(seed),
                                      window=window if method == "rolling" else None, num_steps=num_steps,
-                                     noise_scale=noise_scale)
+                                     noise_scale=noise_scale, imagination=imagination)
         self.method, self.seed = method, int(seed)
         self.observes_command = cfg.state_dim == g1.COMMAND_STATE_DIM  # needs observation.command
         self.set_instruction(instruction)

@@ -230,6 +230,7 @@ class PolicyConfig:
     window: int | None = None
     num_steps: int | None = None
     noise_scale: float = 1.0
+    imagination: str = "carried"  # "still": each rolling cycle's carried video replaced by the still world
 
     @property
     def name(self) -> str:
@@ -252,6 +253,8 @@ class PolicyConfig:
         if not (_finite(ns) and 0.0 <= ns <= 2.0):
             raise ValueError(f"scenario field 'commander.noise_scale' must lie in [0, 2] (1 = the paper's sampler), "
                              f"got {ns!r}")
+        if self.imagination not in ("carried", "still"):
+            raise ValueError(f"scenario field 'commander.imagination' must be carried or still, got {self.imagination!r}")
         for name in ("window", "num_steps"):
             v = getattr(self, name)
             if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):

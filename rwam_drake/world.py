@@ -218,7 +218,8 @@ def add_wam_policy(st: Station) -> Commander:
     runtime = load_policy(cfg.checkpoint, cfg.instruction or st.task.instruction, noise_seed, untrained=cfg.untrained,
                           method=cfg.method, codec=codec, codec_dir=cfg.codec_dir, vision_dir=cfg.vision_dir,
                           latency_ms=cfg.latency_ms, asynchronous=cfg.asynchronous, window=cfg.window,
-                          num_steps=cfg.num_steps, noise_scale=cfg.noise_scale, align_async=cfg.align_async)
+                          num_steps=cfg.num_steps, noise_scale=cfg.noise_scale, align_async=cfg.align_async,
+                          imagination=cfg.imagination)
     info = runtime.source
     policy = b.AddSystem(RollingWamPolicy(st.plant, st.instance, runtime))
     policy.set_name(f"{cfg.method}_wam_policy")

@@ -208,3 +208,18 @@ def test_seed_sets_select_the_seeds_and_the_results_name_the_set(tmp_path, capsy
     res = json.loads((out / "results.json").read_text())
     assert res["seed_set"] == "test" and res["seeds"] == [40] and res["rollouts"][0]["seed"] == 40
     assert (out / "rollouts" / "rolling_doll_place_seed040.json").exists()
+
+
+def test_the_still_world_imagination_reaches_the_rollouts_and_is_a_setting_of_the_records(tmp_path, capsys):
+    out = tmp_path / "still"
+    args = ["--tasks", "doll_place", "--rollouts", "1", "--untrained", "--out", str(out), "--no-progress"]
+    assert evaluate.main(args + ["--imagination", "still"]) == 0
+    path = out / "rollouts" / "rolling_doll_place_seed000.json"
+    assert json.loads(path.read_text())["settings"]["imagination"] == "still"
+    with pytest.raises(SystemExit):
+        evaluate.main(args)  # carried, into the still world's records
+    assert "imagination" in capsys.readouterr().err
+    rec = json.loads(path.read_text())
+    rec["settings"].pop("imagination")  # a record from before the setting existed ran with the carried video
+    path.write_text(json.dumps(rec))
+    assert evaluate.main(args) == 0 and "(1 already done" in capsys.readouterr().out

@@ -12,6 +12,7 @@ import torch
 from rwam_drake.wam.presets import WAM_T
 from rwam_drake.wam import (MoTDenoiser, Observation, WamConfig, WindowSampler, WindowState, rolling_levels,
                             save_checkpoint, set_torch_threads)
+from rwam_drake.wam.sampler import cycle_generator
 from rwam_drake.wam.schedule import init_levels
 
 set_torch_threads(1)
@@ -290,3 +291,27 @@ def test_cached_noise_level_modulations_give_the_uncached_chunks_bitwise(method)
     changed = [cached.next_chunk(o) for o in obs]
     assert all(np.array_equal(a, fresh.next_chunk(o)) for a, o in zip(changed, obs))
     assert not np.array_equal(changed[0], first[0])
+
+
+def test_the_still_world_replaces_the_carried_video_by_the_noised_observation(model):
+    """imagination="still": every rolling cycle denoises from the current latent at each chunk's level,
+    whatever video the window carried; the actions differ from the carried sampler's, the first cycle not."""
+    obs = observations(model.config, 3)
+    carried, still = (WindowSampler(model, seed=4, imagination=m) for m in ("carried", "still"))
+    first = [s.cycle(s.blank_window(), obs[0], 0) for s in (carried, still)]
+    assert np.array_equal(first[0].action_chunk, first[1].action_chunk)  # initialization: nothing carried yet
+    window = first[0].window
+    a = still.cycle(window, obs[1], 1)
+    scrambled = WindowState(np.random.default_rng(0).standard_normal(window.video.shape).astype(np.float32),
+                            window.actions, True)
+    b = still.cycle(scrambled, obs[1], 1)  # the carried video is never read
+    assert np.array_equal(a.action_chunk, b.action_chunk)
+    assert not np.array_equal(a.action_chunk, carried.cycle(window, obs[1], 1).action_chunk)
+    sigma = rolling_levels(1.0, still.W, still.rho)
+    world = still.still_world(obs[1], sigma, 4, 1).numpy()[0]
+    eps = torch.randn((1,) + still.video_shape, generator=cycle_generator(4, 1, stream=1)).numpy()[0]
+    s = sigma.astype(np.float32)[:, None, None]
+    np.testing.assert_allclose(world, (1 - s) * obs[1].latent + s * eps, rtol=1e-6, atol=1e-6)
+    assert sigma[0] < 1 and not np.allclose(world, world[0])  # chunks at their own levels
+    with pytest.raises(ValueError, match="imagination"):
+        WindowSampler(model, imagination="none")

@@ -24,6 +24,11 @@ steps with no future-video tokens at all (actions attend to the cached observati
 ``noise_scale`` (beyond the paper; 1 = the paper's sampler) multiplies every fresh Gaussian draw (the
 initial window, each appended chunk, a baseline's chunk): a sampling temperature. Below 1 the samples
 gather towards the flow's high-density paths and spread less between noise seeds.
+
+``imagination="still"`` (a diagnostic, not the paper's sampler) replaces the carried video of every rolling
+cycle by a still world: the current observation's latent, noised to each chunk's level
+(x = (1 - sigma) latent + sigma eps, eps from a stream of its own), so that the actions see no imagined
+motion. Comparing it with ``"carried"`` in closed loop says how much the imagination informs the actions.
 """
 
 from __future__ import annotations
@@ -98,11 +103,16 @@ class CycleOutput(NamedTuple):
     info: dict
 
 
-def cycle_generator(seed: int, cycle_index: int) -> torch.Generator:
-    """A CPU generator seeded deterministically from (seed, cycle_index) (numpy SeedSequence mixing)."""
+IMAGINATIONS = ("carried", "still")
+
+
+def cycle_generator(seed: int, cycle_index: int, stream: int = 0) -> torch.Generator:
+    """A CPU generator seeded deterministically from (seed, cycle_index) (numpy SeedSequence mixing);
+    ``stream`` > 0 gives other independent draws of the same cycle."""
     if int(cycle_index) < 0:
         raise ValueError(f"cycle_index must be >= 0, got {cycle_index}")
-    state = np.random.SeedSequence([int(seed) & 0xFFFFFFFFFFFFFFFF, int(cycle_index)]).generate_state(2, np.uint32)
+    words = [int(seed) & 0xFFFFFFFFFFFFFFFF, int(cycle_index)] + ([int(stream)] if stream else [])
+    state = np.random.SeedSequence(words).generate_state(2, np.uint32)
     g = torch.Generator(device="cpu")
     g.manual_seed((int(state[0]) << 31) ^ int(state[1]))
     return g
@@ -115,11 +125,15 @@ class WindowSampler:
     """
 
     def __init__(self, model: MoTDenoiser, method: str | None = None, seed: int = 0,
-                 window: int | None = None, num_steps: int | None = None, noise_scale: float = 1.0):
+                 window: int | None = None, num_steps: int | None = None, noise_scale: float = 1.0,
+                 imagination: str = "carried"):
         cfg: WamConfig = model.config
         if not (isinstance(noise_scale, (int, float)) and 0.0 <= noise_scale <= 2.0):
             raise ValueError(f"noise_scale must lie in [0, 2] (1 = the paper's sampler), got {noise_scale!r}")
+        if imagination not in IMAGINATIONS:
+            raise ValueError(f"imagination must be one of {IMAGINATIONS}, got {imagination!r}")
         self.noise_scale = float(noise_scale)
+        self.imagination = imagination
         self.model = model
         self.config = cfg
         self.method = cfg.method if method is None else method
@@ -172,6 +186,13 @@ class WindowSampler:
         if vec.ndim != 1 or vec.size != self.state_vector_size:
             raise ValueError(f"state vector must have {self.state_vector_size} entries, got shape {vec.shape}")
         return (WindowState.from_vector(vec[2:], self.video_shape, self.action_shape), int(vec[0]), int(vec[1]))
+
+    def still_world(self, obs: Observation, sigma: np.ndarray, seed: int, cycle_index: int) -> torch.Tensor:
+        """(1, C, Tv, Dv): the observation's latent as every chunk's clean video, noised to ``sigma`` (C,)."""
+        latent = torch.from_numpy(np.asarray(obs.latent, np.float32))
+        eps = torch.randn((1,) + self.video_shape, generator=cycle_generator(seed, cycle_index, stream=1))
+        s = torch.from_numpy(np.asarray(sigma, np.float32))[None, :, None, None]
+        return (1 - s) * latent + s * eps
 
     def _encode(self, obs: Observation):
         cfg = self.config
@@ -241,6 +262,8 @@ class WindowSampler:
             actions = torch.from_numpy(np.array(window.actions, np.float32))[None]
             taus = cycle_taus(self.N, W, "rolling")
             levels = lambda t: rolling_levels(t, W, self.rho)  # noqa: E731
+            if self.imagination == "still":
+                video = self.still_world(obs, levels(taus[0]), seed, cycle_index)
         else:  # initialization mode, or a baseline that starts from noise every cycle
             mode = "init" if self.method == "rolling" else self.method
             video = noise((1,) + self.video_shape) if self.n_video_chunks else None
