@@ -20,8 +20,11 @@ ROOT = Path(__file__).resolve().parents[1]
 def interrupted(argv: list[str], started: Path, seed: int) -> int:
     """Run ``python -m argv``; once ``started`` exists (the job is under way), wait a seeded random moment
     and send SIGINT. Returns the exit code."""
+    # A job started in the background of a shell (CI under nohup, say) inherits SIGINT ignored, and Python
+    # then installs no KeyboardInterrupt handler: give the child the default disposition, as a terminal would.
     proc = subprocess.Popen([sys.executable, "-m", *argv], cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, env={**os.environ, "OMP_NUM_THREADS": "1"})
+                            stderr=subprocess.DEVNULL, env={**os.environ, "OMP_NUM_THREADS": "1"},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 300
     while not started.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
