@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-__all__ = ["simulate", "loop_profile", "train_step_profile", "time_methods", "matmul_peak_gflops", "cpu_times", "observations",
+__all__ = ["run_plain", "loop_profile", "train_step_profile", "time_methods", "matmul_peak_gflops", "cpu_times", "observations",
            "encode_ms"]
 
 # (path suffix, function) -> the part of the loop it is; cumulative times, so nested parts are listed apart
@@ -50,7 +50,7 @@ def cpu_times() -> dict | None:
     return {"busy": sum(v[:3]) + sum(v[5:7]), "idle": v[3] + v[4], "steal": v[7] if len(v) > 7 else 0}
 
 
-def simulate(scenario, seconds: float, profile: bool):
+def run_plain(scenario, seconds: float, profile: bool):
     """(world, context, wall s, build s, cProfile or None) of ``seconds`` of the diagram in a plain Simulator."""
     from pydrake.systems.analysis import Simulator
     from rwam_drake.world import build_world, initialize
@@ -83,12 +83,12 @@ def _part_seconds(prof) -> dict:
 def loop_profile(scenario, seconds: float) -> dict:
     """The closed loop of ``scenario`` for ``seconds`` of simulated time: the real-time factor and each
     part's wall milliseconds per simulated second (the profiled shares applied to the bare run)."""
-    world, ctx, wall, build_s, _ = simulate(scenario, seconds, profile=False)
+    world, ctx, wall, build_s, _ = run_plain(scenario, seconds, profile=False)
     replans = []
     if world.policy is not None:
         from rwam_drake.episode import digests
         replans = digests(world, ctx)["replan_compute_ms"]
-    _, _, wall_p, _, prof = simulate(scenario, seconds, profile=True)
+    _, _, wall_p, _, prof = run_plain(scenario, seconds, profile=True)
     parts = _part_seconds(prof)
     rest = max(0.0, wall_p - sum(parts.get(p, 0.0) for p in TOP_LEVEL))
     scale = 1000.0 * wall / wall_p / seconds  # profiled seconds -> bare ms per simulated second

@@ -19,9 +19,9 @@ from rwam_drake.cli import add_latency_arg, add_threads_arg, add_time_step_arg, 
 
 
 def run(scenario, seconds: float, profile: bool):
-    """(world, context, wall seconds, profile) of ``seconds`` of the diagram (``speed.simulate``)."""
-    from rwam_drake.speed import simulate
-    world, ctx, wall, _, prof = simulate(scenario, seconds, profile)
+    """(world, context, wall seconds, profile) of ``seconds`` of the diagram (``speed.run_plain``)."""
+    from rwam_drake.speed import run_plain
+    world, ctx, wall, _, prof = run_plain(scenario, seconds, profile)
     return world, ctx, wall, prof
 
 
