@@ -27,6 +27,32 @@ def parse_seeds(text: str) -> list[int]:
     return out
 
 
+def seeds_text(seeds) -> str:
+    """The inverse of ``parse_seeds``: ``[0, 1, 2, 5]`` -> ``"0-2,5"``."""
+    parts, seeds = [], sorted(seeds)
+    i = 0
+    while i < len(seeds):
+        j = i
+        while j + 1 < len(seeds) and seeds[j + 1] == seeds[j] + 1:
+            j += 1
+        parts.append(str(seeds[i]) if i == j else f"{seeds[i]}-{seeds[j]}")
+        i = j + 1
+    return ",".join(parts)
+
+
+def training_seeds(text: str) -> list[int]:
+    """``parse_seeds`` for what a frozen part (codec, frame encoder) is trained or scored on: evaluation seeds
+    (``dataset.EVAL_SEEDS``, 0-99) are refused, so no layout a policy is evaluated on has been seen by it."""
+    from rwam_drake.dataset import EVAL_SEEDS
+    seeds = parse_seeds(text)
+    seen = [s for s in seeds if s in EVAL_SEEDS]
+    if seen:
+        raise argparse.ArgumentTypeError(
+            f"seeds {text!r} include evaluation seeds {seen[0]}..{seen[-1]} ({len(seen)} of them; evaluation seeds are "
+            f"{EVAL_SEEDS.start}-{EVAL_SEEDS.stop - 1}): train frozen parts on training seeds, 1000 and up")
+    return seeds
+
+
 def add_training_args(p: argparse.ArgumentParser, steps: int, batch: int, lr: float) -> None:
     """--steps, --batch, --lr, --seed, --threads (single-threaded by default: the weights reproduce bitwise)."""
     p.add_argument("--steps", type=int, default=steps)

@@ -24,7 +24,7 @@ import time
 
 import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
 from rwam_drake import g1
-from rwam_drake.cli import add_training_args, parse_seeds
+from rwam_drake.cli import add_training_args, seeds_text, training_seeds
 from rwam_drake.expert_motion import expert_motion, motions_digest, random_motion
 from rwam_drake.io import weights_dir
 import numpy as np
@@ -101,8 +101,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=str(weights_dir("codec")))
     p.add_argument("--tasks", default="plate_stack,doll_place,bead_pour",
                    help="comma-separated tasks whose expert motions the codec is trained on")
-    p.add_argument("--train-seeds", default="0-9")
-    p.add_argument("--test-seeds", default="100-102")
+    p.add_argument("--train-seeds", type=training_seeds, default="1000-1019", help="expert layouts trained on (training seeds: 1000 up)")
+    p.add_argument("--test-seeds", type=training_seeds, default="2000-2002", help="held-out expert layouts the reconstruction is scored on")
     p.add_argument("--random-seqs", type=int, default=300)
     add_training_args(p, steps=6000, batch=256, lr=2e-3)
     args = p.parse_args(argv)
@@ -129,9 +129,9 @@ def main(argv=None) -> int:
     unknown = [t for t in tasks if t not in TASKS]
     if unknown:
         p.error(f"--tasks: unknown task(s) {unknown}; choose from {sorted(TASKS)}")
-    print(f"[codec] expert motions {tasks} seeds {args.train_seeds} / held out {args.test_seeds}", flush=True)
-    train_seqs = [expert_motion(t, s) for t in tasks for s in parse_seeds(args.train_seeds)]
-    test_seqs = {t: [expert_motion(t, s) for s in parse_seeds(args.test_seeds)] for t in tasks}
+    print(f"[codec] expert motions {tasks} seeds {seeds_text(args.train_seeds)} / held out {seeds_text(args.test_seeds)}", flush=True)
+    train_seqs = [expert_motion(t, s) for t in tasks for s in args.train_seeds]
+    test_seqs = {t: [expert_motion(t, s) for s in args.test_seeds] for t in tasks}
     n_expert_seqs = len(train_seqs)
     n_expert = sum(len(s) for s in train_seqs)
     rng = np.random.default_rng(args.seed)
@@ -152,10 +152,10 @@ def main(argv=None) -> int:
     test_rms, test_max = rms([s for seqs in test_seqs.values() for s in seqs])
     train_rms, _ = rms(train_seqs[:2])
     wall = time.perf_counter() - t0
-    extra = {"tasks": tasks, "train_seeds": args.train_seeds, "test_seeds": args.test_seeds,
+    extra = {"tasks": tasks, "train_seeds": seeds_text(args.train_seeds), "test_seeds": seeds_text(args.test_seeds),
              "random_seqs": args.random_seqs, "steps": args.steps, "batch": args.batch, "lr": args.lr,
              "seed": args.seed, "threads": args.threads,
-             "expert_motions_sha256": {t: motions_digest([expert_motion(t, s) for s in parse_seeds(args.train_seeds)])
+             "expert_motions_sha256": {t: motions_digest([expert_motion(t, s) for s in args.train_seeds])
                                        for t in tasks},
              "heldout_expert_rms_rad": test_rms, "heldout_expert_max_abs_rad": test_max,
              "heldout_expert_rms_rad_per_task": {t: r for t, (r, _) in per_task.items()},
