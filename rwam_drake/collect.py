@@ -37,14 +37,15 @@ def plan_episodes(tasks: list[str], episodes: int, seed_start: int) -> list[tupl
 
 
 def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: float, duration_s, threads: int,
-                    perturb_rad: tuple = (0.0, 0.0, 0.0)) -> dict:
+                    perturb_rad: tuple = (0.0, 0.0, 0.0), codec_dir: str | None = None) -> dict:
     """Run one expert_latent episode with the camera recording and stage it under ``root``."""
     from rwam_drake import dataset
     from rwam_drake.episode import demonstration, run_episode
     from rwam_drake.scenario import ExpertLatentConfig, MotionPerturbation, Scenario, WorldConfig, plant_config
     set_threads(threads)
     arms, waist, legs = perturb_rad
-    commander = ExpertLatentConfig(perturbation=MotionPerturbation(arms_rad=arms, waist_rad=waist, legs_rad=legs))
+    commander = ExpertLatentConfig(perturbation=MotionPerturbation(arms_rad=arms, waist_rad=waist, legs_rad=legs),
+                                   codec_dir=codec_dir)
     scenario = Scenario(task=task, seed=seed, commander=commander,
                         world=WorldConfig(keep_frames=True, plant=plant_config(time_step_s)))
     ep = run_episode(scenario, duration_s, progress=False)
@@ -83,7 +84,7 @@ def run_shard(args, root: Path, plan) -> None:
                   f"sim_s={rec['sim_s']:.1f} wall_s={rec['wall_s']:.0f}")  # a line per episode, bar or not
         sys.stdout.flush()
 
-    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb)
+    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb, args.codec)
             for pos, task, seed in todo]
     run_jobs(collect_episode, jobs, args.workers, report)
     bar.close()
@@ -106,6 +107,9 @@ def main(argv=None) -> int:
     p.add_argument("--perturb", type=_parse_perturb, default=(0.0, 0.0, 0.0), metavar="ARMS,WAIST,LEGS",
                    help="recovery data: execute the plan plus smooth joint noise of these amplitudes (rad, std), "
                         "record the clean expert action (default: none)")
+    p.add_argument("--codec", default=None, metavar="DIR",
+                   help="the motion-latent codec the expert acts through (default: weights/codec); the dataset "
+                        "records its digest, and a policy trained on it runs with that codec")
     p.add_argument("--keep-failed", action="store_true", help="keep unsuccessful episodes in the training data")
     p.add_argument("--no-progress", action="store_true")
     add_threads_arg(p)
@@ -122,8 +126,14 @@ def main(argv=None) -> int:
     except ValueError as e:
         p.error(str(e))
     plan = plan_episodes(tasks, args.episodes, args.seed_start)
+    from rwam_drake.codec import codec_weights_digest
     try:
-        dataset.init_collection(root, plan, keep_failed=args.keep_failed, perturb_rad=args.perturb)
+        codec_sha256 = codec_weights_digest(args.codec)
+    except FileNotFoundError as e:
+        p.error(f"--codec: {e}")
+    try:
+        dataset.init_collection(root, plan, keep_failed=args.keep_failed, perturb_rad=args.perturb,
+                                codec_sha256=codec_sha256)
     except ValueError as e:
         p.error(str(e))
     t0 = time.perf_counter()

@@ -142,9 +142,11 @@ def writer_lock(root, shard: tuple[int, int] = (0, 1)):
 
 
 def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = False,
-                    perturb_rad: tuple = (0.0, 0.0, 0.0), layout_scale: float = 1.0) -> None:
+                    perturb_rad: tuple = (0.0, 0.0, 0.0), layout_scale: float = 1.0,
+                    codec_sha256: str | None = None) -> None:
     """Create ``root`` for ``plan`` [(position, task, seed)], or check that an existing collection there
-    has the same plan, motion perturbation and layout scale (a resumed run must not mix them)."""
+    has the same plan, motion perturbation, layout scale and codec (a resumed run must not mix them).
+    ``codec_sha256``: the digest of the codec the expert acted through (what the actions are made with)."""
     root = Path(root)
     rec = {"plan": [list(e) for e in plan], "keep_failed": bool(keep_failed),
            "train_seed_start": TRAIN_SEED_START, "eval_seeds": [EVAL_SEEDS.start, EVAL_SEEDS.stop - 1]}
@@ -152,20 +154,32 @@ def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = 
         rec["perturb_rad"] = {"arms": perturb_rad[0], "waist": perturb_rad[1], "legs": perturb_rad[2]}
     if layout_scale != 1.0:
         rec["layout_scale"] = float(layout_scale)
+    if codec_sha256 is not None:
+        rec["codec_sha256"] = codec_sha256
     with _locked(root):
         path = root / COLLECTION
         if path.exists():
             old = json.loads(path.read_text())
             if (old["plan"] != rec["plan"] or old["keep_failed"] != rec["keep_failed"]
                     or old.get("perturb_rad") != rec.get("perturb_rad")
-                    or old.get("layout_scale", 1.0) != rec.get("layout_scale", 1.0)):
+                    or old.get("layout_scale", 1.0) != rec.get("layout_scale", 1.0)
+                    or old.get("codec_sha256") != rec.get("codec_sha256")):
+                codec = old.get("codec_sha256")
                 raise ValueError(f"{root}: holds a collection with another plan ({len(old['plan'])} episodes, "
                                  f"keep_failed={old['keep_failed']}, perturb_rad={old.get('perturb_rad')}, "
-                                 f"layout_scale={old.get('layout_scale', 1.0)}); "
+                                 f"layout_scale={old.get('layout_scale', 1.0)}, "
+                                 f"codec_sha256={codec[:12] + '...' if codec else None}); "
                                  f"choose another --out, or resume with the same options")
             return
         atomic_write_json(path, {**rec, "episodes": []})
         (root / "staging").mkdir(exist_ok=True)
+
+
+def collection_codec(root) -> str | None:
+    """The digest of the codec a collection's expert acted through (``collect --codec``), or None where its
+    record names none (collected before it was recorded, or not by ``rwam_drake.collect``)."""
+    path = Path(root) / COLLECTION
+    return json.loads(path.read_text()).get("codec_sha256") if path.is_file() else None
 
 
 def staged_positions(root) -> set[int]:

@@ -65,6 +65,10 @@ def make_parser() -> argparse.ArgumentParser:
                    help="still: replace Rolling-WAM's carried video each cycle by the current frame's latent noised "
                         "to each chunk's level (how much the imagination informs the actions; compare the two "
                         "evaluations with experiments.compare)")
+    p.add_argument("--codec", default=None, metavar="DIR",
+                   help="the motion-latent codec the policies were trained with (default: weights/codec)")
+    p.add_argument("--vision", default=None, metavar="DIR",
+                   help="the frame encoder the policies were trained with (default: weights/vision)")
     p.add_argument("--shard", type=shard_arg, default=(0, 1), metavar="I/N",
                    help="run only every N-th rollout of the plan, from the I-th (one job of a cluster array "
                         "sharing --out); the shard that finds every record written writes the results")
@@ -103,7 +107,7 @@ def config_from_args(p: argparse.ArgumentParser, args):
                      latency=args.latency, asynchronous=args.asynchronous, align_async=args.align_async,
                      window=args.window, num_steps=args.num_steps, threads=args.threads,
                      time_step_s=args.time_step_ms / 1000, progress=not args.no_progress, shard=args.shard,
-                     imagination=args.imagination)
+                     imagination=args.imagination, codec_dir=args.codec, vision_dir=args.vision)
     try:
         return cfg.validate()
     except ValueError as e:

@@ -66,6 +66,8 @@ class EvalConfig:
     progress: bool = True
     shard: tuple[int, int] = (0, 1)  # (I, N): run the plan's rollouts i with i % N == I (a cluster job array)
     imagination: str = "carried"  # "still": Rolling-WAM's carried video replaced by the still world (a diagnostic)
+    codec_dir: str | None = None   # the codec and frame encoder the policies were trained with (None: weights/)
+    vision_dir: str | None = None
 
     def validate(self) -> "EvalConfig":
         """Raise a ValueError naming the field that cannot work."""
@@ -119,22 +121,24 @@ class EvalConfig:
         return {"checkpoint": checkpoint, "untrained": self.untrained, "latency_ms": lat,
                 "asynchronous": self.asynchronous and lat is not None,
                 "align_async": self.align_async and lat is not None, "window": self.window,
-                "num_steps": self.num_steps, "imagination": self.imagination}
+                "num_steps": self.num_steps, "imagination": self.imagination,
+                "codec_dir": self.codec_dir, "vision_dir": self.vision_dir}
 
 
 def run_settings(policy: dict, time_step_s: float) -> dict:
     """The settings a rollout ran under, as asked (a checkpoint path made absolute): a rerun into the same
     folder must ask the same, or it would mix records of different runs."""
     out = dict(policy, time_step_s=float(time_step_s))
-    if out.get("checkpoint") is not None:
-        out["checkpoint"] = str(Path(out["checkpoint"]).resolve())
+    for key in ("checkpoint", "codec_dir", "vision_dir"):
+        if out.get(key) is not None:
+            out[key] = str(Path(out[key]).resolve())
     return out
 
 
 # settings records kept that no run asks any more, at the value they always had then
 RETIRED_SETTINGS = {"noise_scale": 1.0}
 # settings added since records began, at the value every record without them ran with
-ADDED_SETTINGS = {"imagination": "carried"}
+ADDED_SETTINGS = {"imagination": "carried", "codec_dir": None, "vision_dir": None}
 
 
 def mismatched_setting(record: dict, asked: dict):
@@ -303,6 +307,11 @@ def evaluate(cfg: EvalConfig) -> Summary | None:
     from rwam_drake.reports import eval_markdown, paper_table, plot_latency
     cfg.validate()
     ckpts = resolve_checkpoints(cfg.methods, cfg.checkpoints, cfg.untrained)
+    from rwam_drake.policy import check_frozen_parts
+    for path in ckpts.values():  # before any rollout: the codec and frame encoder its policy was trained with
+        if path is not None:
+            check_frozen_parts(path, json.loads((Path(path) / "config.json").read_text()).get("extra", {}),
+                               cfg.codec_dir, cfg.vision_dir)
     out = Path(cfg.out)
     seeds = cfg.seed_list()
     plan = [(m, t, s) for m in cfg.methods for t in cfg.tasks for s in seeds]

@@ -102,6 +102,24 @@ def load_policy_model(checkpoint=None, untrained: bool = False, seed: int = 0,
     return model, info
 
 
+def check_frozen_parts(checkpoint, extra: dict, codec_dir=None, vision_dir=None) -> None:
+    """Refuse a frame encoder or codec other than the ones a checkpoint was trained with (its config's
+    ``vision_sha256`` and ``codec_sha256``), naming the file: a policy fed another encoder's latents, or
+    whose actions another codec decodes, runs and computes something else."""
+    from rwam_drake.codec import codec_weights_digest
+    from rwam_drake.vision import vision_weights_digest
+    trained_with = extra.get("vision_sha256")
+    if trained_with is not None and trained_with != vision_weights_digest(vision_dir):
+        raise ValueError(f"{checkpoint}/config.json: field 'vision_sha256' ({trained_with[:12]}...) names another frame "
+                         f"encoder than {vision_dir or 'weights/vision'}: pass the one the policy was trained with "
+                         f"(vision_dir, evaluate --vision)")
+    codec_digest = extra.get("codec_sha256")  # recorded since issue 35; older checkpoints carry none
+    if codec_digest is not None and codec_digest != codec_weights_digest(codec_dir):
+        raise ValueError(f"{checkpoint}/config.json: field 'codec_sha256' ({codec_digest[:12]}...) names another codec "
+                         f"than {codec_dir or 'weights/codec'}: pass the one the policy was trained with "
+                         f"(codec_dir, evaluate --codec)")
+
+
 def load_policy(checkpoint="weights/policy", instruction: str | None = None, seed: int = 0, *, untrained: bool = False,
                 method: str | None = None, codec=None, codec_dir=None, vision_dir=None, **runtime) -> "WamPolicy":
     """A ready ``WamPolicy`` from a checkpoint: its model, its normalization, the frame encoder it was
@@ -112,8 +130,8 @@ def load_policy(checkpoint="weights/policy", instruction: str | None = None, see
     ``untrained``: a seeded random initialisation instead (``method`` picks its sampler). A trained model
     without its normalization is refused: it would act on unscaled inputs. The policy's ``source`` says where
     its model came from (``load_policy_model``'s info)."""
-    from rwam_drake.codec import codec_weights_digest, load_codec
-    from rwam_drake.vision import load_vision, vision_weights_digest
+    from rwam_drake.codec import load_codec
+    from rwam_drake.vision import load_vision
     if untrained:
         checkpoint = None
     model, info = load_policy_model(checkpoint, untrained, seed, method=method)
@@ -122,14 +140,7 @@ def load_policy(checkpoint="weights/policy", instruction: str | None = None, see
         if "normalization" not in info:
             raise ValueError(f"{checkpoint}/config.json: no 'extra.normalization': a trained model needs the "
                              f"statistics its inputs were scaled with")
-        trained_with = extra.get("vision_sha256")
-        if trained_with is not None and trained_with != vision_weights_digest(vision_dir):
-            raise ValueError(f"{checkpoint}: config field 'vision_sha256' names another frame encoder than "
-                             f"{vision_dir or 'weights/vision'}: pass the one the policy was trained with (vision_dir)")
-        codec_digest = extra.get("codec_sha256")  # recorded since issue 35; older checkpoints carry none
-        if codec_digest is not None and codec_digest != codec_weights_digest(codec_dir):
-            raise ValueError(f"{checkpoint}: config field 'codec_sha256' names another codec than "
-                             f"{codec_dir or 'weights/codec'}: pass the one the policy was trained with (codec_dir)")
+        check_frozen_parts(checkpoint, extra, codec_dir, vision_dir)
     if instruction is None:
         from rwam_drake.tasks import make_task
         task = next(iter(extra.get("task_frames") or {"plate_stack": 0}))

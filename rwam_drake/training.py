@@ -195,6 +195,7 @@ class _Data:
     latents: list
     sources: list
     vision_key: str
+    codec_key: str
 
 
 def load_data(cfg: TrainConfig, progress: bool) -> _Data:
@@ -218,7 +219,27 @@ def load_data(cfg: TrainConfig, progress: bool) -> _Data:
         latents += frame_latents(root, eps, vision, vision_key, progress=progress)
         sources.append({"path": str(root), "sha256": dataset_digest(root), "episodes": len(eps),
                         **({"tasks": list(tasks)} if tasks else {})})
-    return _Data(episodes, latents, sources, vision_key)
+    return _Data(episodes, latents, sources, vision_key, data_codec([root for root, _ in specs]))
+
+
+def data_codec(roots) -> str:
+    """The digest of the codec the demonstrations' actions were made with: what each collection records
+    (``collect --codec``), the shipped codec's for one that records none. Sources made with different
+    codecs are refused: their latents and joint targets are not the same actions."""
+    from rwam_drake import dataset
+    from rwam_drake.codec import codec_weights_digest
+    shipped = None
+    per_root = {}
+    for root in roots:
+        key = dataset.collection_codec(root)
+        if key is None:
+            shipped = shipped or codec_weights_digest()
+            key = shipped
+        per_root[str(root)] = key
+    if len(set(per_root.values())) > 1:
+        raise TrainError("--data: the sources were collected through different codecs ("
+                         + ", ".join(f"{r}: {k[:12]}..." for r, k in per_root.items()) + "); train on one codec's data")
+    return next(iter(per_root.values()))
 
 
 def model_config(cfg: TrainConfig, latents):
@@ -276,7 +297,7 @@ def run_metadata(cfg: TrainConfig, wcfg, data: _Data, windows_data, init, world:
             "chunk_len": wcfg.chunk_len, "normalization": windows_data.norm.to_dict(),
             "dataset": {"path": ",".join(map(str, cfg.data)), "episodes": len(data.episodes),
                         "frames": len(windows_data), "sha256": digest, **({} if single else {"sources": sources})},
-            "vision_sha256": data.vision_key, "codec_sha256": _codec_digest(), "seed": cfg.seed, "smooth_actions": 1, "ema": cfg.ema,
+            "vision_sha256": data.vision_key, "codec_sha256": data.codec_key, "seed": cfg.seed, "smooth_actions": 1, "ema": cfg.ema,
             "train_windows": None if cfg.windows is None else list(cfg.windows),
             "task_frames": windows_data.frames_per_task(), "task_weights": None,
             "on_plan_labels": any(e.on_plan_actions is not None for e in data.episodes),
@@ -286,13 +307,6 @@ def run_metadata(cfg: TrainConfig, wcfg, data: _Data, windows_data, init, world:
                        "schedule": "cosine", "steps": cfg.steps, "batch_per_rank": cfg.batch, "ranks": world,
                        "beta": wcfg.beta, "rho": wcfg.rho, "lambda_video": wcfg.lambda_video,
                        "lambda_action": wcfg.lambda_action}}
-
-
-def _codec_digest() -> str:
-    """The shipped codec's digest: the one that made the demonstrations' actions and that the runtime
-    encodes with (``load_policy`` checks it)."""
-    from rwam_drake.codec import codec_weights_digest
-    return codec_weights_digest()
 
 
 def check_resume(cfg: TrainConfig, run: Path) -> None:

@@ -98,3 +98,14 @@ def test_frame_autoencoder_latent_shape_dtype_and_bad_images():
         model.encode(img.astype(np.float32))
     with pytest.raises(ValueError, match="224, 320"):
         model.encode(np.zeros((112, 160, 3), np.uint8))
+
+
+def test_frozen_parts_train_on_training_seeds_and_refuse_evaluation_seeds(capsys):
+    from rwam_drake.cli import seeds_text, training_seeds
+    from rwam_drake.tools import train_codec, train_vision
+    assert training_seeds("1000-1002,2000") == [1000, 1001, 1002, 2000] and seeds_text([1000, 1001, 1002, 2000]) == "1000-1002,2000"
+    for main, argv in ((train_codec.main, ["--train-seeds", "0-9"]), (train_codec.main, ["--test-seeds", "99-101"]),
+                       (train_vision.main, ["--seeds", "0-5"])):
+        with pytest.raises(SystemExit) as e:
+            main(argv + ["--out", "unused"])
+        assert e.value.code == 2 and "evaluation seeds" in capsys.readouterr().err

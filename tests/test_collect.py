@@ -184,3 +184,20 @@ def test_a_recording_in_lerobots_own_layout_reads_the_same(collected, tmp_path):
         np.testing.assert_array_equal(a.actions, b.actions)
         assert a.instruction == b.instruction
         assert np.abs(a.read_frames().astype(int) - b.read_frames().astype(int)).mean() < 3  # re-encoded once more
+
+
+def test_the_collection_records_the_codec_its_expert_acted_through_and_a_resume_keeps_it(collected, tmp_path, capsys):
+    import shutil
+    from rwam_drake.codec import codec_weights_digest
+    from rwam_drake.io import weights_dir
+    assert dataset.collection_codec(collected) == codec_weights_digest()  # the default: weights/codec
+    other = tmp_path / "codec"
+    shutil.copytree(weights_dir("codec"), other)
+    with open(other / "codec.safetensors", "ab") as f:
+        f.write(b"\0")  # other bytes: another codec as far as the digest goes
+    with pytest.raises(SystemExit):
+        collect.main(ARGS + ["--out", str(collected), "--codec", str(other)])
+    assert "another plan" in capsys.readouterr().err and "codec_sha256" in open(collected / dataset.COLLECTION).read()
+    with pytest.raises(SystemExit) as e:
+        collect.main(ARGS + ["--out", str(tmp_path / "x"), "--codec", str(tmp_path / "missing")])
+    assert e.value.code == 2 and "--codec" in capsys.readouterr().err

@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 
 from rwam_drake import evaluate, evaluation, reports, stats
+from rwam_drake.evaluation import EvalConfig
 
 
 def test_evaluation_writes_records_resumes_and_summarizes(tmp_path, capsys):
@@ -223,3 +224,21 @@ def test_the_still_world_imagination_reaches_the_rollouts_and_is_a_setting_of_th
     rec["settings"].pop("imagination")  # a record from before the setting existed ran with the carried video
     path.write_text(json.dumps(rec))
     assert evaluate.main(args) == 0 and "(1 already done" in capsys.readouterr().out
+
+
+def test_a_checkpoint_beside_another_codec_or_frame_encoder_is_refused_before_any_rollout(tmp_path):
+    import shutil
+    from rwam_drake.io import weights_dir
+    for field in ("codec_sha256", "vision_sha256"):
+        ck = tmp_path / field
+        shutil.copytree(weights_dir("policy"), ck)
+        meta = json.loads((ck / "config.json").read_text())
+        meta["extra"][field] = "0" * 64  # as if trained with another one
+        (ck / "config.json").write_text(json.dumps(meta))
+        out = tmp_path / f"eval_{field}"
+        with pytest.raises(ValueError, match=f"config.json: field '{field}'"):
+            evaluation.evaluate(EvalConfig(out=str(out), tasks=("doll_place",), rollouts=1,
+                                           checkpoints={"rolling": str(ck)}, progress=False))
+        assert not (out / "rollouts").exists()
+    settings = evaluation.run_settings(EvalConfig(out="x", codec_dir="weights/codec").policy_fields("rolling", None), 0.005)
+    assert settings["codec_dir"] == str(weights_dir("codec").resolve()) and settings["vision_dir"] is None

@@ -478,3 +478,18 @@ def test_a_resume_must_see_the_data_it_started_with(demos, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         train.main(["--data", str(data), "--out", str(run)] + TRAIN)
     assert e.value.code == 2 and "data_sha256" in capsys.readouterr().err
+
+
+def test_the_checkpoint_records_the_codec_its_demonstrations_were_made_with_and_mixed_codecs_are_refused(
+        trained, demos, tmp_path):
+    import shutil
+    from rwam_drake import dataset
+    from rwam_drake.codec import codec_weights_digest
+    assert json.loads((trained / "config.json").read_text())["extra"]["codec_sha256"] == codec_weights_digest()
+    other = tmp_path / "other"
+    shutil.copytree(demos, other)
+    record = json.loads((other / dataset.COLLECTION).read_text())
+    (other / dataset.COLLECTION).write_text(json.dumps({**record, "codec_sha256": "0" * 64}))
+    assert training.data_codec([other]) == "0" * 64
+    with pytest.raises(training.TrainError, match="different codecs"):
+        training.data_codec([demos, other])

@@ -1,10 +1,13 @@
-"""Train the head-camera frame autoencoder: ``python -m rwam_drake.tools.train_vision [--out weights/vision]``.
+"""Train the head-camera frame autoencoder: ``python -m rwam_drake.tools.train_vision --data DIR [--out weights/vision]``.
 
-Frames are rendered kinematically (no dynamics): the task's diagram with its head camera, the robot
-posed along the scripted expert's motion and along random smooth motions (``rwam_drake.expert_motion``), the plates
-at their seeded poses or scattered on the table. Seeded, single-threaded: reproduces the shipped
-weights. Rendered frames are cached in ``.cache/vision_frames``, keyed by the sources they depend on
-(``render_source_key``), so a change to the robot meshes, camera, task or planner renders them anew.
+Frames: with ``--data`` (how the shipped encoder is made), every ``--stride``-th frame of a demonstration
+dataset's episodes, every ``--holdout``-th episode of each task held out (``tools.probe``'s split), so the
+reported PSNR is on layouts the encoder never saw. Without it, frames are rendered kinematically (no
+dynamics): the task's diagram with its head camera, the robot posed along the scripted expert's motion and
+along random smooth motions (``rwam_drake.expert_motion``), the plates at their seeded poses (``--seeds``,
+training seeds only) or scattered on the table; rendered frames are cached in ``.cache/vision_frames``,
+keyed by the sources they depend on (``render_source_key``). Seeded, single-threaded: the same command
+reproduces the same weights. The weights' config records the seeds of the layouts trained on.
 """
 from __future__ import annotations
 
@@ -15,7 +18,7 @@ import time
 
 import rwam_drake  # noqa: F401
 from rwam_drake import g1
-from rwam_drake.cli import add_training_args, parse_seeds
+from rwam_drake.cli import add_training_args, seeds_text, training_seeds
 from rwam_drake.io import REPO_ROOT, atomic_save_npy, cache_root, weights_dir
 import numpy as np
 
@@ -75,16 +78,40 @@ def render_frames(task: str, seeds: list[int], per_seed: int, rng: np.random.Gen
     return np.stack(frames)
 
 
+def dataset_frames(root, stride: int, holdout: int) -> tuple[np.ndarray, np.ndarray, dict]:
+    """(training frames, held-out frames, source record) of a demonstration dataset: every ``stride``-th
+    frame; every ``holdout``-th episode of each task held out, as ``tools.probe`` splits them."""
+    from rwam_drake import dataset
+    parts, seeds, count = {"train": [], "test": []}, {"train": [], "test": []}, {}
+    for ep in dataset.load_episodes(root):
+        task = ep.meta.get("task_name", ep.instruction)
+        split = "test" if count.get(task, 0) % holdout == holdout - 1 else "train"
+        count[task] = count.get(task, 0) + 1
+        parts[split].append(ep.read_frames(np.arange(0, len(ep.states), stride)))
+        seeds[split].append(int(ep.meta["seed"]))
+    if not parts["test"]:
+        raise SystemExit(f"--data {root}: needs at least {holdout} episodes of a task to hold one out")
+    source = {"data": str(root), "stride": stride, "holdout": holdout, "seeds": seeds_text(seeds["train"]),
+              "heldout_seeds": seeds_text(seeds["test"]), "dataset_sha256": _digest(root)}
+    return np.concatenate(parts["train"]), np.concatenate(parts["test"]), source
+
+
+def _digest(root) -> str:
+    from rwam_drake.windows import dataset_digest
+    return dataset_digest(root)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.tools.train_vision", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default=str(weights_dir("vision")))
     p.add_argument("--task", default="plate_stack")
-    p.add_argument("--seeds", default="0-5")
+    p.add_argument("--seeds", type=training_seeds, default="1000-1005", help="rendered layouts (without --data)")
     p.add_argument("--per-seed", type=int, default=80)
     p.add_argument("--data", default=None, help="train on the frames of a demonstration dataset (rwam_drake.collect) "
                    "instead of kinematic renders: every --stride-th frame of every episode")
     p.add_argument("--stride", type=int, default=5)
+    p.add_argument("--holdout", type=int, default=5, help="with --data: every n-th episode of each task is held out")
     add_training_args(p, steps=1500, batch=16, lr=2e-3)
     args = p.parse_args(argv)
     import torch
@@ -93,24 +120,24 @@ def main(argv=None) -> int:
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
     if args.data is not None:
-        from rwam_drake import dataset
+        train, test, source = dataset_frames(args.data, args.stride, args.holdout)
         source_key = "dataset"
-        eps = dataset.load_episodes(args.data)
-        frames = np.concatenate([e.read_frames(np.arange(0, len(e.states), args.stride)) for e in eps])
     else:
-        seeds = parse_seeds(args.seeds)
         source_key = render_source_key(args.task)
-        key = f"{args.task}_{args.seeds}_{args.per_seed}_{args.seed}_{source_key}"
+        key = f"{args.task}_{seeds_text(args.seeds)}_{args.per_seed}_{args.seed}_{source_key}"
         path = CACHE / f"{key}.npy"
         if path.exists():
             frames = np.load(path)
         else:
-            frames = render_frames(args.task, seeds, args.per_seed, np.random.default_rng(args.seed))
+            frames = render_frames(args.task, args.seeds, args.per_seed, np.random.default_rng(args.seed))
             atomic_save_npy(path, frames)
-    print(f"[vision] {len(frames)} frames ready in {time.perf_counter() - t0:.0f} s", flush=True)
-    n_test = max(8, len(frames) // 10)
-    perm = np.random.default_rng(args.seed).permutation(len(frames))
-    test, train = frames[perm[:n_test]], frames[perm[n_test:]]
+        n_test = max(8, len(frames) // 10)  # held-out frames of the same layouts
+        perm = np.random.default_rng(args.seed).permutation(len(frames))
+        test, train = frames[perm[:n_test]], frames[perm[n_test:]]
+        source = {"task": args.task, "seeds": seeds_text(args.seeds), "per_seed": args.per_seed}
+    frames_n = len(train) + len(test)
+    print(f"[vision] {len(train)} training / {len(test)} held-out frames ready in {time.perf_counter() - t0:.0f} s",
+          flush=True)
 
     gen = torch.Generator().manual_seed(args.seed)
     with torch.random.fork_rng():
@@ -118,10 +145,9 @@ def main(argv=None) -> int:
         model = FrameAutoencoder()
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda i: min(1.0, (i + 1) / 50) * 0.5 * (1 + np.cos(np.pi * i / args.steps)))
-    X = FrameAutoencoder.to_tensor(train)
     for step in range(args.steps):
-        idx = torch.randint(0, len(X), (args.batch,), generator=gen)
-        x = X[idx]
+        idx = torch.randint(0, len(train), (args.batch,), generator=gen)
+        x = FrameAutoencoder.to_tensor(train[idx.numpy()])  # frames stay uint8: thousands of them as floats are GBs
         raw = model.encoder(x)
         loss = torch.nn.functional.mse_loss(torch.sigmoid(model.decoder(raw)), x) + 1e-4 * raw.pow(2).mean()
         opt.zero_grad(set_to_none=True)
@@ -132,15 +158,14 @@ def main(argv=None) -> int:
             print(f"[vision] step {step:5d} mse {loss.item():.5f} t={time.perf_counter() - t0:.0f}s", flush=True)
     model.eval()
     with torch.inference_mode():
-        raw = torch.cat([model.encoder(X[i:i + 64]) for i in range(0, len(X), 64)])
+        raw = torch.cat([model.encoder(FrameAutoencoder.to_tensor(train[i:i + 64])) for i in range(0, len(train), 64)])
         tok = raw.flatten(2).transpose(1, 2).reshape(-1, model.config.dim)
         model.mean.copy_(tok.mean(0))
         model.std.copy_(tok.std(0).clamp_min(1e-3))
-        rec = model.decode(model.encode(test)).astype(np.float64)
-        test_psnr = float(10 * np.log10(255.0 ** 2 / np.mean((rec - test.astype(np.float64)) ** 2)))
-    source = ({"data": str(args.data), "stride": args.stride} if args.data is not None else
-              {"task": args.task, "seeds": args.seeds, "per_seed": args.per_seed})
-    extra = {**source, "frames": int(len(frames)),
+        sq = sum(float(np.sum((model.decode(model.encode(test[i:i + 64])).astype(np.float64) - test[i:i + 64]) ** 2))
+                 for i in range(0, len(test), 64))
+        test_psnr = float(10 * np.log10(255.0 ** 2 / (sq / test.size)))
+    extra = {**source, "frames": int(frames_n),
              "steps": args.steps, "batch": args.batch, "lr": args.lr, "seed": args.seed, "threads": args.threads,
              "render_source_key": source_key, "heldout_psnr_db": round(test_psnr, 2), "wall_s": round(time.perf_counter() - t0, 1)}
     save_vision(args.out, model, extra)
