@@ -47,6 +47,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--windows", type=window_set, metavar="W1-W2|W,W,...",
                    help="rolling only: draw the window size W per step from these (the window ablation)")
     p.add_argument("--a2a", action="store_true", help="ablation: action tokens attend across chunks")
+    p.add_argument("--no-video", dest="future_video", action="store_false",
+                   help="ablation: rolling without video (no future-video tokens, no video loss)")
     p.add_argument("--noise-mix", choices=NOISE_MIXES, help="ablation: replace a share of rolling-mode noise profiles")
     p.add_argument("--noise-mix-p", type=float, help="that share, e.g. 0.2 or 0.5")
     p.add_argument("--vision", help="frame-encoder directory (default: weights/vision)")

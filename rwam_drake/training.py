@@ -55,6 +55,7 @@ class TrainConfig:
     seed: int = 0
     windows: list[int] | None = None        # rolling only: draw W per step from these (the window ablation)
     a2a: bool = False                       # ablation: action tokens attend across chunks
+    future_video: bool = True               # ablation (False): rolling without video tokens or video loss
     noise_mix: str = "none"                 # ablation: none | constant | random
     noise_mix_p: float = 0.0
     vision: str | None = None               # frame encoder (None: weights/vision)
@@ -247,7 +248,8 @@ def model_config(cfg: TrainConfig, latents):
     from rwam_drake import g1
     from rwam_drake.wam.presets import preset
     Tv, Dv = latents[0].shape[1:]
-    shape = dict(video_tokens=int(Tv), video_dim=int(Dv), a2a_bidirectional=cfg.a2a, noise_mix=cfg.noise_mix,
+    shape = dict(video_tokens=int(Tv), video_dim=int(Dv), a2a_bidirectional=cfg.a2a, future_video=cfg.future_video,
+                 noise_mix=cfg.noise_mix,
                  noise_mix_p=cfg.noise_mix_p, action_space=cfg.action_space, action_dim=g1.action_size(cfg.action_space),
                  method=cfg.method)
     if cfg.action_width is not None:

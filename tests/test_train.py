@@ -107,9 +107,9 @@ def test_ema_writes_the_averaged_weights_resumes_exactly_and_snapshots_the_run(d
 def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path):
     run = tmp_path / "ablation"
     assert train.main(["--data", str(demos), "--out", str(run), "--a2a", "--noise-mix", "constant", "--noise-mix-p", "0.5",
-                       "--steps", "2"] + TRAIN[:4] + TRAIN[6:]) == 0
+                       "--no-video", "--steps", "2"] + TRAIN[:4] + TRAIN[6:]) == 0
     cfg = json.loads((run / "config.json").read_text())["config"]
-    assert (cfg["a2a_bidirectional"], cfg["noise_mix"], cfg["noise_mix_p"]) == (True, "constant", 0.5)
+    assert (cfg["a2a_bidirectional"], cfg["noise_mix"], cfg["noise_mix_p"], cfg["future_video"]) == (True, "constant", 0.5, False)
     with pytest.raises(SystemExit):  # WamConfig's own check, reported as a usage error
         train.main(["--data", str(demos), "--out", str(tmp_path / "bad"), "--noise-mix-p", "1.5"] + TRAIN)
 

@@ -150,3 +150,14 @@ def test_fast_wam_training_hides_future_video_from_actions():
 
     flow_matching_loss(Spy(cfg, batch, 1.0), batch, torch.Generator().manual_seed(0))
     assert seen["flag"] is False
+
+
+def test_the_video_ablation_gives_the_model_no_video_tokens_and_no_video_loss():
+    cfg = WAM_T(future_video=False)
+    batch = toy_batch(cfg, B=2)
+    model = MoTDenoiser(cfg)
+    seen = {}
+    orig = model.forward
+    model.forward = lambda obs, ids, state, video, *a, **k: (seen.setdefault("video", video), orig(obs, ids, state, video, *a, **k))[1]
+    loss, stats = flow_matching_loss(model, batch, torch.Generator().manual_seed(0))
+    assert seen["video"] is None and float(stats["loss_video"]) == 0.0 and float(loss) > 0

@@ -315,3 +315,17 @@ def test_the_still_world_replaces_the_carried_video_by_the_noised_observation(mo
     assert sigma[0] < 1 and not np.allclose(world, world[0])  # chunks at their own levels
     with pytest.raises(ValueError, match="imagination"):
         WindowSampler(model, imagination="none")
+
+
+def test_rolling_without_video_carries_only_action_chunks_and_refuses_a_still_world():
+    model = make_model(future_video=False)
+    sampler = WindowSampler(model, seed=3)
+    window = sampler.blank_window()
+    assert window.video.shape[0] == 0 and window.actions.shape[0] == model.config.window
+    for k, obs in enumerate(observations(model.config, 3)):
+        out = sampler.cycle(window, obs, k)
+        assert out.predicted_video.shape[0] == 0 and out.window.video.shape[0] == 0
+        assert out.info["mode"] == ("init" if k == 0 else "rolling") and np.all(np.isfinite(out.action_chunk))
+        window = out.window
+    with pytest.raises(ValueError, match="carries none"):
+        WindowSampler(model, imagination="still")

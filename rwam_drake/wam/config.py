@@ -55,6 +55,9 @@ class WamConfig:
     text_vocab: int = 1024  # hashed word vocabulary (id 0 = padding)
     text_len: int = 16  # instruction tokens kept (padded / truncated)
     a2a_bidirectional: bool = False  # A2A ablation: action tokens attend across chunks
+    # the video ablation: False denoises and trains the rolling window of action chunks alone (no future-video
+    # tokens, no video loss); what is left of Rolling-WAM's margin then is not the imagination's
+    future_video: bool = True
 
     # --- training objective (eqs. 6-8 and the ablations) ---
     beta: float = 0.8  # probability of rolling mode (else initialization mode)

@@ -59,4 +59,5 @@ def flops_per_cycle(cfg: WamConfig, method: str, window: int, num_steps: int) ->
         evals, chunks, video = num_steps, 1, False
     else:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    video = video and cfg.future_video  # the video ablation carries no video tokens
     return evals, context_flops(cfg) + evals * denoiser_flops(cfg, chunks, with_video=video)

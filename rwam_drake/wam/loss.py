@@ -82,7 +82,8 @@ def flow_matching_loss(model: MoTDenoiser, batch: dict, generator: torch.Generat
 
     batch: obs_latent (B, Tv, Dv), text_ids (B, Lt) int64, state (B, state_dim),
            video (B, W, Tv, Dv) clean future latents, actions (B, W, K, A) clean actions.
-    For ``config.method == "fast"`` the video is still co-trained but actions do not attend to it.
+    For ``config.method == "fast"`` the video is still co-trained but actions do not attend to it; with
+    ``config.future_video`` False there are no video tokens and no video loss (``loss_video`` reads 0).
     Returns (loss scalar, stats dict of detached tensors).
     """
     cfg = config or model.config
@@ -97,9 +98,10 @@ def flow_matching_loss(model: MoTDenoiser, batch: dict, generator: torch.Generat
     s4 = sig[:, :, None, None]
     noisy_v = (1 - s4) * video + s4 * eps_v  # eq. (6)
     noisy_a = (1 - s4) * actions + s4 * eps_a
-    pred_v, pred_a = model(batch["obs_latent"], batch["text_ids"], batch["state"], noisy_v, noisy_a, sig,
-                           actions_see_video=cfg.method != "fast")
-    l_v = ((pred_v - (eps_v - video)) ** 2).mean(dim=(2, 3))  # (B, W), eq. (7)
+    pred_v, pred_a = model(batch["obs_latent"], batch["text_ids"], batch["state"],
+                           noisy_v if cfg.future_video else None, noisy_a, sig, actions_see_video=cfg.method != "fast")
+    l_v = (((pred_v - (eps_v - video)) ** 2).mean(dim=(2, 3)) if cfg.future_video  # (B, W), eq. (7)
+           else video.new_zeros(B, W))
     l_a = ((pred_a - (eps_a - actions)) ** 2).mean(dim=(2, 3))
     w = prof.active * noise_weight(sig, cfg.weighting)
     per_sample = (w * (cfg.lambda_video * l_v + cfg.lambda_action * l_a)).sum(dim=1) / W  # eq. (8)

@@ -149,7 +149,10 @@ class WindowSampler:
         self.W = int(W) if self.method == "rolling" else 1
         self.N = int(N)
         self.rho = cfg.rho
-        self.n_video_chunks = 0 if self.method == "fast" else self.W
+        self.n_video_chunks = 0 if self.method == "fast" or not cfg.future_video else self.W
+        if imagination == "still" and not self.n_video_chunks:
+            raise ValueError("imagination 'still' replaces the carried video: this sampler carries none "
+                             f"(method {self.method}, future_video {cfg.future_video})")
         self.video_shape = (self.n_video_chunks, cfg.video_tokens, cfg.video_dim)
         self.action_shape = (self.W, cfg.chunk_len, cfg.action_dim)
         self._levels_cache: dict = {}
@@ -258,7 +261,7 @@ class WindowSampler:
         Tv, Dv, K, A = cfg.video_tokens, cfg.video_dim, cfg.chunk_len, cfg.action_dim
         if self.method == "rolling" and window.initialized:
             mode = "rolling"
-            video = torch.from_numpy(np.array(window.video, np.float32))[None]
+            video = torch.from_numpy(np.array(window.video, np.float32))[None] if self.n_video_chunks else None
             actions = torch.from_numpy(np.array(window.actions, np.float32))[None]
             taus = cycle_taus(self.N, W, "rolling")
             levels = lambda t: rolling_levels(t, W, self.rho)  # noqa: E731
@@ -278,9 +281,10 @@ class WindowSampler:
         pred_video = (x0_video[0].numpy().copy() if x0_video is not None
                       else np.zeros((0, Tv, Dv), np.float32))
         if self.method == "rolling":  # slide: drop chunk 1, append a Gaussian chunk at sigma = 1
-            new_video = torch.cat([video[:, 1:], noise((1, 1, Tv, Dv))], dim=1)
+            new_video = (torch.cat([video[:, 1:], noise((1, 1, Tv, Dv))], dim=1)[0].numpy().copy()
+                         if video is not None else np.zeros(self.video_shape, np.float32))
             new_actions = torch.cat([actions[:, 1:], noise((1, 1, K, A))], dim=1)
-            new_window = WindowState(new_video[0].numpy().copy(), new_actions[0].numpy().copy(), True)
+            new_window = WindowState(new_video, new_actions[0].numpy().copy(), True)
         else:
             new_window = self.blank_window()
         info = {"mode": mode, "method": self.method, "cycle_index": int(cycle_index), "model_evals": evals,
