@@ -477,7 +477,9 @@ def train(cfg: TrainConfig, stop_after: int | None = None) -> Path:
     net = r.model
     if world > 1:
         from torch.nn.parallel import DistributedDataParallel
-        net = DistributedDataParallel(r.model, device_ids=[device.index] if device.type == "cuda" else None)
+        # the video ablation leaves the video head without gradients: DDP must not wait for them
+        net = DistributedDataParallel(r.model, device_ids=[device.index] if device.type == "cuda" else None,
+                                      find_unused_parameters=not wcfg.future_video)
     extra = run_metadata(cfg, wcfg, data, windows_data, init, world)
     end = cfg.steps if stop_after is None else min(cfg.steps, stop_after)
     t0 = time.perf_counter()
