@@ -29,7 +29,7 @@ def parse_seeds(text: str) -> list[int]:
 
 def seeds_text(seeds) -> str:
     """The inverse of ``parse_seeds``: ``[0, 1, 2, 5]`` -> ``"0-2,5"``."""
-    parts, seeds = [], sorted(seeds)
+    parts, seeds = [], sorted(set(seeds))
     i = 0
     while i < len(seeds):
         j = i

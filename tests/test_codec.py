@@ -109,3 +109,20 @@ def test_frozen_parts_train_on_training_seeds_and_refuse_evaluation_seeds(capsys
         with pytest.raises(SystemExit) as e:
             main(argv + ["--out", "unused"])
         assert e.value.code == 2 and "evaluation seeds" in capsys.readouterr().err
+
+
+def test_the_frame_encoder_trains_on_demonstrations_holding_out_whole_episodes_and_records_their_seeds(tmp_path):
+    import json
+    from rwam_drake import collect
+    from rwam_drake.tools import train_vision
+    from rwam_drake.vision import load_vision
+    demos = tmp_path / "demos"
+    assert collect.main(["--tasks", "doll_place", "--episodes", "2", "--duration", "0.3", "--keep-failed",
+                         "--no-progress", "--out", str(demos)]) == 0
+    out = tmp_path / "vision"
+    assert train_vision.main(["--data", str(demos), "--holdout", "2", "--stride", "1", "--steps", "2", "--out", str(out)]) == 0
+    extra = json.loads((out / "config.json").read_text())["extra"]
+    assert (extra["seeds"], extra["heldout_seeds"]) == ("1000", "1001")  # the second episode of the task is held out
+    assert extra["frames"] == 2 * 3 and np.isfinite(extra["heldout_psnr_db"])  # 0.3 s: decisions at 0, 0.1, 0.2 s
+    model, _ = load_vision(out)
+    assert model.encode(np.zeros((224, 320, 3), np.uint8)).shape == (16, 16)

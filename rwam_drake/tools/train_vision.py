@@ -78,21 +78,25 @@ def render_frames(task: str, seeds: list[int], per_seed: int, rng: np.random.Gen
     return np.stack(frames)
 
 
-def dataset_frames(root, stride: int, holdout: int) -> tuple[np.ndarray, np.ndarray, dict]:
-    """(training frames, held-out frames, source record) of a demonstration dataset: every ``stride``-th
-    frame; every ``holdout``-th episode of each task held out, as ``tools.probe`` splits them."""
+def dataset_frames(roots, stride: int, holdout: int) -> tuple[np.ndarray, np.ndarray, dict]:
+    """(training frames, held-out frames, source record) of demonstration datasets: every ``stride``-th
+    frame; every ``holdout``-th episode of each task (per dataset) held out, as ``tools.probe`` splits them."""
     from rwam_drake import dataset
-    parts, seeds, count = {"train": [], "test": []}, {"train": [], "test": []}, {}
-    for ep in dataset.load_episodes(root):
-        task = ep.meta.get("task_name", ep.instruction)
-        split = "test" if count.get(task, 0) % holdout == holdout - 1 else "train"
-        count[task] = count.get(task, 0) + 1
+    parts, seeds = {"train": [], "test": []}, {"train": [], "test": []}
+    episodes = []
+    for root in roots:
+        count: dict = {}
+        for ep in dataset.load_episodes(root):
+            task = ep.meta.get("task_name", ep.instruction)
+            episodes.append((ep, "test" if count.get(task, 0) % holdout == holdout - 1 else "train"))
+            count[task] = count.get(task, 0) + 1
+    for ep, split in episodes:
         parts[split].append(ep.read_frames(np.arange(0, len(ep.states), stride)))
         seeds[split].append(int(ep.meta["seed"]))
     if not parts["test"]:
-        raise SystemExit(f"--data {root}: needs at least {holdout} episodes of a task to hold one out")
-    source = {"data": str(root), "stride": stride, "holdout": holdout, "seeds": seeds_text(seeds["train"]),
-              "heldout_seeds": seeds_text(seeds["test"]), "dataset_sha256": _digest(root)}
+        raise SystemExit(f"--data {' '.join(map(str, roots))}: needs at least {holdout} episodes of a task to hold one out")
+    source = {"data": ",".join(map(str, roots)), "stride": stride, "holdout": holdout, "seeds": seeds_text(seeds["train"]),
+              "heldout_seeds": seeds_text(seeds["test"]), "dataset_sha256": [_digest(r) for r in roots]}
     return np.concatenate(parts["train"]), np.concatenate(parts["test"]), source
 
 
@@ -108,8 +112,9 @@ def main(argv=None) -> int:
     p.add_argument("--task", default="plate_stack")
     p.add_argument("--seeds", type=training_seeds, default="1000-1005", help="rendered layouts (without --data)")
     p.add_argument("--per-seed", type=int, default=80)
-    p.add_argument("--data", default=None, help="train on the frames of a demonstration dataset (rwam_drake.collect) "
-                   "instead of kinematic renders: every --stride-th frame of every episode")
+    p.add_argument("--data", nargs="+", default=None, metavar="DIR",
+                   help="train on the frames of demonstration datasets (rwam_drake.collect) instead of kinematic "
+                        "renders: every --stride-th frame of every episode")
     p.add_argument("--stride", type=int, default=5)
     p.add_argument("--holdout", type=int, default=5, help="with --data: every n-th episode of each task is held out")
     add_training_args(p, steps=1500, batch=16, lr=2e-3)
