@@ -124,7 +124,7 @@ def attribute_rollout(task: str, seed: int, checkpoint: str, threads: int, durat
 def summarize(rollouts: list[dict]) -> dict:
     """Per task: the median (and quartiles) over its rollouts' cycles of each swap's change and share."""
     out = {}
-    for task in sorted({r["task"] for r in rollouts}):
+    for task in dict.fromkeys(r["task"] for r in rollouts):  # in the rollouts' order
         cyc = [c for r in rollouts if r["task"] == task for c in r["cycles"]]
         res = {"cycles": len(cyc), "own_motion_rad_median": float(np.median([c["own_motion_rad"] for c in cyc]))}
         for s in SWAPS:
