@@ -51,6 +51,10 @@ def make_parser() -> argparse.ArgumentParser:
                    help="ablation: rolling without video (no future-video tokens, no video loss)")
     p.add_argument("--noise-mix", choices=NOISE_MIXES, help="ablation: replace a share of rolling-mode noise profiles")
     p.add_argument("--noise-mix-p", type=float, help="that share, e.g. 0.2 or 0.5")
+    p.add_argument("--action-lag-p", type=float, metavar="P",
+                   help="imagination lever: in this share of rolling samples each action chunk is noised at the "
+                        "level of the chunk --action-lag places on, so its video is the cleaner (default 0: off)")
+    p.add_argument("--action-lag", type=int, metavar="L", help="chunks the actions' levels run ahead (default 1)")
     p.add_argument("--vision", help="frame-encoder directory (default: weights/vision)")
     p.add_argument("--init-from", metavar="RUN", help="fine-tune from this run's weights and normalization")
     p.add_argument("--threads", type=int, help="torch threads (default 1: bitwise reproducible)")

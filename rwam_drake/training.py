@@ -58,6 +58,8 @@ class TrainConfig:
     future_video: bool = True               # ablation (False): rolling without video tokens or video loss
     noise_mix: str = "none"                 # ablation: none | constant | random
     noise_mix_p: float = 0.0
+    action_lag_p: float = 0.0               # imagination lever: share of rolling samples with noisier actions
+    action_lag: int = 1                     # ... at the level of the chunk this many places on
     vision: str | None = None               # frame encoder (None: weights/vision)
     init_from: str | None = None            # fine-tune from this run's weights and normalization
     threads: int = 1                        # torch threads (1: bitwise reproducible on one machine)
@@ -83,6 +85,10 @@ class TrainConfig:
                   (self.chunk_len is None or self.chunk_len >= 1, "chunk_len", ">= 1"),
                   (self.action_width is None or self.action_width >= 1, "action_width", ">= 1"),
                   (self.noise_mix in NOISE_MIXES, "noise_mix", f"one of {', '.join(NOISE_MIXES)}"),
+                  (0.0 <= self.action_lag_p <= 1.0 and self.action_lag >= 1, "action_lag_p/action_lag",
+                   "a share in [0, 1] / >= 1"),
+                  (self.action_lag_p == 0 or (self.method == "rolling" and self.future_video), "action_lag_p",
+                   "0 unless rolling with video (the lever noises actions beyond their video)"),
                   (self.windows is None or (self.windows and min(self.windows) >= 1), "windows", "window sizes >= 1"),
                   (self.windows is None or self.method == "rolling", "windows",
                    "unset for the baselines (they denoise one chunk)")]
@@ -250,7 +256,8 @@ def model_config(cfg: TrainConfig, latents):
     Tv, Dv = latents[0].shape[1:]
     shape = dict(video_tokens=int(Tv), video_dim=int(Dv), a2a_bidirectional=cfg.a2a, future_video=cfg.future_video,
                  noise_mix=cfg.noise_mix,
-                 noise_mix_p=cfg.noise_mix_p, action_space=cfg.action_space, action_dim=g1.action_size(cfg.action_space),
+                 noise_mix_p=cfg.noise_mix_p, action_lag_p=cfg.action_lag_p, action_lag=cfg.action_lag,
+                 action_space=cfg.action_space, action_dim=g1.action_size(cfg.action_space),
                  method=cfg.method)
     if cfg.action_width is not None:
         shape["action_width"] = cfg.action_width

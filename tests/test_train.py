@@ -112,6 +112,13 @@ def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path):
     assert (cfg["a2a_bidirectional"], cfg["noise_mix"], cfg["noise_mix_p"], cfg["future_video"]) == (True, "constant", 0.5, False)
     with pytest.raises(SystemExit):  # WamConfig's own check, reported as a usage error
         train.main(["--data", str(demos), "--out", str(tmp_path / "bad"), "--noise-mix-p", "1.5"] + TRAIN)
+    lag = tmp_path / "lag"  # the imagination lever: noisier actions than video in a share of rolling samples
+    assert train.main(["--data", str(demos), "--out", str(lag), "--action-lag-p", "0.25", "--action-lag", "2",
+                       "--steps", "2"] + TRAIN[:4] + TRAIN[6:]) == 0
+    cfg = json.loads((lag / "config.json").read_text())["config"]
+    assert (cfg["action_lag_p"], cfg["action_lag"], cfg["future_video"]) == (0.25, 2, True)
+    with pytest.raises(SystemExit):  # the lever needs video to be cleaner than
+        train.main(["--data", str(demos), "--out", str(tmp_path / "bad2"), "--action-lag-p", "0.5", "--no-video"] + TRAIN)
 
 
 def test_a_model_conditioned_on_the_decoder_command_trains_and_drives_the_diagram(demos, tmp_path, capsys):

@@ -161,3 +161,45 @@ def test_the_video_ablation_gives_the_model_no_video_tokens_and_no_video_loss():
     model.forward = lambda obs, ids, state, video, *a, **k: (seen.setdefault("video", video), orig(obs, ids, state, video, *a, **k))[1]
     loss, stats = flow_matching_loss(model, batch, torch.Generator().manual_seed(0))
     assert seen["video"] is None and float(stats["loss_video"]) == 0.0 and float(loss) > 0
+
+
+def test_action_lag_noises_the_actions_of_a_share_of_rolling_samples_at_the_next_chunks_level():
+    cfg = WAM_T(action_lag_p=0.5)
+    p = sample_noise_profile(20000, W, cfg, torch.Generator().manual_seed(4))
+    rolling, init = p.mode == MODE_ROLLING, p.mode == MODE_INIT
+    lagged = (p.sigma_action != p.sigma).any(dim=1)
+    assert not lagged[init].any()  # initialization samples keep one level per chunk
+    assert abs(lagged[rolling].float().mean().item() - 0.5) < 0.015
+    sv, sa = p.sigma[lagged], p.sigma_action[lagged]
+    assert torch.equal(sa[:, :-1], sv[:, 1:]) and torch.all(sa[:, -1] == 1.0)  # one chunk on; past the window: noise
+    assert torch.all(sa >= sv)  # the video beside each action chunk is the cleaner
+    # the video's levels, the modes and tau are those of the default's draw: only the actions' levels differ
+    base = sample_noise_profile(20000, W, WAM_T(), torch.Generator().manual_seed(4))
+    assert base.sigma_action is None
+    assert torch.equal(base.sigma, p.sigma) and torch.equal(base.mode, p.mode) and torch.equal(base.tau, p.tau)
+
+
+def test_action_lag_reaches_the_model_and_the_actions_target_at_their_own_level():
+    cfg = WAM_T(action_lag_p=1.0, beta=1.0, action_lag=2)
+    batch = toy_batch(cfg, B=4)
+
+    class Lagged(OracleModel):
+        def forward(self, obs, text, state, noisy_v, noisy_a, sigma, actions_see_video=True, sigma_action=None):
+            self.seen["sigma_action"] = sigma_action
+            sa = sigma_action[:, :, None, None].clamp(max=1 - 1e-6)  # the oracle's eps is undefined at pure noise
+            eps_a = (noisy_a - (1 - sa) * self.batch["actions"]) / sa
+            pv, _ = super().forward(obs, text, state, noisy_v, noisy_a, sigma)
+            return pv, eps_a - self.batch["actions"]
+
+    oracle = Lagged(cfg, batch, 1.0)
+    loss, _ = flow_matching_loss(oracle, batch, torch.Generator().manual_seed(0))
+    assert oracle.seen["sigma_action"] is not None and loss.item() < 1e-6
+    sv, sa = oracle.seen["sigma"], oracle.seen["sigma_action"]
+    assert torch.equal(sa[:, :-2], sv[:, 2:]) and torch.all(sa[:, -2:] == 1.0)
+    # the real model takes the actions' levels through their own adaLN embedding
+    model = MoTDenoiser(cfg)
+    l1, _ = flow_matching_loss(model, batch, torch.Generator().manual_seed(0))
+    l0, _ = flow_matching_loss(model, batch, torch.Generator().manual_seed(0), cfg.replace(action_lag_p=0.0))
+    assert torch.isfinite(l1) and l1.item() != l0.item()
+    with pytest.raises(ValueError, match="action_lag_p"):
+        WAM_T(action_lag_p=1.5)

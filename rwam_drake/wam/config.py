@@ -64,6 +64,11 @@ class WamConfig:
     noise_mix: str = "none"  # "none" | "constant" | "random" (paper's Constant(p) / Random(p))
     noise_mix_p: float = 0.0  # fraction of rolling-mode samples replaced by the alternative profile
     weighting: str = "uniform"  # w(sigma): "uniform" (1) | "one_minus_sigma"
+    # imagination lever (beyond the paper): in this share of the rolling-mode samples each action chunk is noised
+    # at the level of the chunk ``action_lag`` places further on (past the window: pure noise), so the video
+    # chunk beside it is the cleaner of the two and the actions have a reason to read it
+    action_lag_p: float = 0.0
+    action_lag: int = 1
     lambda_video: float = 1.0
     lambda_action: float = 1.0
 
@@ -77,7 +82,7 @@ class WamConfig:
 
         for name in ("window", "chunk_len", "num_steps", "action_dim", "state_dim", "video_tokens",
                      "video_dim", "depth", "heads", "video_width", "action_width", "state_tokens",
-                     "text_vocab", "text_len"):
+                     "text_vocab", "text_len", "action_lag"):
             pos_int(name)
         if self.num_steps % self.window != 0:
             raise ValueError(f"WamConfig.num_steps (N={self.num_steps}) must be a multiple of "
@@ -99,6 +104,8 @@ class WamConfig:
             raise ValueError(f"WamConfig.beta must lie in [0, 1], got {self.beta!r}")
         if not 0.0 <= self.noise_mix_p <= 1.0:
             raise ValueError(f"WamConfig.noise_mix_p must lie in [0, 1], got {self.noise_mix_p!r}")
+        if not 0.0 <= self.action_lag_p <= 1.0:
+            raise ValueError(f"WamConfig.action_lag_p must lie in [0, 1], got {self.action_lag_p!r}")
         if self.rho <= 0:
             raise ValueError(f"WamConfig.rho must be > 0, got {self.rho!r}")
 

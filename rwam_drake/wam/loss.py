@@ -7,6 +7,9 @@ a fraction p of the *rolling-mode* samples is replaced by
   * ``noise_mix="random"``:   an independent level sigma(u_j), u_j ~ U(0,1), per chunk  (Random(p))
 so the mode probabilities are init 1-beta, rolling beta(1-p), alternative beta p.
 
+Beyond the paper, ``action_lag_p`` > 0 noises the action chunks of that share of the (plain) rolling-mode samples
+more than their video: sigma^a_j = sigma_{j+L} (L = ``action_lag``; 1 past the window), sigma^v_j = sigma_j.
+
 Noisy window (eq. 6): X~_j = (1 - sigma_j) X_j + sigma_j eps_j, independent eps for video and actions;
 target eps_j - X_j. Per-chunk losses l_j^v, l_j^a (eq. 7) are per-element means of the squared error
 within each modality ("video and action losses are averaged separately"). Objective (eq. 8):
@@ -35,10 +38,11 @@ MODE_INIT, MODE_ROLLING, MODE_CONSTANT, MODE_RANDOM = 0, 1, 2, 3
 
 @dataclass
 class NoiseProfile:
-    sigma: torch.Tensor  # (B, W) noise level of each chunk (shared by its video and actions)
+    sigma: torch.Tensor  # (B, W) noise level of each chunk's video (and its actions', unless sigma_action is set)
     active: torch.Tensor  # (B, W) float activity mask b_j
     mode: torch.Tensor  # (B,) long, one of MODE_*
     tau: torch.Tensor  # (B,)
+    sigma_action: torch.Tensor | None = None  # (B, W) the action chunks' own levels (the action-lag lever)
 
 
 def sample_noise_profile(batch_size: int, W: int, config: WamConfig, generator: torch.Generator,
@@ -64,7 +68,13 @@ def sample_noise_profile(batch_size: int, W: int, config: WamConfig, generator: 
             alt_sigma = shifted_sigma_torch(u_lvl, rho)
             mode = torch.where(alt, MODE_RANDOM, mode)
         sigma = torch.where(alt[:, None], alt_sigma, sigma)
-    return NoiseProfile(sigma=sigma, active=(~held).to(sigma.dtype), mode=mode, tau=tau)
+    sigma_action = None
+    if config.action_lag_p > 0:  # drawn only when on: the default's stream of draws is unchanged
+        lag = (mode == MODE_ROLLING) & (torch.rand(B, generator=generator, device=device) < config.action_lag_p)
+        L = config.action_lag
+        ahead = torch.cat([sigma[:, L:], sigma.new_ones(B, min(L, W))], dim=1)
+        sigma_action = torch.where(lag[:, None], ahead, sigma)
+    return NoiseProfile(sigma=sigma, active=(~held).to(sigma.dtype), mode=mode, tau=tau, sigma_action=sigma_action)
 
 
 def noise_weight(sigma: torch.Tensor, weighting: str = "uniform") -> torch.Tensor:
@@ -93,18 +103,26 @@ def flow_matching_loss(model: MoTDenoiser, batch: dict, generator: torch.Generat
         raise ValueError(f"batch['video'] must be (B, W, ...) = ({B}, {W}, ...), got {tuple(video.shape)}")
     prof = profile or sample_noise_profile(B, W, cfg, generator, device=actions.device)
     sig = prof.sigma.to(actions.dtype)
+    sig_a = sig if prof.sigma_action is None else prof.sigma_action.to(actions.dtype)
     eps_v = torch.randn(video.shape, generator=generator, device=video.device, dtype=video.dtype)
     eps_a = torch.randn(actions.shape, generator=generator, device=actions.device, dtype=actions.dtype)
     s4 = sig[:, :, None, None]
     noisy_v = (1 - s4) * video + s4 * eps_v  # eq. (6)
-    noisy_a = (1 - s4) * actions + s4 * eps_a
+    s4a = sig_a[:, :, None, None]
+    noisy_a = (1 - s4a) * actions + s4a * eps_a
+    own = {} if sig_a is sig else {"sigma_action": sig_a}
     pred_v, pred_a = model(batch["obs_latent"], batch["text_ids"], batch["state"],
-                           noisy_v if cfg.future_video else None, noisy_a, sig, actions_see_video=cfg.method != "fast")
+                           noisy_v if cfg.future_video else None, noisy_a, sig, actions_see_video=cfg.method != "fast",
+                           **own)
     l_v = (((pred_v - (eps_v - video)) ** 2).mean(dim=(2, 3)) if cfg.future_video  # (B, W), eq. (7)
            else video.new_zeros(B, W))
     l_a = ((pred_a - (eps_a - actions)) ** 2).mean(dim=(2, 3))
     w = prof.active * noise_weight(sig, cfg.weighting)
-    per_sample = (w * (cfg.lambda_video * l_v + cfg.lambda_action * l_a)).sum(dim=1) / W  # eq. (8)
+    if sig_a is sig:
+        per_sample = (w * (cfg.lambda_video * l_v + cfg.lambda_action * l_a)).sum(dim=1) / W  # eq. (8)
+    else:  # each modality weighted at its own level
+        w_a = prof.active * noise_weight(sig_a, cfg.weighting)
+        per_sample = (w * cfg.lambda_video * l_v + w_a * cfg.lambda_action * l_a).sum(dim=1) / W
     loss = per_sample.mean()
     stats = {"loss": loss.detach(), "loss_video": (prof.active * l_v).sum(1).div(W).mean().detach(),
              "loss_action": (prof.active * l_a).sum(1).div(W).mean().detach(),

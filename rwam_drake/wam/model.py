@@ -398,8 +398,9 @@ class MoTDenoiser(nn.Module):
 
     # --------------------------------------------------------------- single-pass (training) path
     def forward(self, obs_latent, text_ids, state, video, actions, sigma,
-                actions_see_video: bool = True) -> DenoiserOutput:
+                actions_see_video: bool = True, sigma_action=None) -> DenoiserOutput:
         """All tokens in one pass (obs queries included, no cache). Same outputs as encode_context+denoise.
+        ``sigma_action`` (B, C): the action chunks' own levels, if they differ from the video's ``sigma``.
         A probe reads the last layer's tokens with a forward hook on ``blocks[-1]`` (it returns xv, xa, kv)."""
         self._check(obs_latent=obs_latent, video=video, actions=actions, sigma=sigma)
         cfg = self.config
@@ -410,7 +411,7 @@ class MoTDenoiser(nn.Module):
         xv = obs if video is None else torch.cat([obs, self._embed_video(video, first_chunk=1)], dim=1)
         xa = self._embed_actions(actions)
         cv = self.sigma_video(torch.cat([sigma.new_zeros(B, 1), sigma[:, :Cv]], dim=1))
-        ca = self.sigma_action(sigma)
+        ca = self.sigma_action(sigma if sigma_action is None else sigma_action)
         bias = attention_bias(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
                               cfg.a2a_bidirectional, actions_see_video, True).to(actions.device)
         for blk, kvv, kva in zip(self.blocks, kv_v, kv_a):
