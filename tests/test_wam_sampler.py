@@ -291,6 +291,11 @@ def test_cached_noise_level_modulations_give_the_uncached_chunks_bitwise(method)
     changed = [cached.next_chunk(o) for o in obs]
     assert all(np.array_equal(a, fresh.next_chunk(o)) for a, o in zip(changed, obs))
     assert not np.array_equal(changed[0], first[0])
+    ada = model.blocks[0].action.ada[-1]  # a replaced parameter (a new tensor, not an in-place change)
+    ada.weight = torch.nn.Parameter(ada.weight.detach() - 0.5)
+    cached.reset(2)
+    fresh = WindowSampler(model, method=method, seed=2)
+    assert all(np.array_equal(cached.next_chunk(o), fresh.next_chunk(o)) for o in obs)
 
 
 def test_the_still_world_replaces_the_carried_video_by_the_noised_observation(model):

@@ -157,6 +157,9 @@ class WindowSampler:
         self.action_shape = (self.W, cfg.chunk_len, cfg.action_dim)
         self._levels_cache: dict = {}
         self._levels_weights: tuple | None = None
+        # every module's own parameter dict, read afresh at each check: model.parameters() walks the module
+        # tree each time (1.4 ms a call at WAM-S, a tenth of a cycle), and a replaced parameter lands in these
+        self._param_dicts = [m._parameters for m in self.model.modules()]
         self.reset(seed)
 
     # ----------------------------------------------------------------- functional core
@@ -214,7 +217,7 @@ class WindowSampler:
         """The model's ``Levels`` at the noise levels ``s`` (1, C): the schedule visits the same few levels
         every cycle, so they are computed once per sampler and weights (a change of any parameter, in place
         or by replacement, empties the cache)."""
-        weights = tuple((p.data_ptr(), p._version) for p in self.model.parameters())
+        weights = tuple((p.data_ptr(), p._version) for d in self._param_dicts for p in d.values() if p is not None)
         if weights != self._levels_weights:
             self._levels_cache.clear()
             self._levels_weights = weights
