@@ -153,6 +153,15 @@ def add_threads_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1: bitwise reproducible)")
 
 
+def add_frozen_parts_args(p: argparse.ArgumentParser) -> None:
+    """``--codec`` / ``--vision``: the frozen parts a policy was trained with, when they are not the shipped ones
+    (the runtime checks them against the checkpoint's digests and names the mismatch)."""
+    p.add_argument("--codec", default=None, metavar="DIR",
+                   help="the motion-latent codec the policies were trained with (default: weights/codec)")
+    p.add_argument("--vision", default=None, metavar="DIR",
+                   help="the frame encoder the policies were trained with (default: weights/vision)")
+
+
 def set_threads(n: int) -> None:
     """Torch intra-op threads for this process (the entry points set them; library code never does)."""
     from rwam_drake.wam import set_torch_threads

@@ -24,7 +24,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
-from rwam_drake.cli import (add_async_arg, add_threads_arg, add_time_step_arg, add_window_args, latency_ms,
+from rwam_drake.cli import (add_async_arg, add_frozen_parts_args, add_threads_arg, add_time_step_arg, add_window_args, latency_ms,
                             parse_tasks, positive_int, shard_arg, window_set)
 from rwam_drake.evaluation import METHOD_CHOICES, PAPER_STEP_BUDGET
 
@@ -65,10 +65,7 @@ def make_parser() -> argparse.ArgumentParser:
                    help="still: replace Rolling-WAM's carried video each cycle by the current frame's latent noised "
                         "to each chunk's level (how much the imagination informs the actions; compare the two "
                         "evaluations with experiments.compare)")
-    p.add_argument("--codec", default=None, metavar="DIR",
-                   help="the motion-latent codec the policies were trained with (default: weights/codec)")
-    p.add_argument("--vision", default=None, metavar="DIR",
-                   help="the frame encoder the policies were trained with (default: weights/vision)")
+    add_frozen_parts_args(p)
     p.add_argument("--shard", type=shard_arg, default=(0, 1), metavar="I/N",
                    help="run only every N-th rollout of the plan, from the I-th (one job of a cluster array "
                         "sharing --out); the shard that finds every record written writes the results")

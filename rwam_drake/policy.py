@@ -112,12 +112,12 @@ def check_frozen_parts(checkpoint, extra: dict, codec_dir=None, vision_dir=None)
     if trained_with is not None and trained_with != vision_weights_digest(vision_dir):
         raise ValueError(f"{checkpoint}/config.json: field 'vision_sha256' ({trained_with[:12]}...) names another frame "
                          f"encoder than {vision_dir or 'weights/vision'}: pass the one the policy was trained with "
-                         f"(vision_dir, evaluate --vision)")
+                         f"(--vision DIR; vision_dir in a scenario)")
     codec_digest = extra.get("codec_sha256")  # recorded since issue 35; older checkpoints carry none
     if codec_digest is not None and codec_digest != codec_weights_digest(codec_dir):
         raise ValueError(f"{checkpoint}/config.json: field 'codec_sha256' ({codec_digest[:12]}...) names another codec "
                          f"than {codec_dir or 'weights/codec'}: pass the one the policy was trained with "
-                         f"(codec_dir, evaluate --codec)")
+                         f"(--codec DIR; codec_dir in a scenario)")
 
 
 def load_policy(checkpoint="weights/policy", instruction: str | None = None, seed: int = 0, *, untrained: bool = False,

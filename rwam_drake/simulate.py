@@ -23,7 +23,7 @@ import os
 import sys
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
-from rwam_drake.cli import (add_latency_arg, seed_int, add_threads_arg, add_window_args, add_time_step_arg, positive_seconds, set_threads,
+from rwam_drake.cli import (add_frozen_parts_args, add_latency_arg, seed_int, add_threads_arg, add_window_args, add_time_step_arg, positive_seconds, set_threads,
                             shipped_checkpoint)
 from rwam_drake.io import checkpoint_method, shipped_policy
 from rwam_drake.scenario import LEARNED_POLICIES, POLICIES, PolicyConfig, Scenario, WorldConfig, commander_for, plant_config
@@ -61,6 +61,7 @@ def make_parser() -> argparse.ArgumentParser:
     add_latency_arg(p)
     add_window_args(p)
     p.add_argument("--instruction", default=None, help="instruction for a learned policy (default: the task's)")
+    add_frozen_parts_args(p)  # --codec also drives expert_latent and replay
     add_threads_arg(p)
     add_time_step_arg(p)
     return p
@@ -91,7 +92,7 @@ def default_policy(checkpoint):
 # a learned policy's flags -> the PolicyConfig fields they set
 POLICY_FLAGS = {"checkpoint": "checkpoint", "untrained": "untrained", "latency": "latency_ms",
                 "asynchronous": "asynchronous", "align_async": "align_async", "instruction": "instruction",
-                "window": "window", "num_steps": "num_steps"}
+                "window": "window", "num_steps": "num_steps", "vision": "vision_dir"}
 
 
 def scenario_file(parser: argparse.ArgumentParser, args, given: set) -> Scenario:
@@ -116,6 +117,10 @@ def scenario_file(parser: argparse.ArgumentParser, args, given: set) -> Scenario
     for f in policy_flags:
         setattr(scenario.commander, POLICY_FLAGS[f], getattr(args, f))
     c = scenario.commander
+    if "codec" in given:
+        if not hasattr(c, "codec_dir"):
+            parser.error(f"--codec: the scenario's commander {scenario.name!r} uses no codec")
+        c.codec_dir = args.codec
     if scenario.learned and c.checkpoint is None and not c.untrained:
         c.checkpoint = shipped_checkpoint(parser, c.method, "give --checkpoint PATH, or --untrained")
     if "meshcat" in given:
@@ -152,12 +157,17 @@ def scenario_from_args(parser: argparse.ArgumentParser, args, given: set = froze
                      "(rolling, joint, fast) only")
     if args.checkpoint is not None and not os.path.isdir(args.checkpoint):
         parser.error(f"--checkpoint {args.checkpoint!r}: no such directory")
-    commander = commander_for(args.policy)
+    if args.vision is not None and not learned:
+        parser.error("--vision applies to learned policies (rolling, joint, fast) only")
+    if args.codec is not None and args.policy == "expert":
+        parser.error("--codec: the scripted expert uses no codec (expert_latent, replay and the learned policies do)")
+    commander = commander_for(args.policy) if args.codec is None else commander_for(args.policy, codec_dir=args.codec)
     if learned:
         commander = PolicyConfig(method=args.policy, checkpoint=args.checkpoint,
                                  untrained=args.untrained and args.checkpoint is None, latency_ms=args.latency,
                                  asynchronous=args.asynchronous, align_async=args.align_async,
-                                 instruction=args.instruction, window=args.window, num_steps=args.num_steps)
+                                 instruction=args.instruction, window=args.window, num_steps=args.num_steps,
+                                 codec_dir=args.codec, vision_dir=args.vision)
     world = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat,
                         plant=plant_config(args.time_step_ms / 1000))
     return Scenario(task=args.task, seed=args.seed, commander=commander, world=world)

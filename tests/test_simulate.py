@@ -54,6 +54,8 @@ def test_smoke_episode_writes_video_and_json_and_prints_the_result_line(tmp_path
     (["--task", "plate_stack", "--time-step-ms", "0"], "0 < ms <= 10"),
     (["--task", "plate_stack", "--time-step-ms", "fast"], "expected milliseconds"),
     (["--task", "plate_stack", "--policy", "rolling", "--untrained", "--async"], "--async needs --latency"),
+    (["--task", "plate_stack", "--policy", "expert", "--vision", "weights/vision"], "--vision applies to learned"),
+    (["--task", "plate_stack", "--policy", "expert", "--codec", "weights/codec"], "the scripted expert uses no codec"),
 ])
 def test_bad_arguments_exit_2_listing_valid_choices(argv, needle, capsys):
     with pytest.raises(SystemExit) as e:
@@ -76,3 +78,20 @@ def test_every_periodic_update_falls_on_a_plant_step():
     assert {"whole_body_layer", "sonic_decoder", "rolling_wam_policy"} <= set(periods)
     for name, period in periods.items():
         assert abs(period / step - round(period / step)) < 1e-9, (name, period)
+
+
+def test_the_frozen_parts_flags_reach_the_commander_and_a_policy_refuses_an_encoder_it_was_not_trained_with(tmp_path, capsys):
+    import shutil
+    from rwam_drake.io import weights_dir
+    p = simulate.make_parser()
+    args = p.parse_args(["--task", "plate_stack", "--policy", "rolling", "--codec", "c", "--vision", "v"])
+    c = simulate.scenario_from_args(p, args).commander
+    assert (c.codec_dir, c.vision_dir) == ("c", "v")
+    args = p.parse_args(["--task", "plate_stack", "--policy", "expert_latent", "--codec", "c"])
+    assert simulate.scenario_from_args(p, args).commander.codec_dir == "c"  # the demonstrations' path
+    other = tmp_path / "vision"  # a frame encoder with other weights than the policy was trained with
+    shutil.copytree(weights_dir("vision"), other)
+    (other / "vision.safetensors").write_bytes((other / "vision.safetensors").read_bytes() + b" ")  # another digest
+    assert simulate.main(["--task", "doll_place", "--vision", str(other), "--duration", "0.2", "--no-progress"]) != 0
+    err = capsys.readouterr().err
+    assert "field 'vision_sha256'" in err and str(other) in err and "--vision" in err

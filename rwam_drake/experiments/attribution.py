@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
-from rwam_drake.cli import add_threads_arg, parse_seeds, parse_tasks, positive_int, run_jobs, set_threads
+from rwam_drake.cli import add_frozen_parts_args, add_threads_arg, parse_seeds, parse_tasks, positive_int, run_jobs, set_threads
 
 SWAPS = ("video", "still", "actions", "window", "frame", "state", "instruction")
 
@@ -99,14 +99,16 @@ def replay(runtime, calls: list[dict], other_instruction: str) -> list[dict]:
     return out
 
 
-def attribute_rollout(task: str, seed: int, checkpoint: str, threads: int, duration_s) -> dict:
+def attribute_rollout(task: str, seed: int, checkpoint: str, threads: int, duration_s, codec_dir=None,
+                      vision_dir=None) -> dict:
     """One closed-loop rollout recorded, then its cycles replayed (``replay``); a plain dict (for a worker)."""
     from rwam_drake.episode import run_episode
     from rwam_drake.scenario import PolicyConfig, Scenario
     from rwam_drake.tasks import TASKS, make_task
     from rwam_drake.world import build_world
     set_threads(threads)
-    scenario = Scenario(task=task, seed=seed, commander=PolicyConfig(method="rolling", checkpoint=checkpoint))
+    scenario = Scenario(task=task, seed=seed, commander=PolicyConfig(method="rolling", checkpoint=checkpoint,
+                                                                           codec_dir=codec_dir, vision_dir=vision_dir))
     world = build_world(scenario)
     runtime = world.policy.runtime
     if runtime.method != "rolling" or not runtime.encodes_targets:
@@ -161,6 +163,7 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=None, help="cap each rollout [s] (smoke runs)")
     p.add_argument("--workers", type=positive_int, default=None, help="rollouts in fresh processes, this many at a time")
     p.add_argument("--out", required=True)
+    add_frozen_parts_args(p)
     add_threads_arg(p)
     args = p.parse_args(argv)
     from rwam_drake.cli import shipped_checkpoint
@@ -174,7 +177,7 @@ def main(argv=None) -> int:
         print(f"[attribution] {r['task']} seed {r['seed']}: success={r['success']} ({r['end_reason']}), "
               f"{len(r['cycles'])} rolling cycles replayed", flush=True)
 
-    jobs = [(t, s, checkpoint, args.threads, args.duration) for t in tasks for s in args.seeds]
+    jobs = [(t, s, checkpoint, args.threads, args.duration, args.codec, args.vision) for t in tasks for s in args.seeds]
     try:
         run_jobs(attribute_rollout, jobs, args.workers, report)
     except (FileNotFoundError, ValueError) as e:
@@ -185,7 +188,8 @@ def main(argv=None) -> int:
     summary = summarize([r for r in rollouts if r["cycles"]])
     out = Path(args.out)
     command = "python -m rwam_drake.experiments.attribution " + " ".join(argv if argv is not None else sys.argv[1:])
-    atomic_write_json(out / "attribution.json", {"checkpoint": checkpoint, "command": command, "swaps": list(SWAPS),
+    atomic_write_json(out / "attribution.json", {"checkpoint": checkpoint, "codec": args.codec, "vision": args.vision,
+                                                 "command": command, "swaps": list(SWAPS),
                                                  "summary": summary, "rollouts": rollouts})
     text = markdown(summary, rollouts, command)
     atomic_write_text(out / "attribution.md", text)

@@ -29,14 +29,14 @@ import sys
 import numpy as np
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import (add_threads_arg, noise_scale, parse_seeds, positive_seconds, run_jobs, set_threads,
+from rwam_drake.cli import (add_frozen_parts_args, add_threads_arg, noise_scale, parse_seeds, positive_seconds, run_jobs, set_threads,
                             shipped_checkpoint)
 
 SIDES = ("left", "right")
 
 
 def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, threads: int,
-          noise_seed: int | None = None, noise_scale: float = 1.0) -> dict:
+          noise_seed: int | None = None, noise_scale: float = 1.0, codec_dir=None, vision_dir=None) -> dict:
     """One episode: {"commander", "seed", "noise_seed", "t", "palms" {side: (T, 3)}, "palm_rpy" {side: (T, 3),
     roll-pitch-yaw in the world frame, rad}, "objects" {name: (T, 3)}, "reason"} (lists). ``noise_seed``: a
     learned policy's sampling noise (None: the episode seed)."""
@@ -45,8 +45,9 @@ def track(task: str, seed: int, commander: str, checkpoint, duration_s: float, t
     from rwam_drake.scenario import LEARNED_POLICIES, Scenario, WorldConfig, commander_for
     set_threads(threads)
     learned = commander in LEARNED_POLICIES
-    config = (commander_for(commander, checkpoint=checkpoint, noise_seed=noise_seed, noise_scale=noise_scale)
-              if learned else commander_for(commander))
+    config = (commander_for(commander, checkpoint=checkpoint, noise_seed=noise_seed, noise_scale=noise_scale,
+                            codec_dir=codec_dir, vision_dir=vision_dir) if learned
+              else commander_for(commander) if commander == "expert" else commander_for(commander, codec_dir=codec_dir))
     scenario = Scenario(task=task, seed=seed, commander=config, world=WorldConfig(camera=learned, keep_frames=False))
     from pydrake.math import RollPitchYaw
     rows = {"t": [], "palms": {s: [] for s in SIDES}, "palm_rpy": {s: [] for s in SIDES}, "objects": {}}
@@ -171,6 +172,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True, help="the figure (PNG)")
     p.add_argument("--json", default=None, help="also write the tracks and the summary here")
     p.add_argument("--workers", type=int, default=2, help="processes (the two episodes run side by side)")
+    add_frozen_parts_args(p)  # --codec drives the expert_latent reference too
     add_threads_arg(p)
     args = p.parse_args(argv)
     if args.part_m <= 0:
@@ -194,7 +196,7 @@ def main(argv=None) -> int:
         p.error("the layout gain (--at, --object) needs at least 2 seeds")
     from rwam_drake.io import atomic_write_json
     done = {}
-    jobs = [(args.task, s, c, args.checkpoint, args.duration, args.threads, None, args.noise_scale)
+    jobs = [(args.task, s, c, args.checkpoint, args.duration, args.threads, None, args.noise_scale, args.codec, args.vision)
             for s in args.seeds for c in (args.policy, args.against)]
     try:
         run_jobs(track, jobs, args.workers, lambda r: done.__setitem__((r["commander"], r["seed"]), r))
@@ -221,7 +223,8 @@ def main(argv=None) -> int:
     print(f"[hand_tracks] wrote {args.out}")
     if args.json:
         atomic_write_json(args.json, {"task": args.task, "seeds": args.seeds, "policy": args.policy, "against": args.against,
-                                      "checkpoint": args.checkpoint, "summary": {str(k): v for k, v in summary.items()},
+                                      "checkpoint": args.checkpoint, "codec": args.codec, "vision": args.vision,
+                                      "summary": {str(k): v for k, v in summary.items()},
                                       "layout_gain": gains, "at_s": args.at, "object": args.object,
                                       "noise_scale": args.noise_scale,
                                       "tracks": [done[(c, s)] for s in args.seeds for c in (args.policy, args.against)]})
@@ -232,9 +235,10 @@ def noise_main(args, p) -> int:
     """``--noise-seeds``: one layout, the policy once per noise seed and the reference once."""
     from rwam_drake.io import atomic_write_json
     seed = args.seeds[0]
-    jobs = [(args.task, seed, args.policy, args.checkpoint, args.duration, args.threads, n, args.noise_scale)
-            for n in args.noise_seeds]
-    jobs.append((args.task, seed, args.against, args.checkpoint, args.duration, args.threads, None))
+    jobs = [(args.task, seed, args.policy, args.checkpoint, args.duration, args.threads, n, args.noise_scale,
+             args.codec, args.vision) for n in args.noise_seeds]
+    jobs.append((args.task, seed, args.against, args.checkpoint, args.duration, args.threads, None, 1.0,
+                 args.codec, args.vision))
     done = []
     try:
         run_jobs(track, jobs, args.workers, done.append)
