@@ -367,8 +367,11 @@ class _Run:
         path = Path(cfg.out) / "trainer_state.pt"
         if path.exists():
             state = torch.load(path, map_location=device, weights_only=False)
+            defaults = TrainConfig().to_dict()  # a field added since the state was written ran at its default
             for part, mine in self.identity.items():
                 theirs = state.get(part, mine)  # states written before rwam_drake recorded them
+                if part == "train_config":
+                    theirs = {**{k: v for k, v in defaults.items() if k in mine}, **theirs}
                 for key in sorted(set(mine) | set(theirs)):
                     if mine.get(key) != theirs.get(key):
                         raise TrainError(f"{path} was trained with {key}={theirs.get(key)!r}, this run asks "

@@ -472,6 +472,22 @@ def test_a_run_is_resumed_only_with_its_own_recipe(trained, demos, capsys):
     assert train.main(["--data", str(demos), "--out", str(trained)] + TRAIN + ["--log-every", "3"]) == 0
 
 
+def test_a_state_written_before_a_field_existed_resumes_at_that_fields_default(demos, tmp_path, capsys):
+    import torch
+    run = tmp_path / "older"
+    assert train.main(["--data", str(demos), "--out", str(run)] + TRAIN + ["--stop-after", "2"]) == 0
+    state = torch.load(run / "trainer_state.pt", weights_only=False)
+    del state["train_config"]["action_lag_p"]  # as written before the field was added
+    torch.save(state, run / "trainer_state.pt")
+    (run / "train_config.yaml").write_text("\n".join(l for l in (run / "train_config.yaml").read_text().splitlines()
+                                                     if not l.startswith("action_lag_p")) + "\n")
+    with pytest.raises(SystemExit):  # another value than the default the older run had
+        train.main(["--data", str(demos), "--out", str(run)] + TRAIN + ["--action-lag-p", "0.5"])
+    assert "action_lag_p" in capsys.readouterr().err
+    assert train.main(["--data", str(demos), "--out", str(run)] + TRAIN) == 0
+    assert "resuming" in capsys.readouterr().out
+
+
 def test_a_resume_must_see_the_data_it_started_with(demos, tmp_path, capsys):
     import shutil
     data, run = tmp_path / "demos", tmp_path / "run"
