@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rwam_drake.wam.config import METHODS, NOISE_MIXES
+from rwam_drake.wam.config import METHODS, NOISE_MIXES, WamConfig
 from rwam_drake.wam.presets import PRESETS
 
 __all__ = ["TrainConfig", "TrainError", "train", "lr_at", "ema_decay_at", "code_version", "RUN_FIELDS"]
@@ -38,7 +38,8 @@ class TrainError(ValueError):
 
 @dataclass
 class TrainConfig:
-    """What a training run is. The defaults are the shipped policy's recipe."""
+    """What a training run is. The defaults are the shipped policy's recipe. A field added later must default
+    to the behaviour from before it: a run resumed from an older ``trainer_state.pt`` takes that default."""
     data: list[str] = field(default_factory=list)  # LeRobotDataset v3.0 dirs; DIR@TASK,TASK takes those tasks
     out: str = ""
     method: str = "rolling"                 # rolling | joint | fast
@@ -89,6 +90,9 @@ class TrainConfig:
                    "a share in [0, 1] / >= 1"),
                   (self.action_lag_p == 0 or (self.method == "rolling" and self.future_video), "action_lag_p",
                    "0 unless rolling with video (the lever noises actions beyond their video)"),
+                  (self.action_lag_p > 0 or self.action_lag == 1, "action_lag", "1 (its default) unless action_lag_p > 0"),
+                  (self.action_lag < min(self.windows or [WamConfig.window]), "action_lag",
+                   "fewer chunks than the smallest window (else every lagged action chunk is pure noise)"),
                   (self.windows is None or (self.windows and min(self.windows) >= 1), "windows", "window sizes >= 1"),
                   (self.windows is None or self.method == "rolling", "windows",
                    "unset for the baselines (they denoise one chunk)")]

@@ -104,7 +104,7 @@ def test_ema_writes_the_averaged_weights_resumes_exactly_and_snapshots_the_run(d
         train.main(["--data", str(demos), "--out", str(halves)] + TRAIN + ["--action-width", "8"])
 
 
-def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path):
+def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path, capsys):
     run = tmp_path / "ablation"
     assert train.main(["--data", str(demos), "--out", str(run), "--a2a", "--noise-mix", "constant", "--noise-mix-p", "0.5",
                        "--no-video", "--steps", "2"] + TRAIN[:4] + TRAIN[6:]) == 0
@@ -117,8 +117,12 @@ def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path):
                        "--steps", "2"] + TRAIN[:4] + TRAIN[6:]) == 0
     cfg = json.loads((lag / "config.json").read_text())["config"]
     assert (cfg["action_lag_p"], cfg["action_lag"], cfg["future_video"]) == (0.25, 2, True)
-    with pytest.raises(SystemExit):  # the lever needs video to be cleaner than
-        train.main(["--data", str(demos), "--out", str(tmp_path / "bad2"), "--action-lag-p", "0.5", "--no-video"] + TRAIN)
+    for bad in (["--action-lag-p", "0.5", "--no-video"],  # the lever needs video to be cleaner than
+                ["--action-lag", "2"],  # a lag without a share does nothing
+                ["--action-lag-p", "0.5", "--action-lag", "2", "--windows", "2-5"]):  # W = 2: all pure noise
+        with pytest.raises(SystemExit):
+            train.main(["--data", str(demos), "--out", str(tmp_path / "bad2")] + TRAIN + bad)
+        assert "TrainConfig.action_lag" in capsys.readouterr().err
 
 
 def test_a_model_conditioned_on_the_decoder_command_trains_and_drives_the_diagram(demos, tmp_path, capsys):
@@ -474,18 +478,25 @@ def test_a_run_is_resumed_only_with_its_own_recipe(trained, demos, capsys):
 
 def test_a_state_written_before_a_field_existed_resumes_at_that_fields_default(demos, tmp_path, capsys):
     import torch
-    run = tmp_path / "older"
-    assert train.main(["--data", str(demos), "--out", str(run)] + TRAIN + ["--stop-after", "2"]) == 0
-    state = torch.load(run / "trainer_state.pt", weights_only=False)
-    del state["train_config"]["action_lag_p"]  # as written before the field was added
-    torch.save(state, run / "trainer_state.pt")
-    (run / "train_config.yaml").write_text("\n".join(l for l in (run / "train_config.yaml").read_text().splitlines()
-                                                     if not l.startswith("action_lag_p")) + "\n")
-    with pytest.raises(SystemExit):  # another value than the default the older run had
-        train.main(["--data", str(demos), "--out", str(run)] + TRAIN + ["--action-lag-p", "0.5"])
-    assert "action_lag_p" in capsys.readouterr().err
+
+    def older_run(name, yaml_value=None):
+        run = tmp_path / name
+        assert train.main(["--data", str(demos), "--out", str(run)] + TRAIN + ["--stop-after", "2"]) == 0
+        state = torch.load(run / "trainer_state.pt", weights_only=False)
+        del state["train_config"]["action_lag_p"]  # as written before the field was added
+        torch.save(state, run / "trainer_state.pt")
+        lines = [l for l in (run / "train_config.yaml").read_text().splitlines() if not l.startswith("action_lag_p")]
+        (run / "train_config.yaml").write_text("\n".join(lines + ([f"action_lag_p: {yaml_value}"] if yaml_value else [])) + "\n")
+        return run
+
+    run = older_run("older")
     assert train.main(["--data", str(demos), "--out", str(run)] + TRAIN) == 0
     assert "resuming" in capsys.readouterr().out
+    run = older_run("older_state", yaml_value=0.5)  # the yaml says 0.5; the state ran at the default
+    with pytest.raises(SystemExit):
+        train.main(["--data", str(demos), "--out", str(run)] + TRAIN + ["--action-lag-p", "0.5"])
+    err = capsys.readouterr().err
+    assert "trainer_state.pt was trained with action_lag_p=0.0" in err, err
 
 
 def test_a_resume_must_see_the_data_it_started_with(demos, tmp_path, capsys):

@@ -203,3 +203,42 @@ def test_action_lag_reaches_the_model_and_the_actions_target_at_their_own_level(
     assert torch.isfinite(l1) and l1.item() != l0.item()
     with pytest.raises(ValueError, match="action_lag_p"):
         WAM_T(action_lag_p=1.5)
+
+
+def test_action_lag_leaves_the_noise_mixtures_alternatives_and_the_default_objective_alone():
+    p = sample_noise_profile(4000, W, WAM_T(action_lag_p=1.0, noise_mix="random", noise_mix_p=0.5),
+                             torch.Generator().manual_seed(5))
+    lagged = (p.sigma_action != p.sigma).any(dim=1)
+    assert torch.equal(lagged, p.mode == MODE_ROLLING)  # every plain rolling sample, no alternative one
+    # the default objective is eq. (8) with one level per chunk, to the bit
+    cfg = WAM_T(weighting="one_minus_sigma")
+    batch, model = toy_batch(cfg, B=6), MoTDenoiser(cfg)
+    loss, _ = flow_matching_loss(model, batch, torch.Generator().manual_seed(0))
+    g = torch.Generator().manual_seed(0)
+    prof = sample_noise_profile(6, W, cfg, g)
+    eps_v = torch.randn(batch["video"].shape, generator=g)
+    eps_a = torch.randn(batch["actions"].shape, generator=g)
+    s4 = prof.sigma[:, :, None, None]
+    pv, pa = model(batch["obs_latent"], batch["text_ids"], batch["state"], (1 - s4) * batch["video"] + s4 * eps_v,
+                   (1 - s4) * batch["actions"] + s4 * eps_a, prof.sigma)
+    lv = ((pv - (eps_v - batch["video"])) ** 2).mean(dim=(2, 3))
+    la = ((pa - (eps_a - batch["actions"])) ** 2).mean(dim=(2, 3))
+    assert torch.equal(loss, ((prof.active * (1 - prof.sigma)) * (lv + la)).sum(dim=1).div(W).mean())
+
+
+def test_with_one_minus_sigma_an_action_chunk_at_pure_noise_weighs_nothing_and_its_video_still_counts():
+    cfg = WAM_T(action_lag_p=1.0, beta=1.0, weighting="one_minus_sigma", lambda_video=0.0)
+    batch = toy_batch(cfg, B=4)
+    zero = OracleModel(cfg, batch, 0.0)
+    zero.forward = lambda *a, sigma_action=None, **k: OracleModel.forward(zero, *a[:6])
+    full, _ = flow_matching_loss(zero, batch, torch.Generator().manual_seed(0))
+    g = torch.Generator().manual_seed(0)
+    prof = sample_noise_profile(4, W, cfg, g)
+    torch.randn(batch["video"].shape, generator=g)
+    eps_a = torch.randn(batch["actions"].shape, generator=g)
+    la = ((eps_a - batch["actions"]) ** 2).mean(dim=(2, 3))
+    assert torch.all(prof.sigma_action[:, -1] == 1.0)
+    torch.testing.assert_close(full, ((1 - prof.sigma_action) * la).sum(1).div(W).mean())  # the last chunk: weight 0
+    only_video, _ = flow_matching_loss(zero, batch, torch.Generator().manual_seed(0),
+                                       cfg.replace(lambda_video=1.0, lambda_action=0.0))
+    assert only_video.item() > 0  # the video of that chunk keeps its own level's weight

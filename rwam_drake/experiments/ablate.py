@@ -34,6 +34,10 @@ def training_variant(meta: dict) -> str:
         parts.append("w/ A2A")
     if cfg.get("noise_mix", "none") != "none" and cfg.get("noise_mix_p", 0.0) > 0:
         parts.append(f"{cfg['noise_mix'].capitalize()} (p={cfg['noise_mix_p']:g})")
+    if cfg.get("action_lag_p", 0.0) > 0:
+        parts.append(f"action lag L={cfg.get('action_lag', 1)} (p={cfg['action_lag_p']:g})")
+    if cfg.get("future_video") is False:
+        parts.append("w/o video")
     if extra.get("train_windows"):
         ws = extra["train_windows"]
         parts.append(f"W drawn per batch from {ws[0]}-{ws[-1]}" if ws == list(range(ws[0], ws[-1] + 1))

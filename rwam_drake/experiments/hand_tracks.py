@@ -184,6 +184,8 @@ def main(argv=None) -> int:
     if args.object is not None and args.at is None:
         p.error("--object needs --at")
     learned = [c for c in (args.policy, args.against) if c in LEARNED_POLICIES]
+    if args.vision is not None and not learned:
+        p.error("--vision applies to a learned commander (rolling, joint, fast); neither --policy nor --against is one")
     if learned and args.checkpoint is None:  # the shipped policy, when it was trained for that method
         args.checkpoint = shipped_checkpoint(p, learned[0])
     if args.noise_seeds is not None:

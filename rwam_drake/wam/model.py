@@ -403,6 +403,8 @@ class MoTDenoiser(nn.Module):
         ``sigma_action`` (B, C): the action chunks' own levels, if they differ from the video's ``sigma``.
         A probe reads the last layer's tokens with a forward hook on ``blocks[-1]`` (it returns xv, xa, kv)."""
         self._check(obs_latent=obs_latent, video=video, actions=actions, sigma=sigma)
+        if sigma_action is not None and tuple(sigma_action.shape) != tuple(sigma.shape):
+            raise ValueError(f"sigma_action must be (B, C) = {tuple(sigma.shape)}, got {tuple(sigma_action.shape)}")
         cfg = self.config
         B, C = actions.shape[:2]
         Cv = 0 if video is None else C

@@ -158,7 +158,8 @@ class WindowSampler:
         self._levels_cache: dict = {}
         self._levels_weights: tuple | None = None
         # every module's own parameter dict, read afresh at each check: model.parameters() walks the module
-        # tree each time (1.4 ms a call at WAM-S, a tenth of a cycle), and a replaced parameter lands in these
+        # tree each time (1.4 ms a call at WAM-S, a tenth of a cycle), and a replaced parameter lands in these;
+        # a replaced submodule does not: build a new sampler after changing the model's structure
         self._param_dicts = [m._parameters for m in self.model.modules()]
         self.reset(seed)
 
