@@ -118,3 +118,22 @@ def plot_sweep(summary: dict, out: Path) -> bool:
     fig.tight_layout()
     save_figure(fig, out)
     return True
+
+
+def plot_losses(log_path: Path, out: Path) -> bool:
+    """A run's ``loss.png``: the video and action losses of ``train_log.jsonl`` over the steps (False without matplotlib)."""
+    import json
+    from rwam_drake.io import pyplot, save_figure
+    plt = pyplot()
+    if plt is None:
+        return False
+    rows = [json.loads(line) for line in log_path.read_text().splitlines() if line.strip()]
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    for key in ("loss_video", "loss_action"):
+        if rows and key in rows[0]:
+            ax.plot([r["step"] for r in rows], [r[key] for r in rows], label=key.replace("loss_", ""))
+    ax.set_yscale("log"); ax.set_xlabel("step"); ax.set_ylabel("flow-matching loss"); ax.legend()
+    ax.set_title(f"{out.parent.name}: training losses")
+    fig.tight_layout()
+    save_figure(fig, out)
+    return True

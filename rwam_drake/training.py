@@ -438,23 +438,6 @@ def _loop(cfg: TrainConfig, wcfg, data, r: _Run, net, device, rank: int, end: in
     bar.close()
 
 
-def plot_losses(log_path: Path, out: Path) -> bool:
-    from rwam_drake.io import pyplot, save_figure
-    plt = pyplot()
-    if plt is None:
-        return False
-    rows = [json.loads(line) for line in log_path.read_text().splitlines() if line.strip()]
-    fig, ax = plt.subplots(figsize=(6, 3.2))
-    for key in ("loss_video", "loss_action"):
-        if rows and key in rows[0]:
-            ax.plot([r["step"] for r in rows], [r[key] for r in rows], label=key.replace("loss_", ""))
-    ax.set_yscale("log"); ax.set_xlabel("step"); ax.set_ylabel("flow-matching loss"); ax.legend()
-    ax.set_title(f"{out.parent.name}: training losses")
-    fig.tight_layout()
-    save_figure(fig, out)
-    return True
-
-
 def train(cfg: TrainConfig, stop_after: int | None = None) -> Path:
     """Train (or resume) ``cfg`` into ``cfg.out``: ``model.safetensors`` + ``config.json`` (what
     ``simulate --checkpoint RUN`` needs), ``train_config.yaml``, ``train_log.jsonl``, ``loss.png``.
@@ -506,6 +489,7 @@ def train(cfg: TrainConfig, stop_after: int | None = None) -> Path:
         atomic_write_text(run / f"replica_{rank}.sha256", digest + "\n")
         dist.destroy_process_group()
     if rank == 0 and end == cfg.steps:
+        from rwam_drake.reports import plot_losses
         save_checkpoint(run, r.published.cpu(), wcfg, {**extra, "trained_steps": cfg.steps})
         plotted = plot_losses(run / "train_log.jsonl", run / "loss.png") if (run / "train_log.jsonl").exists() else False
         log(f"[train] wrote {run}/model.safetensors, config.json{', loss.png' if plotted else ''} "

@@ -150,8 +150,27 @@ def _gain_text(g: dict, axis: str) -> str:
     return f"{g[axis]:+.2f}" + ("" if g[f"{axis}_se"] is None else f" ± {g[f'{axis}_se']:.2f}")
 
 
+def check_args(p, args):
+    """Refuse what cannot be compared (naming the flag); the shipped checkpoint for a learned commander."""
+    from rwam_drake.scenario import LEARNED_POLICIES
+    if args.part_m <= 0:
+        p.error(f"--part-m must be > 0, got {args.part_m}")
+    if args.policy == args.against:
+        p.error(f"--policy and --against are both {args.policy!r}: compare two different commanders")
+    if args.workers < 1:
+        p.error(f"--workers must be >= 1, got {args.workers}")
+    if args.object is not None and args.at is None:
+        p.error("--object needs --at")
+    learned = [c for c in (args.policy, args.against) if c in LEARNED_POLICIES]
+    if args.vision is not None and not learned:
+        p.error("--vision applies to a learned commander (rolling, joint, fast); neither --policy nor --against is one")
+    if learned and args.checkpoint is None:  # the shipped policy, when it was trained for that method
+        args.checkpoint = shipped_checkpoint(p, learned[0])
+    return args
+
+
 def main(argv=None) -> int:
-    from rwam_drake.scenario import LEARNED_POLICIES, POLICIES
+    from rwam_drake.scenario import POLICIES
     from rwam_drake.tasks import TASKS
     p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.hand_tracks", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -174,20 +193,7 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=2, help="processes (the two episodes run side by side)")
     add_frozen_parts_args(p)  # --codec drives the expert_latent reference too
     add_threads_arg(p)
-    args = p.parse_args(argv)
-    if args.part_m <= 0:
-        p.error(f"--part-m must be > 0, got {args.part_m}")
-    if args.policy == args.against:
-        p.error(f"--policy and --against are both {args.policy!r}: compare two different commanders")
-    if args.workers < 1:
-        p.error(f"--workers must be >= 1, got {args.workers}")
-    if args.object is not None and args.at is None:
-        p.error("--object needs --at")
-    learned = [c for c in (args.policy, args.against) if c in LEARNED_POLICIES]
-    if args.vision is not None and not learned:
-        p.error("--vision applies to a learned commander (rolling, joint, fast); neither --policy nor --against is one")
-    if learned and args.checkpoint is None:  # the shipped policy, when it was trained for that method
-        args.checkpoint = shipped_checkpoint(p, learned[0])
+    args = check_args(p, p.parse_args(argv))
     if args.noise_seeds is not None:
         if args.at is None or len(args.noise_seeds) < 2:
             p.error("--noise-seeds needs --at T and at least 2 noise seeds")
