@@ -58,6 +58,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--vision", help="frame-encoder directory (default: weights/vision)")
     p.add_argument("--init-from", metavar="RUN", help="fine-tune from this run's weights and normalization")
     p.add_argument("--threads", type=int, help="torch threads (default 1: bitwise reproducible)")
+    p.add_argument("--compile", action="store_true",
+                   help="torch.compile the denoiser: fused kernels, faster steps after a first one that compiles, "
+                        "rounding unlike the eager run's (so a resume keeps the setting)")
     p.add_argument("--ckpt-every", type=int, help="write RUN/trainer_state.pt every this many steps (default 500)")
     p.add_argument("--log-every", type=int, help="log the losses every this many steps (default 10)")
     p.add_argument("--snapshot-every", type=int, help="also write RUN/snapshots/step_N every this many steps")

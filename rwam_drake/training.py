@@ -64,6 +64,7 @@ class TrainConfig:
     vision: str | None = None               # frame encoder (None: weights/vision)
     init_from: str | None = None            # fine-tune from this run's weights and normalization
     threads: int = 1                        # torch threads (1: bitwise reproducible on one machine)
+    compile: bool = False                   # torch.compile the denoiser (fused kernels: other rounding, faster)
     ckpt_every: int = 500
     log_every: int = 10
     snapshot_every: int = 0                 # also write RUN/snapshots/step_N every this many steps (0: never)
@@ -477,6 +478,9 @@ def train(cfg: TrainConfig, stop_after: int | None = None) -> Path:
         # the video ablation leaves the video head without gradients: DDP must not wait for them
         net = DistributedDataParallel(r.model, device_ids=[device.index] if device.type == "cuda" else None,
                                       find_unused_parameters=not wcfg.future_video)
+    if cfg.compile:  # the first step compiles (minutes on a CPU; cached on disk by torch after that)
+        import torch
+        net = torch.compile(net)
     extra = run_metadata(cfg, wcfg, data, windows_data, init, world)
     end = cfg.steps if stop_after is None else min(cfg.steps, stop_after)
     t0 = time.perf_counter()

@@ -125,6 +125,19 @@ def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path, capsy
         assert "TrainConfig.action_lag" in capsys.readouterr().err
 
 
+def test_a_compiled_run_trains_the_same_model_to_rounding_and_resumes_only_compiled(trained, demos, tmp_path, capsys):
+    run = tmp_path / "compiled"
+    assert train.main(["--data", str(demos), "--out", str(run), "--compile"] + TRAIN) == 0
+    assert "compile: true" in (run / "train_config.yaml").read_text()
+    eager, fused = load_file(trained / "model.safetensors"), load_file(run / "model.safetensors")
+    assert eager.keys() == fused.keys()
+    for k in eager:  # the same recipe, fused kernels: equal to rounding, not to the bit
+        torch.testing.assert_close(fused[k], eager[k], rtol=1e-3, atol=1e-4)
+    with pytest.raises(SystemExit):  # its rounding is part of the run
+        train.main(["--data", str(demos), "--out", str(run)] + TRAIN)
+    assert "compile=True" in capsys.readouterr().err
+
+
 def test_a_model_conditioned_on_the_decoder_command_trains_and_drives_the_diagram(demos, tmp_path, capsys):
     run = tmp_path / "command_state"
     assert train.main(["--data", str(demos), "--out", str(run), "--steps", "2"] + TRAIN[:4] + TRAIN[6:]
