@@ -182,10 +182,11 @@ def _synthetic_batch(wcfg, batch: int, windows: int, generator):
 
 
 def train_step_profile(wcfg, batch: int, steps: int, lr: float = 1e-3, ema: float = 0.999, data=None,
-                       seed: int = 0) -> dict:
+                       seed: int = 0, compile: bool = False) -> dict:
     """``steps`` optimizer steps of a fresh model of ``wcfg`` at ``batch``: the median seconds of data
     (``data.draw`` + ``data.batch`` of a ``WindowData``, or a synthetic batch when None), forward (the
-    loss), backward and optimizer (with the EMA update), and steps per second. One warm-up step first."""
+    loss), backward and optimizer (with the EMA update), and steps per second. One warm-up step first (with
+    ``compile``, ``train --compile``'s ``torch.compile`` of the denoiser, that step compiles)."""
     import copy
 
     import torch
@@ -195,6 +196,7 @@ def train_step_profile(wcfg, batch: int, steps: int, lr: float = 1e-3, ema: floa
     torch.manual_seed(seed)
     model = MoTDenoiser(wcfg).train()
     avg = copy.deepcopy(model).requires_grad_(False)
+    net = torch.compile(model) if compile else model
     opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=1e-2)
     W = wcfg.window if wcfg.method == "rolling" else 1
     phases = {"data": [], "forward": [], "backward": [], "optimizer": []}
@@ -203,7 +205,7 @@ def train_step_profile(wcfg, batch: int, steps: int, lr: float = 1e-3, ema: floa
         t0 = time.perf_counter()
         b = _synthetic_batch(wcfg, batch, W, g) if data is None else data.batch(data.draw(batch, g).tolist())
         t1 = time.perf_counter()
-        loss, _ = flow_matching_loss(model, b, g, wcfg)
+        loss, _ = flow_matching_loss(net, b, g, wcfg)
         t2 = time.perf_counter()
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -217,7 +219,7 @@ def train_step_profile(wcfg, batch: int, steps: int, lr: float = 1e-3, ema: floa
     med = {k: float(np.median(v)) for k, v in phases.items()}
     step_s = sum(med.values())
     fwd_flops = batch * (context_flops(wcfg) + denoiser_flops(wcfg, W))
-    return {"batch": batch, "steps_timed": steps, "data": "synthetic" if data is None else "WindowData",
+    return {"batch": batch, "steps_timed": steps, "data": "synthetic" if data is None else "WindowData", "compiled": compile,
             "median_s": {k: round(v, 4) for k, v in med.items()}, "step_s": round(step_s, 4),
             "steps_per_s": round(1.0 / step_s, 3), "forward_gflop_per_step": round(fwd_flops / 1e9, 2),
             "train_gflops_per_s_3x_forward": round(3 * fwd_flops / step_s / 1e9, 1),

@@ -39,6 +39,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--train-steps", type=positive_int, default=10, help="training steps timed (default 10)")
     p.add_argument("--cycles", type=positive_int, default=30, help="replanning cycles timed per method (default 30)")
     p.add_argument("--data", nargs="*", default=None, metavar="DIR", help="datasets for real training batches")
+    p.add_argument("--compile", action="store_true",
+                   help="also time the training step compiled (train --compile), after the eager one, in the same run")
     p.add_argument("--tiny", action="store_true", help="the smoke variant: short, tiny, not worth quoting")
     add_threads_arg(p)
     p.set_defaults(threads=2)
@@ -82,9 +84,12 @@ def training_row(args, wcfg) -> dict:
         loaded = load_data(TrainConfig(data=list(args.data), out="unused"), progress=False)
         data = WindowData(loaded.episodes, loaded.latents, wcfg.chunk_len, wcfg.window, wcfg.text_vocab, wcfg.text_len,
                           command_state=wcfg.state_dim == 72, action_space=wcfg.action_space)
-    row = train_step_profile(wcfg, batch=4 if args.tiny else 32, steps=2 if args.tiny else args.train_steps, data=data)
-    print(f"[speed] training: {row['steps_per_s']:.2f} steps/s ({row['minutes_for_9000_steps']} min for 9000)", flush=True)
-    return row
+    rows = [train_step_profile(wcfg, batch=4 if args.tiny else 32, steps=2 if args.tiny else args.train_steps, data=data,
+                               compile=c) for c in ((False, True) if args.compile else (False,))]
+    for row in rows:
+        print(f"[speed] training{' (compiled)' if row['compiled'] else ''}: {row['steps_per_s']:.2f} steps/s "
+              f"({row['minutes_for_9000_steps']} min for 9000)", flush=True)
+    return rows
 
 
 def cycle_rows(args, wcfg) -> dict:
@@ -119,13 +124,15 @@ def markdown(r: dict) -> str:
     for row in r["loop"]:
         lines.append(f"| {row['commander']} | {row['realtime_factor']:.2f}x | "
                      + " | ".join(f"{row['ms_per_sim_s'].get(k, 0):.0f}" for k in parts) + " |")
-    t = r["training"]
-    lines += ["", f"Training ({t['data']} batches of {t['batch']}; median seconds per step):", "",
-              "| data | forward | backward | optimizer + EMA | step | steps/s | 9000 steps | GFLOP/s (3x forward) |",
-              "|---|---|---|---|---|---|---|---|",
-              "| " + " | ".join(f"{t['median_s'][k]:.3f}" for k in ("data", "forward", "backward", "optimizer"))
-              + f" | {t['step_s']:.3f} | {t['steps_per_s']:.2f} | {t['minutes_for_9000_steps']} min"
-              f" | {t['train_gflops_per_s_3x_forward']} |"]
+    rows = [r["training"]] + ([r["training_compiled"]] if r.get("training_compiled") else [])
+    lines += ["", f"Training ({rows[0]['data']} batches of {rows[0]['batch']}; median seconds per step):", "",
+              "| denoiser | data | forward | backward | optimizer + EMA | step | steps/s | 9000 steps | GFLOP/s (3x forward) |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for t in rows:
+        lines.append(f"| {'compiled' if t.get('compiled') else 'eager'} | "
+                     + " | ".join(f"{t['median_s'][k]:.3f}" for k in ("data", "forward", "backward", "optimizer"))
+                     + f" | {t['step_s']:.3f} | {t['steps_per_s']:.2f} | {t['minutes_for_9000_steps']} min"
+                     f" | {t['train_gflops_per_s_3x_forward']} |")
     c = r["cycle"]
     lines += ["", f"Replanning cycle (steady, median; matmul peak {c['matmul_peak_gflops_per_s']:.0f} GFLOP/s; "
               f"frame encoding {c['frame_encode_ms']:.1f} ms per frame, not in the cycle):", "",
@@ -151,8 +158,10 @@ def main(argv=None) -> int:
     wcfg = model_config(args)
     result = {"caption": f"Ran on {cpu_name()}, {os.cpu_count()} cores, one process of {args.threads} torch "
                          f"thread(s){' (--tiny: a smoke run, not a measurement)' if args.tiny else ''}.",
-              "threads": args.threads, "tiny": args.tiny, "loop": loop_rows(args),
-              "training": training_row(args, wcfg), "cycle": cycle_rows(args, wcfg)}
+              "threads": args.threads, "tiny": args.tiny, "loop": loop_rows(args)}
+    rows = training_row(args, wcfg)
+    result["training"], result["training_compiled"] = rows[0], (rows[1] if len(rows) > 1 else None)
+    result["cycle"] = cycle_rows(args, wcfg)
     result["wall_s"] = round(time.perf_counter() - t0, 1)
     atomic_write_json(out / "speed.json", result)
     atomic_write_text(out / "speed.md", markdown(result))
