@@ -16,11 +16,11 @@ import hashlib
 import json
 import math
 import os
-import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from rwam_drake.io import code_version  # noqa: F401  (re-exported: what a run records of the code)
 from rwam_drake.wam.config import METHODS, NOISE_MIXES, WamConfig
 from rwam_drake.wam.presets import PRESETS
 
@@ -92,7 +92,7 @@ class TrainConfig:
                   (self.action_lag_p == 0 or (self.method == "rolling" and self.future_video), "action_lag_p",
                    "0 unless rolling with video (the lever noises actions beyond their video)"),
                   (self.action_lag_p > 0 or self.action_lag == 1, "action_lag", "1 (its default) unless action_lag_p > 0"),
-                  (self.action_lag < min(self.windows or [WamConfig.window]), "action_lag",
+                  (self.action_lag_p == 0 or self.action_lag < min(self.windows or [WamConfig.window]), "action_lag",
                    "fewer chunks than the smallest window (else every lagged action chunk is pure noise)"),
                   (self.windows is None or (self.windows and min(self.windows) >= 1), "windows", "window sizes >= 1"),
                   (self.windows is None or self.method == "rolling", "windows",
@@ -135,19 +135,6 @@ class TrainConfig:
             if f.name not in RUN_FIELDS and getattr(self, f.name) != getattr(other, f.name):
                 return f.name, getattr(self, f.name), getattr(other, f.name)
         return None
-
-
-def code_version() -> str:
-    from rwam_drake.io import REPO_ROOT
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True,
-                             check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO_ROOT,
-                               capture_output=True, text=True, check=True).stdout.strip()
-        return rev + ("-dirty" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        from rwam_drake import __version__
-        return f"rwam_drake {__version__} (no git)"
 
 
 def lr_at(step: int, steps: int, lr: float, warmup_frac: float = 0.05) -> float:
