@@ -1,7 +1,7 @@
 """Named model sizes, in the style of DiT's ``DiT_S_8 ... DiT_XL_2``: depth, heads and the two experts'
 widths. The data fixes the rest (video tokens and channels, action and state sizes) at training time.
 
-    WAM_S()                 the shipped size (3.6 M parameters): 9000 steps take about 105 min on 2 CPU cores
+    WAM_S()                 the shipped size (3.6 M parameters): 9000 steps take about an hour on 2 quiet CPU cores
     preset("WAM-B", method="joint")
 """
 from __future__ import annotations
