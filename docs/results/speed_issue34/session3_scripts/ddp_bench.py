@@ -1,18 +1,14 @@
 """torchrun --nproc_per_node 2 ddp_bench.py B STEPS  (or plain python: one process, threads from argv[3])"""
 import os, sys, time, torch, statistics as st
 from rwam_drake.wam.presets import WAM_S
+from rwam_drake.speed import _synthetic_batch
 from rwam_drake.wam import MoTDenoiser, flow_matching_loss, set_torch_threads
 ddp = "RANK" in os.environ
 set_torch_threads(1 if ddp else int(sys.argv[3]))
 B, steps = int(sys.argv[1]), int(sys.argv[2])
 cfg = WAM_S(state_dim=72, action_dim=43, action_space="joint_targets")
 W = cfg.window
-g = torch.Generator().manual_seed(0)
-batch = dict(obs_latent=torch.randn(B, cfg.video_tokens, cfg.video_dim, generator=g),
-             text_ids=torch.randint(1, cfg.text_vocab, (B, cfg.text_len), generator=g),
-             state=torch.randn(B, cfg.state_dim, generator=g),
-             video=torch.randn(B, W, cfg.video_tokens, cfg.video_dim, generator=g),
-             actions=torch.randn(B, W, cfg.chunk_len, cfg.action_dim, generator=g))
+batch = _synthetic_batch(cfg, B, W, torch.Generator().manual_seed(0))  # the benchmark's own batch
 torch.manual_seed(0); m = MoTDenoiser(cfg); opt = torch.optim.AdamW(m.parameters(), lr=1e-3)
 net = m
 if ddp:
