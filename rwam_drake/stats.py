@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 __all__ = ["wilson_interval", "mcnemar_p", "paired_change", "summarize", "evaluation_row", "replan_latencies",
-           "failure_progress", "median", "pct", "ci"]
+           "failure_progress", "median", "pct", "ci", "slope_se"]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -39,6 +39,20 @@ def paired_change(reference: dict, outcome: dict) -> tuple[int, int, float]:
     lost = sum(reference[k] and not outcome[k] for k in both)
     gained = sum(outcome[k] and not reference[k] for k in both)
     return lost, gained, mcnemar_p(lost, gained)
+
+
+def slope_se(x, y) -> tuple[float | None, float | None]:
+    """The least-squares slope of ``y`` on ``x`` (both centred here) and its standard error from the residual
+    scatter (None with 2 points); (None, None) where ``x`` does not spread."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    dx, dy = x - x.mean(), y - y.mean()
+    denom = float(dx @ dx)
+    if denom < 1e-8:
+        return None, None
+    slope = float(dx @ dy / denom)
+    resid = dy - slope * dx
+    n = len(dx)
+    return slope, (float(np.sqrt(resid @ resid / (n - 2) / denom)) if n > 2 else None)
 
 
 def median(values):

@@ -318,6 +318,11 @@ def test_offline_eval_scores_a_run_on_its_demonstrations_per_task(trained, demos
     again = tmp_path / "again.json"
     offline_eval.main(["--checkpoint", str(trained), "--data", str(demos), "--every", "1", "--json", str(again), "--threads", "1"])
     assert json.loads(again.read_text())["summary"] == rec["summary"]
+    swap = tmp_path / "swap.json"  # one episode per task: no pair to swap, so no task rows
+    assert offline_eval.main(["--checkpoint", str(trained), "--data", str(demos), "--frame-swap", "2", "--json", str(swap)]) == 0
+    assert json.loads(swap.read_text())["frame_swap"] == {}
+    with pytest.raises(SystemExit):  # the layout gain reads body targets: a latent model has none
+        offline_eval.main(["--checkpoint", str(trained), "--data", str(demos), "--layout-gain", "0.5"])
 
 
 def test_smoothed_labels_average_the_motion_latent_over_centred_frames_and_leave_the_hands():
@@ -540,3 +545,50 @@ def test_the_checkpoint_records_the_codec_its_demonstrations_were_made_with_and_
     assert training.data_codec([other]) == "0" * 64
     with pytest.raises(training.TrainError, match="different codecs"):
         training.data_codec([demos, other])
+
+
+class _Replayer:
+    """A stand-in sampler whose chunk at frame k is one episode's own joint targets there (identity
+    normalization): the episode is the one named by the frame latent, or always the first (one place)."""
+
+    def __init__(self, labels: list, K: int, one_place: bool = False):
+        from types import SimpleNamespace
+        from rwam_drake import g1
+        self.labels, self.K, self.one_place = labels, K, one_place
+        self.config = SimpleNamespace(chunk_len=K, state_dim=g1.STATE_DIM)
+
+    def reset(self, seed):
+        self.k = 0
+
+    def next_chunk(self, obs):
+        ep = 0 if self.one_place else int(obs.latent[0, 0])
+        chunk = self.labels[ep][self.k:self.k + self.K]
+        self.k += self.K
+        return chunk
+
+
+def test_the_teacher_forced_layout_gain_is_one_for_the_demonstrations_own_targets_and_zero_for_one_place():
+    from types import SimpleNamespace
+    from rwam_drake import g1
+    from rwam_drake.experiments.offline_eval import teacher_forced_gain
+    from rwam_drake.windows import Normalization, target_labels
+    rng = np.random.default_rng(0)
+    T, K = 40, 8
+    episodes, latents = [], []
+    for i in range(6):  # each "layout" moves both arms' shoulders and elbows by its own offset
+        cmd = np.tile(g1.default_joint_positions()[g1.BODY], (T, 1)).astype(np.float32)
+        cmd[:, g1.ARMS] += rng.normal(scale=0.05, size=14).astype(np.float32)
+        episodes.append(SimpleNamespace(states=np.tile(g1.default_joint_positions(), (T, 1)), commands=cmd,
+                                        actions=np.zeros((T, g1.ACTION_SIZE), np.float32), instruction="stack"))
+        latents.append(np.full((T, 16, 16), i, np.float32))
+    labels = [np.pad(target_labels(ep), ((0, K), (0, 0)), mode="edge") for ep in episodes]
+    norm = Normalization.identity(g1.TARGET_ACTION_SIZE, g1.STATE_DIM)
+    follows = teacher_forced_gain(_Replayer(labels, K), norm, latents, episodes, at_frame=21, seed=0)
+    assert follows["episodes"] == 6 and follows["at_frame"] == 21
+    for side in ("left", "right"):
+        assert follows[side]["x"] == pytest.approx(1.0) and follows[side]["y"] == pytest.approx(1.0)
+        assert follows[side]["rms_error_m"] < 1e-6 and min(follows[side]["spread_m"]) > 1e-3
+    ignores = teacher_forced_gain(_Replayer(labels, K, one_place=True), norm, latents, episodes, at_frame=21, seed=0)
+    assert abs(ignores["left"]["x"]) < 1e-6 and ignores["left"]["rms_error_m"] > 1e-3
+    with pytest.raises(ValueError, match="reach frame 45"):
+        teacher_forced_gain(_Replayer(labels, K), norm, latents, episodes, at_frame=45, seed=0)

@@ -29,6 +29,7 @@ import sys
 import numpy as np
 
 import rwam_drake  # noqa: F401
+from rwam_drake.stats import slope_se
 from rwam_drake.cli import (add_frozen_parts_args, add_threads_arg, noise_scale, parse_seeds, positive_seconds, run_jobs, set_threads,
                             shipped_checkpoint)
 
@@ -96,17 +97,7 @@ def layout_gain(tracks: list[dict], at_s: float, obj: str) -> dict:
         palm, place = np.asarray(palm), np.asarray(place)
         gains = {}
         for i, axis in enumerate("xy"):
-            spread = place[:, i] - place[:, i].mean()
-            denom = float(spread @ spread)
-            if denom < 1e-8:
-                gains[axis] = gains[f"{axis}_se"] = None
-                continue
-            dev = palm[:, i] - palm[:, i].mean()
-            slope = float(spread @ dev / denom)
-            resid = dev - slope * spread
-            n = len(spread)
-            gains[axis] = slope
-            gains[f"{axis}_se"] = float(np.sqrt(resid @ resid / (n - 2) / denom)) if n > 2 else None
+            gains[axis], gains[f"{axis}_se"] = slope_se(place[:, i], palm[:, i])
         out[side] = gains
     return out
 

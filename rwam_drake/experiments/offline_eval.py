@@ -20,6 +20,13 @@ moves the prediction against how far B's labels differ from A's, with the cosine
 changes (1: the model moves the right way). A frame response far below the labels' difference is a
 policy that follows its own momentum more than what it sees.
 
+``--layout-gain T`` (``joint_targets`` models) is ``hand_tracks``' layout gain without a simulator: on
+each episode the sampler runs teacher-forced as above up to the cycle whose chunk holds frame T (T s x 10),
+the chunk's body targets there are put through forward kinematics (Pinocchio, the pelvis at its nominal pose),
+and each palm's x and y are regressed on those of the demonstration's own targets at T, across episodes
+(1: the commands follow the layout as the expert's do; 0: one place for every layout). On episodes the
+model never saw it measures generalization over layouts in seconds; the closed loop adds its own drift.
+
 A minute or two on a CPU, against about 20 minutes for a closed-loop evaluation: a quick check of a
 training run, not a substitute for ``rwam_drake.evaluate``. On training episodes it measures fit; on
 another dataset (e.g. other seeds) it measures generalization.
@@ -152,6 +159,49 @@ def frame_swap(sampler, norm, latents: list, episodes: list, frames: list[int], 
     return out
 
 
+def teacher_forced_gain(sampler, norm, latents: list, episodes: list, at_frame: int, seed: int) -> dict:
+    """{"episodes", "at_frame", side: {"x", "y", "x_se", "y_se", "spread_m", "rms_error_m"}}: see the module
+    docstring (``--layout-gain``); ``spread_m`` is the demonstrations' palm spread (x, y standard deviation),
+    ``rms_error_m`` the predicted palm's distance from the demonstration's (x, y)."""
+    from rwam_drake import g1
+    from rwam_drake.robots import G1Pinocchio
+    from rwam_drake.stats import slope_se
+    from rwam_drake.wam.sampler import Observation
+    from rwam_drake.windows import target_labels
+    K = sampler.config.chunk_len
+    command_state = sampler.config.state_dim == g1.COMMAND_STATE_DIM
+    pin = G1Pinocchio()
+
+    def palms_xy(joints43):
+        q = pin.configuration(g1.NOMINAL_PELVIS_XYZ, g1.NOMINAL_PELVIS_QUAT_WXYZ, joints43)
+        return [pin.frame_pose(q, frame)[:2, 3] for frame in g1.PALMS]
+
+    pred, want = [], []
+    for ep, lat in zip(episodes, latents):
+        if at_frame >= len(ep.states):
+            continue
+        states = norm.state(g1.policy_state(ep.states, ep.commands if command_state else None))
+        labels = target_labels(ep)
+        sampler.reset(seed)
+        for k in range(0, at_frame + 1, K):  # the rolling cycles up to the one whose chunk holds at_frame
+            chunk = sampler.next_chunk(Observation(lat[k], states[k], ep.instruction))
+        row = np.asarray(norm.actions_back(chunk)[at_frame - k], np.float64)
+        pred.append(palms_xy(row))
+        want.append(palms_xy(labels[at_frame]))
+    if len(pred) < 3:
+        raise ValueError(f"--layout-gain: {len(pred)} episodes reach frame {at_frame}; need 3 or more")
+    pred, want = np.asarray(pred), np.asarray(want)  # (episodes, side, xy)
+    out = {"episodes": len(pred), "at_frame": at_frame}
+    for j, side in enumerate(("left", "right")):
+        row = {}
+        for i, axis in enumerate("xy"):
+            row[axis], row[f"{axis}_se"] = slope_se(want[:, j, i], pred[:, j, i])
+        row["spread_m"] = want[:, j].std(axis=0).tolist()
+        row["rms_error_m"] = float(np.sqrt(np.mean(np.sum((pred[:, j] - want[:, j]) ** 2, axis=1))))
+        out[side] = row
+    return out
+
+
 def summarize(per_episode: dict) -> dict:
     """{task: {"episodes", "latent_mse", "hands_mse", "init_latent_mse", "rolling_latent_mse"}} and "all"."""
     out, pooled = {}, defaultdict(list)
@@ -189,6 +239,47 @@ def run_regression_baseline(p: argparse.ArgumentParser, args) -> int:
     return 0
 
 
+def run_frame_swap(p: argparse.ArgumentParser, args, sampler, norm, latents, episodes, smooth: int) -> int:
+    """``--frame-swap K,K,...``: print and (``--json``) write ``frame_swap`` at those frames."""
+    from rwam_drake.io import atomic_write_json
+    try:
+        frames = [int(k) for k in args.frame_swap.split(",")]
+    except ValueError:
+        p.error(f"--frame-swap: expected comma-separated frame indices, got {args.frame_swap!r}")
+    res = frame_swap(sampler, norm, latents, episodes, frames, args.seed, smooth)
+    for task, rows in res.items():
+        for k, r in rows.items():
+            print(f"[offline_eval] {task} frame {k} ({r['pairs']} pairs): labels differ {r['label_difference']:.2f}; "
+                  f"prediction moves {r['frame_response']:.2f} with the other frame (cosine {r['frame_cosine']:+.2f}), "
+                  f"{r['frame_and_state_response']:.2f} with frame and state (cosine {r['frame_and_state_cosine']:+.2f}); "
+                  f"fit error {r['fit_error']:.2f}")
+    if args.json:
+        atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
+                                      "seed": args.seed, "smooth_actions": smooth, "frame_swap": res})
+    return 0
+
+
+def run_layout_gain(p: argparse.ArgumentParser, args, sampler, norm, latents, episodes) -> int:
+    """``--layout-gain T``: print and (``--json``) write ``teacher_forced_gain`` at frame round(10 T)."""
+    from rwam_drake import g1
+    from rwam_drake.io import atomic_write_json
+    at_frame = round(args.layout_gain / g1.CONTROL_PERIOD_S)
+    try:
+        res = teacher_forced_gain(sampler, norm, latents, episodes, at_frame, args.seed)
+    except ValueError as e:
+        p.error(str(e))
+    for side in ("left", "right"):
+        r = res[side]
+        fmt = lambda v: "n/a" if v is None else f"{v:+.2f}"  # noqa: E731
+        print(f"[offline_eval] layout gain at {args.layout_gain:g} s, {side} palm ({res['episodes']} episodes, teacher "
+              f"forced): x {fmt(r['x'])} ± {fmt(r['x_se'])}, y {fmt(r['y'])} ± {fmt(r['y_se'])}; demonstrations spread "
+              f"{r['spread_m'][0] * 1000:.1f} / {r['spread_m'][1] * 1000:.1f} mm, error {r['rms_error_m'] * 1000:.1f} mm rms")
+    if args.json:
+        atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
+                                      "seed": args.seed, "at_s": args.layout_gain, "layout_gain": res})
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.offline_eval", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -202,6 +293,8 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0, help="the sampler's noise seed")
     p.add_argument("--frame-swap", default=None, metavar="K,K,...",
                    help="instead: how far the prediction at these frames follows another episode's frame (see above)")
+    p.add_argument("--layout-gain", type=float, default=None, metavar="T",
+                   help="instead (joint_targets models): the palms' teacher-forced layout gain at T seconds (see above)")
     p.add_argument("--vision", default=None, help="frame-encoder directory (default: weights/vision)")
     p.add_argument("--json", default=None, help="write the summary and per-cycle errors here")
     add_threads_arg(p)
@@ -224,9 +317,14 @@ def main(argv=None) -> int:
         episodes = dataset.load_episodes(args.data)[::args.every]
     except (FileNotFoundError, ValueError) as e:
         p.error(str(e))
-    if model.config.action_space != "latent":  # its errors are per latent dimension
+    if args.layout_gain is not None and args.frame_swap is not None:
+        p.error("give --layout-gain or --frame-swap, not both")
+    if args.layout_gain is not None and model.config.action_space != "joint_targets":
+        p.error(f"{args.checkpoint}: --layout-gain reads body targets; config field 'action_space' is "
+                f"{model.config.action_space!r} (hand_tracks measures any model closed loop)")
+    if args.layout_gain is None and model.config.action_space != "latent":  # its errors are per latent dimension
         p.error(f"{args.checkpoint}: config field 'action_space' is {model.config.action_space!r}; offline_eval "
-                f"measures latent models only (evaluate and hand_tracks run any model closed loop)")
+                f"measures latent models only, apart from --layout-gain (evaluate and hand_tracks run any model closed loop)")
     norm = info.get("normalization")
     if norm is None:
         norm = Normalization.identity(model.config.action_dim, model.config.state_dim)
@@ -234,22 +332,10 @@ def main(argv=None) -> int:
     model.eval()
     sampler = WindowSampler(model, seed=args.seed)
     latents = frame_latents(args.data, episodes, load_vision(args.vision)[0], vision_weights_digest(args.vision))
+    if args.layout_gain is not None:
+        return run_layout_gain(p, args, sampler, norm, latents, episodes)
     if args.frame_swap is not None:
-        try:
-            frames = [int(k) for k in args.frame_swap.split(",")]
-        except ValueError:
-            p.error(f"--frame-swap: expected comma-separated frame indices, got {args.frame_swap!r}")
-        res = frame_swap(sampler, norm, latents, episodes, frames, args.seed, smooth)
-        for task, rows in res.items():
-            for k, r in rows.items():
-                print(f"[offline_eval] {task} frame {k} ({r['pairs']} pairs): labels differ {r['label_difference']:.2f}; "
-                      f"prediction moves {r['frame_response']:.2f} with the other frame (cosine {r['frame_cosine']:+.2f}), "
-                      f"{r['frame_and_state_response']:.2f} with frame and state (cosine {r['frame_and_state_cosine']:+.2f}); "
-                      f"fit error {r['fit_error']:.2f}")
-        if args.json:
-            atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
-                                          "seed": args.seed, "smooth_actions": smooth, "frame_swap": res})
-        return 0
+        return run_frame_swap(p, args, sampler, norm, latents, episodes, smooth)
     per_episode = defaultdict(list)
     for ep, lat in progress_bar(True, list(zip(episodes, latents)), desc="offline eval", unit="episode"):
         per_episode[ep.meta.get("task_name", ep.instruction)].append(
