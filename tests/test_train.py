@@ -549,19 +549,20 @@ def test_the_checkpoint_records_the_codec_its_demonstrations_were_made_with_and_
 
 class _Replayer:
     """A stand-in sampler whose chunk at frame k is one episode's own joint targets there (identity
-    normalization): the episode is the one named by the frame latent, or always the first (one place)."""
+    normalization): the episode named by the frame latent, by the state's first entry, or always the first."""
 
-    def __init__(self, labels: list, K: int, one_place: bool = False):
+    def __init__(self, labels: list, K: int, follows: str = "frame"):
         from types import SimpleNamespace
         from rwam_drake import g1
-        self.labels, self.K, self.one_place = labels, K, one_place
+        self.labels, self.K, self.follows = labels, K, follows
         self.config = SimpleNamespace(chunk_len=K, state_dim=g1.STATE_DIM)
 
     def reset(self, seed):
         self.k = 0
 
     def next_chunk(self, obs):
-        ep = 0 if self.one_place else int(obs.latent[0, 0])
+        ep = {"frame": lambda: int(obs.latent[0, 0]), "state": lambda: int(round(obs.state[0])),
+              "one place": lambda: 0}[self.follows]()
         chunk = self.labels[ep][self.k:self.k + self.K]
         self.k += self.K
         return chunk
@@ -578,7 +579,9 @@ def test_the_teacher_forced_layout_gain_is_one_for_the_demonstrations_own_target
     for i in range(6):  # each "layout" moves both arms' shoulders and elbows by its own offset
         cmd = np.tile(g1.default_joint_positions()[g1.BODY], (T, 1)).astype(np.float32)
         cmd[:, g1.ARMS] += rng.normal(scale=0.05, size=14).astype(np.float32)
-        episodes.append(SimpleNamespace(states=np.tile(g1.default_joint_positions(), (T, 1)), commands=cmd,
+        states = np.tile(g1.default_joint_positions(), (T, 1))
+        states[:, 0] = i  # a leg joint names the episode (it moves no palm)
+        episodes.append(SimpleNamespace(states=states, commands=cmd,
                                         actions=np.zeros((T, g1.ACTION_SIZE), np.float32), instruction="stack"))
         latents.append(np.full((T, 16, 16), i, np.float32))
     labels = [np.pad(target_labels(ep), ((0, K), (0, 0)), mode="edge") for ep in episodes]
@@ -588,7 +591,12 @@ def test_the_teacher_forced_layout_gain_is_one_for_the_demonstrations_own_target
     for side in ("left", "right"):
         assert follows[side]["x"] == pytest.approx(1.0) and follows[side]["y"] == pytest.approx(1.0)
         assert follows[side]["rms_error_m"] < 1e-6 and min(follows[side]["spread_m"]) > 1e-3
-    ignores = teacher_forced_gain(_Replayer(labels, K, one_place=True), norm, latents, episodes, at_frame=21, seed=0)
+    ignores = teacher_forced_gain(_Replayer(labels, K, "one place"), norm, latents, episodes, at_frame=21, seed=0)
     assert abs(ignores["left"]["x"]) < 1e-6 and ignores["left"]["rms_error_m"] > 1e-3
+    # with each episode run on the next one's states, the gains tell a frame follower from a state follower
+    frame = teacher_forced_gain(_Replayer(labels, K, "frame"), norm, latents, episodes, 21, 0, swap_states=True)
+    state = teacher_forced_gain(_Replayer(labels, K, "state"), norm, latents, episodes, 21, 0, swap_states=True)
+    assert frame["left"]["x"] == pytest.approx(1.0) and state["left"]["state_x"] == pytest.approx(1.0)
+    assert state["right"]["rms_error_m"] > 1e-3 and frame["right"]["rms_error_m"] < 1e-6
     with pytest.raises(ValueError, match="reach frame 45"):
         teacher_forced_gain(_Replayer(labels, K), norm, latents, episodes, at_frame=45, seed=0)

@@ -24,7 +24,9 @@ policy that follows its own momentum more than what it sees.
 each episode the sampler runs teacher-forced as above up to the cycle whose chunk holds frame T (T s x 10),
 the chunk's body targets there are put through forward kinematics (Pinocchio, the pelvis at its nominal pose),
 and each palm's x and y are regressed on those of the demonstration's own targets at T, across episodes
-(1: the commands follow the layout as the expert's do; 0: one place for every layout). On episodes the
+(1: the commands follow the layout as the expert's do; 0: one place for every layout). ``--swap-states``
+runs each episode's frames with another episode's states, and adds the gain on the states' layout: which of
+the two steers the hands. On episodes the
 model never saw it measures generalization over layouts in seconds; the closed loop adds its own drift.
 
 A minute or two on a CPU, against about 20 minutes for a closed-loop evaluation: a quick check of a
@@ -159,10 +161,16 @@ def frame_swap(sampler, norm, latents: list, episodes: list, frames: list[int], 
     return out
 
 
-def teacher_forced_gain(sampler, norm, latents: list, episodes: list, at_frame: int, seed: int) -> dict:
-    """{"episodes", "at_frame", side: {"x", "y", "x_se", "y_se", "spread_m", "rms_error_m"}}: see the module
-    docstring (``--layout-gain``); ``spread_m`` is the demonstrations' palm spread (x, y standard deviation),
-    ``rms_error_m`` the predicted palm's distance from the demonstration's (x, y)."""
+def teacher_forced_gain(sampler, norm, latents: list, episodes: list, at_frame: int, seed: int,
+                        swap_states: bool = False) -> dict:
+    """{"episodes", "at_frame", "swap_states", side: {"x", "y", "x_se", "y_se", "spread_m", "rms_error_m"}}: see
+    the module docstring (``--layout-gain``); ``spread_m`` is the demonstrations' palm spread (x, y standard
+    deviation), ``rms_error_m`` the predicted palm's distance from the demonstration's (x, y).
+
+    ``swap_states``: each episode is run on its own frames but the next episode's states (the last takes the
+    first's), and each side adds ``state_x``, ``state_y`` (with ``_se``): the slope on the state donor's
+    palms. The two layouts are drawn independently, so the gains split what the frame and what the state
+    steer: a model that reads the layout off the image keeps x, y near 1 and state_x, state_y near 0."""
     from rwam_drake import g1
     from rwam_drake.robots import G1Pinocchio
     from rwam_drake.stats import slope_se
@@ -176,26 +184,26 @@ def teacher_forced_gain(sampler, norm, latents: list, episodes: list, at_frame: 
         q = pin.configuration(g1.NOMINAL_PELVIS_XYZ, g1.NOMINAL_PELVIS_QUAT_WXYZ, joints43)
         return [pin.frame_pose(q, frame)[:2, 3] for frame in g1.PALMS]
 
-    pred, want = [], []
-    for ep, lat in zip(episodes, latents):
-        if at_frame >= len(ep.states):
-            continue
-        states = norm.state(g1.policy_state(ep.states, ep.commands if command_state else None))
-        labels = target_labels(ep)
+    runs = [(ep, lat) for ep, lat in zip(episodes, latents) if at_frame < len(ep.states)]
+    if len(runs) < 3:
+        raise ValueError(f"--layout-gain: {len(runs)} episodes reach frame {at_frame}; need 3 or more")
+    want = np.asarray([palms_xy(target_labels(ep)[at_frame]) for ep, _ in runs])  # (episodes, side, xy)
+    pred = []
+    for i, (ep, lat) in enumerate(runs):
+        donor = runs[(i + 1) % len(runs)][0] if swap_states else ep
+        states = norm.state(g1.policy_state(donor.states, donor.commands if command_state else None))
         sampler.reset(seed)
         for k in range(0, at_frame + 1, K):  # the rolling cycles up to the one whose chunk holds at_frame
             chunk = sampler.next_chunk(Observation(lat[k], states[k], ep.instruction))
-        row = np.asarray(norm.actions_back(chunk)[at_frame - k], np.float64)
-        pred.append(palms_xy(row))
-        want.append(palms_xy(labels[at_frame]))
-    if len(pred) < 3:
-        raise ValueError(f"--layout-gain: {len(pred)} episodes reach frame {at_frame}; need 3 or more")
-    pred, want = np.asarray(pred), np.asarray(want)  # (episodes, side, xy)
-    out = {"episodes": len(pred), "at_frame": at_frame}
+        pred.append(palms_xy(np.asarray(norm.actions_back(chunk)[at_frame - k], np.float64)))
+    pred = np.asarray(pred)
+    out = {"episodes": len(pred), "at_frame": at_frame, "swap_states": swap_states}
     for j, side in enumerate(("left", "right")):
         row = {}
         for i, axis in enumerate("xy"):
             row[axis], row[f"{axis}_se"] = slope_se(want[:, j, i], pred[:, j, i])
+            if swap_states:
+                row[f"state_{axis}"], row[f"state_{axis}_se"] = slope_se(np.roll(want[:, j, i], -1), pred[:, j, i])
         row["spread_m"] = want[:, j].std(axis=0).tolist()
         row["rms_error_m"] = float(np.sqrt(np.mean(np.sum((pred[:, j] - want[:, j]) ** 2, axis=1))))
         out[side] = row
@@ -265,7 +273,7 @@ def run_layout_gain(p: argparse.ArgumentParser, args, sampler, norm, latents, ep
     from rwam_drake.io import atomic_write_json
     at_frame = round(args.layout_gain / g1.CONTROL_PERIOD_S)
     try:
-        res = teacher_forced_gain(sampler, norm, latents, episodes, at_frame, args.seed)
+        res = teacher_forced_gain(sampler, norm, latents, episodes, at_frame, args.seed, args.swap_states)
     except ValueError as e:
         p.error(str(e))
     for side in ("left", "right"):
@@ -273,10 +281,12 @@ def run_layout_gain(p: argparse.ArgumentParser, args, sampler, norm, latents, ep
         fmt = lambda v: "n/a" if v is None else f"{v:+.2f}"  # noqa: E731
         print(f"[offline_eval] layout gain at {args.layout_gain:g} s, {side} palm ({res['episodes']} episodes, teacher "
               f"forced): x {fmt(r['x'])} ± {fmt(r['x_se'])}, y {fmt(r['y'])} ± {fmt(r['y_se'])}; demonstrations spread "
-              f"{r['spread_m'][0] * 1000:.1f} / {r['spread_m'][1] * 1000:.1f} mm, error {r['rms_error_m'] * 1000:.1f} mm rms")
+              f"{r['spread_m'][0] * 1000:.1f} / {r['spread_m'][1] * 1000:.1f} mm, error {r['rms_error_m'] * 1000:.1f} mm rms"
+              + (f"; on the states' layout x {fmt(r['state_x'])}, y {fmt(r['state_y'])}" if args.swap_states else ""))
     if args.json:
         atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
-                                      "seed": args.seed, "at_s": args.layout_gain, "layout_gain": res})
+                                      "seed": args.seed, "at_s": args.layout_gain, "swap_states": args.swap_states,
+                                      "layout_gain": res})
     return 0
 
 
@@ -295,6 +305,8 @@ def main(argv=None) -> int:
                    help="instead: how far the prediction at these frames follows another episode's frame (see above)")
     p.add_argument("--layout-gain", type=float, default=None, metavar="T",
                    help="instead (joint_targets models): the palms' teacher-forced layout gain at T seconds (see above)")
+    p.add_argument("--swap-states", action="store_true",
+                   help="with --layout-gain: run each episode on the next one's states (what steers: frame or state)")
     p.add_argument("--vision", default=None, help="frame-encoder directory (default: weights/vision)")
     p.add_argument("--json", default=None, help="write the summary and per-cycle errors here")
     add_threads_arg(p)
@@ -319,6 +331,8 @@ def main(argv=None) -> int:
         p.error(str(e))
     if args.layout_gain is not None and args.frame_swap is not None:
         p.error("give --layout-gain or --frame-swap, not both")
+    if args.swap_states and args.layout_gain is None:
+        p.error("--swap-states goes with --layout-gain T")
     if args.layout_gain is not None and model.config.action_space != "joint_targets":
         p.error(f"{args.checkpoint}: --layout-gain reads body targets; config field 'action_space' is "
                 f"{model.config.action_space!r} (hand_tracks measures any model closed loop)")
