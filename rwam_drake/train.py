@@ -55,6 +55,9 @@ def make_parser() -> argparse.ArgumentParser:
                    help="imagination lever: in this share of rolling samples each action chunk is noised at the "
                         "level of the chunk --action-lag places on, so its video is the cleaner (default 0: off)")
     p.add_argument("--action-lag", type=int, metavar="L", help="chunks the actions' levels run ahead (default 1)")
+    p.add_argument("--state-noise", type=float, metavar="STD",
+                   help="copycat lever: Gaussian noise of this std on the normalized training state, so the frame, "
+                        "not the demonstration's own arm state, says where the objects lie (default 0: off)")
     p.add_argument("--vision", help="frame-encoder directory (default: weights/vision)")
     p.add_argument("--init-from", metavar="RUN", help="fine-tune from this run's weights and normalization")
     p.add_argument("--threads", type=int, help="torch threads (default 1: bitwise reproducible)")

@@ -61,6 +61,7 @@ class TrainConfig:
     noise_mix_p: float = 0.0
     action_lag_p: float = 0.0               # imagination lever: share of rolling samples with noisier actions
     action_lag: int = 1                     # ... at the level of the chunk this many places on
+    state_noise: float = 0.0                # copycat lever: std of noise on the normalized training state
     vision: str | None = None               # frame encoder (None: weights/vision)
     init_from: str | None = None            # fine-tune from this run's weights and normalization
     threads: int = 1                        # torch threads (1: bitwise reproducible on one machine)
@@ -94,6 +95,7 @@ class TrainConfig:
                   (self.action_lag_p > 0 or self.action_lag == 1, "action_lag", "1 (its default) unless action_lag_p > 0"),
                   (self.action_lag_p == 0 or self.action_lag < min(self.windows or [WamConfig.window]), "action_lag",
                    "fewer chunks than the smallest window (else every lagged action chunk is pure noise)"),
+                  (self.state_noise >= 0, "state_noise", ">= 0 (0: off)"),
                   (self.windows is None or (self.windows and min(self.windows) >= 1), "windows", "window sizes >= 1"),
                   (self.windows is None or self.method == "rolling", "windows",
                    "unset for the baselines (they denoise one chunk)")]
@@ -249,6 +251,7 @@ def model_config(cfg: TrainConfig, latents):
     shape = dict(video_tokens=int(Tv), video_dim=int(Dv), a2a_bidirectional=cfg.a2a, future_video=cfg.future_video,
                  noise_mix=cfg.noise_mix,
                  noise_mix_p=cfg.noise_mix_p, action_lag_p=cfg.action_lag_p, action_lag=cfg.action_lag,
+                 state_noise=cfg.state_noise,
                  action_space=cfg.action_space, action_dim=g1.action_size(cfg.action_space),
                  method=cfg.method)
     if cfg.action_width is not None:

@@ -112,11 +112,14 @@ def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path, capsy
     assert (cfg["a2a_bidirectional"], cfg["noise_mix"], cfg["noise_mix_p"], cfg["future_video"]) == (True, "constant", 0.5, False)
     with pytest.raises(SystemExit):  # WamConfig's own check, reported as a usage error
         train.main(["--data", str(demos), "--out", str(tmp_path / "bad"), "--noise-mix-p", "1.5"] + TRAIN)
-    lag = tmp_path / "lag"  # the imagination lever: noisier actions than video in a share of rolling samples
+    lag = tmp_path / "lag"  # the imagination lever (noisier actions than video) beside the copycat one (state noise)
     assert train.main(["--data", str(demos), "--out", str(lag), "--action-lag-p", "0.25", "--action-lag", "2",
-                       "--steps", "2"] + TRAIN[:4] + TRAIN[6:]) == 0
+                       "--state-noise", "0.2", "--steps", "2"] + TRAIN[:4] + TRAIN[6:]) == 0
     cfg = json.loads((lag / "config.json").read_text())["config"]
-    assert (cfg["action_lag_p"], cfg["action_lag"], cfg["future_video"]) == (0.25, 2, True)
+    assert (cfg["action_lag_p"], cfg["action_lag"], cfg["future_video"], cfg["state_noise"]) == (0.25, 2, True, 0.2)
+    with pytest.raises(SystemExit):
+        train.main(["--data", str(demos), "--out", str(tmp_path / "bad1"), "--state-noise", "-1"] + TRAIN)
+    assert "TrainConfig.state_noise" in capsys.readouterr().err
     for bad in (["--action-lag-p", "0.5", "--no-video"],  # the lever needs video to be cleaner than
                 ["--action-lag", "2"],  # a lag without a share does nothing
                 ["--action-lag-p", "0.5", "--action-lag", "2", "--windows", "2-5"]):  # W = 2: all pure noise

@@ -242,3 +242,23 @@ def test_with_one_minus_sigma_an_action_chunk_at_pure_noise_weighs_nothing_and_i
     only_video, _ = flow_matching_loss(zero, batch, torch.Generator().manual_seed(0),
                                        cfg.replace(lambda_video=1.0, lambda_action=0.0))
     assert only_video.item() > 0  # the video of that chunk keeps its own level's weight
+
+
+def test_state_noise_perturbs_only_the_state_the_model_sees_by_its_std():
+    cfg = WAM_T(state_noise=0.3)
+    batch = toy_batch(cfg, B=64)
+    model = MoTDenoiser(WAM_T())
+    seen = {}
+    orig = model.forward
+    model.forward = lambda obs, ids, state, *a, **k: (seen.setdefault("state", state), orig(obs, ids, state, *a, **k))[1]
+    flow_matching_loss(model, batch, torch.Generator().manual_seed(0), cfg)
+    diff = seen.pop("state") - batch["state"]
+    assert abs(diff.std().item() - 0.3) < 0.02 and abs(diff.mean().item()) < 0.02
+    # off (the default), the model sees the state as given and the loss is the default's to the bit
+    seen.clear()
+    l0, _ = flow_matching_loss(model, batch, torch.Generator().manual_seed(0), WAM_T())
+    assert seen["state"] is batch["state"]
+    l_zero, _ = flow_matching_loss(model, batch, torch.Generator().manual_seed(0), WAM_T(state_noise=0.0))
+    assert l0.item() == l_zero.item()
+    with pytest.raises(ValueError, match="state_noise"):
+        WAM_T(state_noise=-0.1)

@@ -36,6 +36,8 @@ def training_variant(meta: dict) -> str:
         parts.append(f"{cfg['noise_mix'].capitalize()} (p={cfg['noise_mix_p']:g})")
     if cfg.get("action_lag_p", 0.0) > 0:
         parts.append(f"action lag L={cfg.get('action_lag', 1)} (p={cfg['action_lag_p']:g})")
+    if cfg.get("state_noise", 0.0) > 0:
+        parts.append(f"state noise {cfg['state_noise']:g}")
     if cfg.get("future_video") is False:
         parts.append("w/o video")
     if extra.get("train_windows"):

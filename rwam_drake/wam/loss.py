@@ -10,6 +10,9 @@ so the mode probabilities are init 1-beta, rolling beta(1-p), alternative beta p
 Beyond the paper, ``action_lag_p`` > 0 noises the action chunks of that share of the (plain) rolling-mode samples
 more than their video: sigma^a_j = sigma_{j+L} (L = ``action_lag``; 1 past the window), sigma^v_j = sigma_j.
 
+``state_noise`` > 0 adds N(0, state_noise^2) to each sample's (normalized) state: the model sees the state
+only to that precision, and has to read finer facts (where the objects lie) off the frame.
+
 Noisy window (eq. 6): X~_j = (1 - sigma_j) X_j + sigma_j eps_j, independent eps for video and actions;
 target eps_j - X_j. Per-chunk losses l_j^v, l_j^a (eq. 7) are per-element means of the squared error
 within each modality ("video and action losses are averaged separately"). Objective (eq. 8):
@@ -111,7 +114,11 @@ def flow_matching_loss(model: MoTDenoiser, batch: dict, generator: torch.Generat
     s4a = sig_a[:, :, None, None]
     noisy_a = (1 - s4a) * actions + s4a * eps_a
     own = {} if sig_a is sig else {"sigma_action": sig_a}
-    pred_v, pred_a = model(batch["obs_latent"], batch["text_ids"], batch["state"],
+    state = batch["state"]
+    if cfg.state_noise > 0:  # drawn only when on, after the rest: the default's stream of draws is unchanged
+        state = state + cfg.state_noise * torch.randn(state.shape, generator=generator, device=state.device,
+                                                      dtype=state.dtype)
+    pred_v, pred_a = model(batch["obs_latent"], batch["text_ids"], state,
                            noisy_v if cfg.future_video else None, noisy_a, sig, actions_see_video=cfg.method != "fast",
                            **own)
     l_v = (((pred_v - (eps_v - video)) ** 2).mean(dim=(2, 3)) if cfg.future_video  # (B, W), eq. (7)
