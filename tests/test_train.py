@@ -603,3 +603,14 @@ def test_the_teacher_forced_layout_gain_is_one_for_the_demonstrations_own_target
     assert state["right"]["rms_error_m"] > 1e-3 and frame["right"]["rms_error_m"] < 1e-6
     with pytest.raises(ValueError, match="reach frame 45"):
         teacher_forced_gain(_Replayer(labels, K), norm, latents, episodes, at_frame=45, seed=0)
+
+
+def test_offline_eval_takes_the_episodes_of_the_given_collection_seeds_and_names_the_missing(capsys):
+    from types import SimpleNamespace
+    from rwam_drake.experiments.offline_eval import select_seeds
+    eps = [SimpleNamespace(meta={"seed": str(s)}) for s in (1000, 1001, 1003)]
+    assert select_seeds(eps, None, "d") is eps
+    assert [e.meta["seed"] for e in select_seeds(eps, [1001, 1002, 1003], "d")] == ["1001", "1003"]
+    assert "no episode of seed(s) 1002" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="no episode of seeds 5-6 .it holds 1000-1001,1003"):
+        select_seeds(eps, [5, 6], "d")

@@ -42,7 +42,7 @@ from collections import defaultdict
 import numpy as np
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_smooth_actions_arg, add_threads_arg, set_threads
+from rwam_drake.cli import add_smooth_actions_arg, add_threads_arg, parse_seeds, seeds_text, set_threads
 
 
 def episode_errors(sampler, norm, latents: np.ndarray, episode, seed: int, smooth_actions: int = 1) -> list[dict]:
@@ -285,9 +285,23 @@ def run_layout_gain(p: argparse.ArgumentParser, args, sampler, norm, latents, ep
               + (f"; on the states' layout x {fmt(r['state_x'])}, y {fmt(r['state_y'])}" if args.swap_states else ""))
     if args.json:
         atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
+                                      "seeds": None if args.seeds is None else seeds_text(args.seeds),
                                       "seed": args.seed, "at_s": args.layout_gain, "swap_states": args.swap_states,
                                       "layout_gain": res})
     return 0
+
+
+def select_seeds(episodes: list, seeds, data) -> list:
+    """The episodes collected on ``seeds`` (all of them for None). Seeds the data lacks (a collection keeps
+    only successful episodes) are named; none at all is an error."""
+    if seeds is None:
+        return episodes
+    have = {int(ep.meta.get("seed", -1)) for ep in episodes}
+    if not set(seeds) & have:
+        raise ValueError(f"{data}: no episode of seeds {seeds_text(seeds)} (it holds {seeds_text(have)})")
+    if missing := sorted(set(seeds) - have):
+        print(f"[offline_eval] {data} has no episode of seed(s) {seeds_text(missing)}; going on without")
+    return [ep for ep in episodes if int(ep.meta.get("seed", -1)) in set(seeds)]
 
 
 def main(argv=None) -> int:
@@ -300,6 +314,8 @@ def main(argv=None) -> int:
     p.add_argument("--baseline-steps", type=int, default=2000, help="training steps of the regression baseline")
     p.add_argument("--data", required=True, help="a LeRobotDataset v3.0 directory of G1 demonstrations")
     p.add_argument("--every", type=int, default=10, help="take every n-th episode (default 10)")
+    p.add_argument("--seeds", type=parse_seeds, default=None, metavar="A-B",
+                   help="only the episodes collected on these seeds (e.g. the layouts a model never trained on)")
     p.add_argument("--seed", type=int, default=0, help="the sampler's noise seed")
     p.add_argument("--frame-swap", default=None, metavar="K,K,...",
                    help="instead: how far the prediction at these frames follows another episode's frame (see above)")
@@ -326,7 +342,7 @@ def main(argv=None) -> int:
         return run_regression_baseline(p, args)
     try:
         model, info = load_policy_model(args.checkpoint)
-        episodes = dataset.load_episodes(args.data)[::args.every]
+        episodes = select_seeds(dataset.load_episodes(args.data), args.seeds, args.data)[::args.every]
     except (FileNotFoundError, ValueError) as e:
         p.error(str(e))
     if args.layout_gain is not None and args.frame_swap is not None:
