@@ -601,6 +601,9 @@ def test_the_teacher_forced_layout_gain_is_one_for_the_demonstrations_own_target
     state = teacher_forced_gain(_Replayer(labels, K, "state"), norm, latents, episodes, 21, 0, swap_states=True)
     assert frame["left"]["x"] == pytest.approx(1.0) and state["left"]["state_x"] == pytest.approx(1.0)
     assert state["right"]["rms_error_m"] > 1e-3 and frame["right"]["rms_error_m"] < 1e-6
+    mixed = [SimpleNamespace(**vars(ep), meta={"task_name": t}) for ep, t in zip(episodes, ["plate_stack", "bead_pour"] * 3)]
+    with pytest.raises(ValueError, match="one task's layouts; the data holds bead_pour, plate_stack"):
+        teacher_forced_gain(_Replayer(labels, K), norm, latents, mixed, 21, 0)
     with pytest.raises(ValueError, match="reach frame 45"):
         teacher_forced_gain(_Replayer(labels, K), norm, latents, episodes, at_frame=45, seed=0)
 

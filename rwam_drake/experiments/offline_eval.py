@@ -184,6 +184,9 @@ def teacher_forced_gain(sampler, norm, latents: list, episodes: list, at_frame: 
         q = pin.configuration(g1.NOMINAL_PELVIS_XYZ, g1.NOMINAL_PELVIS_QUAT_WXYZ, joints43)
         return [pin.frame_pose(q, frame)[:2, 3] for frame in g1.PALMS]
 
+    if len(tasks := {getattr(ep, "meta", {}).get("task_name") for ep in episodes}) > 1:
+        raise ValueError(f"--layout-gain regresses one task's layouts; the data holds {', '.join(sorted(map(str, tasks)))} "
+                         f"(take one with --data DIR@TASK)")
     runs = [(ep, lat) for ep, lat in zip(episodes, latents) if at_frame < len(ep.states)]
     if len(runs) < 3:
         raise ValueError(f"--layout-gain: {len(runs)} episodes reach frame {at_frame}; need 3 or more")
@@ -312,7 +315,8 @@ def main(argv=None) -> int:
                    help="instead: fit an MLP regressor on the other episodes and score it on the chosen ones")
     add_smooth_actions_arg(p, "labels for --regression-baseline: their centred N-frame average (odd; 1 = as recorded)")
     p.add_argument("--baseline-steps", type=int, default=2000, help="training steps of the regression baseline")
-    p.add_argument("--data", required=True, help="a LeRobotDataset v3.0 directory of G1 demonstrations")
+    p.add_argument("--data", required=True,
+                   help="a LeRobotDataset v3.0 directory of G1 demonstrations; DIR@TASK[,TASK] takes those tasks")
     p.add_argument("--every", type=int, default=10, help="take every n-th episode (default 10)")
     p.add_argument("--seeds", type=parse_seeds, default=None, metavar="A-B",
                    help="only the episodes collected on these seeds (e.g. the layouts a model never trained on)")
@@ -342,7 +346,9 @@ def main(argv=None) -> int:
         return run_regression_baseline(p, args)
     try:
         model, info = load_policy_model(args.checkpoint)
-        episodes = select_seeds(dataset.load_episodes(args.data), args.seeds, args.data)[::args.every]
+        root, tasks = dataset.split_data_spec(args.data)
+        episodes = dataset.select_tasks(root, dataset.load_episodes(root), tasks)
+        episodes = select_seeds(episodes, args.seeds, args.data)[::args.every]
     except (FileNotFoundError, ValueError) as e:
         p.error(str(e))
     if args.layout_gain is not None and args.frame_swap is not None:
@@ -361,7 +367,7 @@ def main(argv=None) -> int:
     smooth = int(info.get("extra", {}).get("smooth_actions", 1))
     model.eval()
     sampler = WindowSampler(model, seed=args.seed)
-    latents = frame_latents(args.data, episodes, load_vision(args.vision)[0], vision_weights_digest(args.vision))
+    latents = frame_latents(root, episodes, load_vision(args.vision)[0], vision_weights_digest(args.vision))
     if args.layout_gain is not None:
         return run_layout_gain(p, args, sampler, norm, latents, episodes)
     if args.frame_swap is not None:
