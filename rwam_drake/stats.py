@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 __all__ = ["wilson_interval", "mcnemar_p", "paired_change", "summarize", "evaluation_row", "replan_latencies",
-           "failure_progress", "median", "pct", "ci", "slope_se"]
+           "failure_progress", "median", "pct", "ci", "slope_se", "slopes_se"]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -53,6 +53,21 @@ def slope_se(x, y) -> tuple[float | None, float | None]:
     resid = dy - slope * dx
     n = len(dx)
     return slope, (float(np.sqrt(resid @ resid / (n - 2) / denom)) if n > 2 else None)
+
+
+def slopes_se(xs, y) -> list[tuple[float, float]]:
+    """The least-squares slopes of ``y`` on several regressors at once (each a sequence as long as ``y``; an
+    intercept is fitted too) with their standard errors: [(slope, se), ...] in the order of ``xs``. Unlike
+    one ``slope_se`` per regressor, a share of ``y`` that follows one regressor does not leak into another's
+    slope through their chance correlation."""
+    X = np.column_stack([np.ones(len(y))] + [np.asarray(x, float) for x in xs])
+    y = np.asarray(y, float)
+    if len(y) <= X.shape[1]:
+        raise ValueError(f"slopes_se: {len(y)} points for {X.shape[1]} coefficients")
+    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    resid = y - X @ coef
+    cov = resid @ resid / (len(y) - X.shape[1]) * np.linalg.pinv(X.T @ X)
+    return [(float(coef[i]), float(np.sqrt(cov[i, i]))) for i in range(1, X.shape[1])]
 
 
 def median(values):

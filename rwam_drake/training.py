@@ -95,7 +95,7 @@ class TrainConfig:
                   (self.action_lag_p > 0 or self.action_lag == 1, "action_lag", "1 (its default) unless action_lag_p > 0"),
                   (self.action_lag_p == 0 or self.action_lag < min(self.windows or [WamConfig.window]), "action_lag",
                    "fewer chunks than the smallest window (else every lagged action chunk is pure noise)"),
-                  (self.state_noise >= 0, "state_noise", ">= 0 (0: off)"),
+                  (0 <= self.state_noise < float("inf"), "state_noise", "a finite std >= 0 (0: off)"),
                   (self.windows is None or (self.windows and min(self.windows) >= 1), "windows", "window sizes >= 1"),
                   (self.windows is None or self.method == "rolling", "windows",
                    "unset for the baselines (they denoise one chunk)")]

@@ -307,7 +307,7 @@ def test_a_trained_checkpoint_drives_the_diagram_and_refuses_another_method(trai
     assert "'method'" in capsys.readouterr().err
 
 
-def test_offline_eval_scores_a_run_on_its_demonstrations_per_task(trained, demos, tmp_path):
+def test_offline_eval_scores_a_run_on_its_demonstrations_per_task(trained, demos, tmp_path, capsys):
     from rwam_drake.experiments import offline_eval
     out = tmp_path / "offline.json"
     assert offline_eval.main(["--checkpoint", str(trained), "--data", str(demos), "--every", "1",
@@ -326,6 +326,11 @@ def test_offline_eval_scores_a_run_on_its_demonstrations_per_task(trained, demos
     assert json.loads(swap.read_text())["frame_swap"] == {}
     with pytest.raises(SystemExit):  # the layout gain reads body targets: a latent model has none
         offline_eval.main(["--checkpoint", str(trained), "--data", str(demos), "--layout-gain", "0.5"])
+    assert "reads body targets" in capsys.readouterr().err
+    for bad in (["--layout-gain", "-1"], ["--regression-baseline", "--seeds", "1000"]):
+        with pytest.raises(SystemExit):
+            offline_eval.main((["--checkpoint", str(trained)] if "--layout-gain" in bad else []) + ["--data", str(demos)] + bad)
+    assert "positive" in (err := capsys.readouterr().err) and "--regression-baseline takes every episode" in err
 
 
 def test_smoothed_labels_average_the_motion_latent_over_centred_frames_and_leave_the_hands():
@@ -579,9 +584,9 @@ def test_the_teacher_forced_layout_gain_is_one_for_the_demonstrations_own_target
     rng = np.random.default_rng(0)
     T, K = 40, 8
     episodes, latents = [], []
-    for i in range(6):  # each "layout" moves both arms' shoulders and elbows by its own offset
+    for i in range(6):  # each "layout" moves the arms by its own offset, on a reach common to all
         cmd = np.tile(g1.default_joint_positions()[g1.BODY], (T, 1)).astype(np.float32)
-        cmd[:, g1.ARMS] += rng.normal(scale=0.05, size=14).astype(np.float32)
+        cmd[:, g1.ARMS] += rng.normal(scale=0.05, size=14).astype(np.float32) + np.linspace(0, 0.5, T)[:, None]
         states = np.tile(g1.default_joint_positions(), (T, 1))
         states[:, 0] = i  # a leg joint names the episode (it moves no palm)
         episodes.append(SimpleNamespace(states=states, commands=cmd,
@@ -589,17 +594,20 @@ def test_the_teacher_forced_layout_gain_is_one_for_the_demonstrations_own_target
         latents.append(np.full((T, 16, 16), i, np.float32))
     labels = [np.pad(target_labels(ep), ((0, K), (0, 0)), mode="edge") for ep in episodes]
     norm = Normalization.identity(g1.TARGET_ACTION_SIZE, g1.STATE_DIM)
-    follows = teacher_forced_gain(_Replayer(labels, K), norm, latents, episodes, at_frame=21, seed=0)
-    assert follows["episodes"] == 6 and follows["at_frame"] == 21
-    for side in ("left", "right"):
-        assert follows[side]["x"] == pytest.approx(1.0) and follows[side]["y"] == pytest.approx(1.0)
-        assert follows[side]["rms_error_m"] < 1e-6 and min(follows[side]["spread_m"]) > 1e-3
+    for at in (21, 16, 8):  # inside a chunk and on its first row: the row of frame T, no other
+        follows = teacher_forced_gain(_Replayer(labels, K), norm, latents, episodes, at_frame=at, seed=0)
+        assert follows["episodes"] == 6 and follows["at_frame"] == at
+        for side in ("left", "right"):
+            assert follows[side]["x"] == pytest.approx(1.0) and follows[side]["y"] == pytest.approx(1.0)
+            assert follows[side]["rms_error_m"] < 1e-6 and min(follows[side]["spread_m"]) > 1e-3
     ignores = teacher_forced_gain(_Replayer(labels, K, "one place"), norm, latents, episodes, at_frame=21, seed=0)
     assert abs(ignores["left"]["x"]) < 1e-6 and ignores["left"]["rms_error_m"] > 1e-3
     # with each episode run on the next one's states, the gains tell a frame follower from a state follower
     frame = teacher_forced_gain(_Replayer(labels, K, "frame"), norm, latents, episodes, 21, 0, swap_states=True)
     state = teacher_forced_gain(_Replayer(labels, K, "state"), norm, latents, episodes, 21, 0, swap_states=True)
     assert frame["left"]["x"] == pytest.approx(1.0) and state["left"]["state_x"] == pytest.approx(1.0)
+    # fitted jointly: what follows one layout does not leak into the other's gain
+    assert abs(frame["left"]["state_x"]) < 1e-6 and abs(state["left"]["x"]) < 1e-6
     assert state["right"]["rms_error_m"] > 1e-3 and frame["right"]["rms_error_m"] < 1e-6
     mixed = [SimpleNamespace(**vars(ep), meta={"task_name": t}) for ep, t in zip(episodes, ["plate_stack", "bead_pour"] * 3)]
     with pytest.raises(ValueError, match="one task's layouts; the data holds bead_pour, plate_stack"):

@@ -250,15 +250,20 @@ def test_state_noise_perturbs_only_the_state_the_model_sees_by_its_std():
     model = MoTDenoiser(WAM_T())
     seen = {}
     orig = model.forward
-    model.forward = lambda obs, ids, state, *a, **k: (seen.setdefault("state", state), orig(obs, ids, state, *a, **k))[1]
+
+    def spy(obs, ids, state, noisy_v, noisy_a, *a, **k):
+        seen.update(state=state, noisy_v=noisy_v, noisy_a=noisy_a)
+        return orig(obs, ids, state, noisy_v, noisy_a, *a, **k)
+
+    model.forward = spy
     flow_matching_loss(model, batch, torch.Generator().manual_seed(0), cfg)
-    diff = seen.pop("state") - batch["state"]
+    on = dict(seen)
+    diff = on["state"] - batch["state"]
     assert abs(diff.std().item() - 0.3) < 0.02 and abs(diff.mean().item()) < 0.02
-    # off (the default), the model sees the state as given and the loss is the default's to the bit
-    seen.clear()
-    l0, _ = flow_matching_loss(model, batch, torch.Generator().manual_seed(0), WAM_T())
+    # off (the default), the model sees the state as given; on, the noisy window is the default's draw to the bit
+    flow_matching_loss(model, batch, torch.Generator().manual_seed(0), WAM_T())
     assert seen["state"] is batch["state"]
-    l_zero, _ = flow_matching_loss(model, batch, torch.Generator().manual_seed(0), WAM_T(state_noise=0.0))
-    assert l0.item() == l_zero.item()
-    with pytest.raises(ValueError, match="state_noise"):
-        WAM_T(state_noise=-0.1)
+    assert torch.equal(seen["noisy_v"], on["noisy_v"]) and torch.equal(seen["noisy_a"], on["noisy_a"])
+    for bad in (-0.1, float("inf"), float("nan")):
+        with pytest.raises(ValueError, match="state_noise"):
+            WAM_T(state_noise=bad)

@@ -24,7 +24,9 @@ policy that follows its own momentum more than what it sees.
 each episode the sampler runs teacher-forced as above up to the cycle whose chunk holds frame T (T s x 10),
 the chunk's body targets there are put through forward kinematics (Pinocchio, the pelvis at its nominal pose),
 and each palm's x and y are regressed on those of the demonstration's own targets at T, across episodes
-(1: the commands follow the layout as the expert's do; 0: one place for every layout). ``--swap-states``
+(1: the commands follow the layout as the expert's do; 0: one place for every layout). Unlike ``hand_tracks``,
+which regresses the measured palms on the object's starting place, this regresses commanded palms on
+commanded palms (the expert's), so the two gains are kin, not the same number. ``--swap-states``
 runs each episode's frames with another episode's states, and adds the gain on the states' layout: which of
 the two steers the hands. On episodes the
 model never saw it measures generalization over layouts in seconds; the closed loop adds its own drift.
@@ -42,7 +44,7 @@ from collections import defaultdict
 import numpy as np
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_smooth_actions_arg, add_threads_arg, parse_seeds, seeds_text, set_threads
+from rwam_drake.cli import add_smooth_actions_arg, add_threads_arg, parse_seeds, positive_seconds, seeds_text, set_threads
 
 
 def episode_errors(sampler, norm, latents: np.ndarray, episode, seed: int, smooth_actions: int = 1) -> list[dict]:
@@ -168,14 +170,18 @@ def teacher_forced_gain(sampler, norm, latents: list, episodes: list, at_frame: 
     deviation), ``rms_error_m`` the predicted palm's distance from the demonstration's (x, y).
 
     ``swap_states``: each episode is run on its own frames but the next episode's states (the last takes the
-    first's), and each side adds ``state_x``, ``state_y`` (with ``_se``): the slope on the state donor's
-    palms. The two layouts are drawn independently, so the gains split what the frame and what the state
-    steer: a model that reads the layout off the image keeps x, y near 1 and state_x, state_y near 0."""
+    first's), and each side adds ``state_x``, ``state_y`` (with ``_se``) and ``layouts_correlation_x/_y``. Then
+    the prediction is regressed on both layouts at once (``stats.slopes_se``), the frame's (x, y) and the state
+    donor's (state_x, state_y), so what follows one does not leak into the other's gain through the two
+    layouts' chance correlation: a model that reads the layout off the image keeps x, y near 1 and state_x,
+    state_y near 0."""
     from rwam_drake import g1
     from rwam_drake.robots import G1Pinocchio
-    from rwam_drake.stats import slope_se
+    from rwam_drake.stats import slope_se, slopes_se
     from rwam_drake.wam.sampler import Observation
     from rwam_drake.windows import target_labels
+    if at_frame < 0:
+        raise ValueError(f"--layout-gain: frame {at_frame} lies before the episode's start")
     K = sampler.config.chunk_len
     command_state = sampler.config.state_dim == g1.COMMAND_STATE_DIM
     pin = G1Pinocchio()
@@ -204,9 +210,12 @@ def teacher_forced_gain(sampler, norm, latents: list, episodes: list, at_frame: 
     for j, side in enumerate(("left", "right")):
         row = {}
         for i, axis in enumerate("xy"):
-            row[axis], row[f"{axis}_se"] = slope_se(want[:, j, i], pred[:, j, i])
-            if swap_states:
-                row[f"state_{axis}"], row[f"state_{axis}_se"] = slope_se(np.roll(want[:, j, i], -1), pred[:, j, i])
+            own, donor = want[:, j, i], np.roll(want[:, j, i], -1)
+            if not swap_states:
+                row[axis], row[f"{axis}_se"] = slope_se(own, pred[:, j, i])
+                continue
+            (row[axis], row[f"{axis}_se"]), (row[f"state_{axis}"], row[f"state_{axis}_se"]) = slopes_se([own, donor], pred[:, j, i])
+            row[f"layouts_correlation_{axis}"] = float(np.corrcoef(own, donor)[0, 1])
         row["spread_m"] = want[:, j].std(axis=0).tolist()
         row["rms_error_m"] = float(np.sqrt(np.mean(np.sum((pred[:, j] - want[:, j]) ** 2, axis=1))))
         out[side] = row
@@ -266,6 +275,7 @@ def run_frame_swap(p: argparse.ArgumentParser, args, sampler, norm, latents, epi
                   f"fit error {r['fit_error']:.2f}")
     if args.json:
         atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
+                                      "seeds": None if args.seeds is None else seeds_text(args.seeds),
                                       "seed": args.seed, "smooth_actions": smooth, "frame_swap": res})
     return 0
 
@@ -281,11 +291,12 @@ def run_layout_gain(p: argparse.ArgumentParser, args, sampler, norm, latents, ep
         p.error(str(e))
     for side in ("left", "right"):
         r = res[side]
-        fmt = lambda v: "n/a" if v is None else f"{v:+.2f}"  # noqa: E731
+        def g(name):
+            return "n/a" if r[name] is None else f"{r[name]:+.2f} ± {r[name + '_se'] or 0:.2f}"
         print(f"[offline_eval] layout gain at {args.layout_gain:g} s, {side} palm ({res['episodes']} episodes, teacher "
-              f"forced): x {fmt(r['x'])} ± {fmt(r['x_se'])}, y {fmt(r['y'])} ± {fmt(r['y_se'])}; demonstrations spread "
-              f"{r['spread_m'][0] * 1000:.1f} / {r['spread_m'][1] * 1000:.1f} mm, error {r['rms_error_m'] * 1000:.1f} mm rms"
-              + (f"; on the states' layout x {fmt(r['state_x'])}, y {fmt(r['state_y'])}" if args.swap_states else ""))
+              f"forced): x {g('x')}, y {g('y')}; demonstrations spread {r['spread_m'][0] * 1000:.1f} / "
+              f"{r['spread_m'][1] * 1000:.1f} mm, error {r['rms_error_m'] * 1000:.1f} mm rms"
+              + (f"; on the states' layout x {g('state_x')}, y {g('state_y')}" if args.swap_states else ""))
     if args.json:
         atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
                                       "seeds": None if args.seeds is None else seeds_text(args.seeds),
@@ -323,7 +334,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0, help="the sampler's noise seed")
     p.add_argument("--frame-swap", default=None, metavar="K,K,...",
                    help="instead: how far the prediction at these frames follows another episode's frame (see above)")
-    p.add_argument("--layout-gain", type=float, default=None, metavar="T",
+    p.add_argument("--layout-gain", type=positive_seconds, default=None, metavar="T",
                    help="instead (joint_targets models): the palms' teacher-forced layout gain at T seconds (see above)")
     p.add_argument("--swap-states", action="store_true",
                    help="with --layout-gain: run each episode on the next one's states (what steers: frame or state)")
@@ -343,6 +354,8 @@ def main(argv=None) -> int:
     from rwam_drake.wam.sampler import WindowSampler
     from rwam_drake.windows import Normalization, frame_latents
     if args.regression_baseline:
+        if args.seeds is not None or args.layout_gain is not None or "@" in str(args.data):
+            p.error("--regression-baseline takes every episode of a plain --data DIR: drop --seeds, --layout-gain and @TASK")
         return run_regression_baseline(p, args)
     try:
         model, info = load_policy_model(args.checkpoint)
@@ -382,6 +395,7 @@ def main(argv=None) -> int:
                                                      for k, v in s.items()))
     if args.json:
         atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
+                                      "seeds": None if args.seeds is None else seeds_text(args.seeds),
                                       "smooth_actions": smooth, "summary": summary, "episodes": dict(per_episode)})
     return 0
 

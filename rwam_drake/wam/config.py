@@ -71,7 +71,8 @@ class WamConfig:
     action_lag: int = 1
     # copycat lever (beyond the paper): the std of Gaussian noise added to the (normalized) state of every training
     # sample. The demonstrations' arm joints and the decoder's lead carry the expert's layout-aware plan, which in
-    # closed loop the policy's own state does not; noise at the scale of a layout leaves the frame to say where
+    # closed loop the policy's own state does not; noise at the scale of a layout leaves it to the frame to say
+    # where the objects lie
     state_noise: float = 0.0
     lambda_video: float = 1.0
     lambda_action: float = 1.0
@@ -110,8 +111,8 @@ class WamConfig:
             raise ValueError(f"WamConfig.noise_mix_p must lie in [0, 1], got {self.noise_mix_p!r}")
         if not 0.0 <= self.action_lag_p <= 1.0:
             raise ValueError(f"WamConfig.action_lag_p must lie in [0, 1], got {self.action_lag_p!r}")
-        if not self.state_noise >= 0.0:
-            raise ValueError(f"WamConfig.state_noise must be >= 0, got {self.state_noise!r}")
+        if not 0.0 <= self.state_noise < float("inf"):
+            raise ValueError(f"WamConfig.state_noise must be a finite std >= 0, got {self.state_noise!r}")
         if self.rho <= 0:
             raise ValueError(f"WamConfig.rho must be > 0, got {self.rho!r}")
 
