@@ -589,7 +589,7 @@ def test_the_teacher_forced_layout_gain_is_one_for_the_demonstrations_own_target
         cmd[:, g1.ARMS] += rng.normal(scale=0.05, size=14).astype(np.float32) + np.linspace(0, 0.5, T)[:, None]
         states = np.tile(g1.default_joint_positions(), (T, 1))
         states[:, 0] = i  # a leg joint names the episode (it moves no palm)
-        episodes.append(SimpleNamespace(states=states, commands=cmd,
+        episodes.append(SimpleNamespace(states=states, commands=cmd, meta={"task_name": "plate_stack"},
                                         actions=np.zeros((T, g1.ACTION_SIZE), np.float32), instruction="stack"))
         latents.append(np.full((T, 16, 16), i, np.float32))
     labels = [np.pad(target_labels(ep), ((0, K), (0, 0)), mode="edge") for ep in episodes]
@@ -609,7 +609,7 @@ def test_the_teacher_forced_layout_gain_is_one_for_the_demonstrations_own_target
     # fitted jointly: what follows one layout does not leak into the other's gain
     assert abs(frame["left"]["state_x"]) < 1e-6 and abs(state["left"]["x"]) < 1e-6
     assert state["right"]["rms_error_m"] > 1e-3 and frame["right"]["rms_error_m"] < 1e-6
-    mixed = [SimpleNamespace(**vars(ep), meta={"task_name": t}) for ep, t in zip(episodes, ["plate_stack", "bead_pour"] * 3)]
+    mixed = [SimpleNamespace(**{**vars(ep), "meta": {"task_name": t}}) for ep, t in zip(episodes, ["plate_stack", "bead_pour"] * 3)]
     with pytest.raises(ValueError, match="one task's layouts; the data holds bead_pour, plate_stack"):
         teacher_forced_gain(_Replayer(labels, K), norm, latents, mixed, 21, 0)
     with pytest.raises(ValueError, match="reach frame 45"):

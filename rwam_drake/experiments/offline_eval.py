@@ -47,25 +47,38 @@ import rwam_drake  # noqa: F401
 from rwam_drake.cli import add_smooth_actions_arg, add_threads_arg, parse_seeds, positive_seconds, seeds_text, set_threads
 
 
+def policy_states(sampler, norm, episode) -> np.ndarray:
+    """(T, state_dim) normalized states of an episode as the model observes them (with the decoder command's
+    lead for a 72-d model; an error names an episode that lacks it)."""
+    from rwam_drake import g1
+    command_state = sampler.config.state_dim == g1.COMMAND_STATE_DIM
+    if command_state and episode.commands is None:
+        raise ValueError(f"episode {episode.episode_index}: the model observes the decoder command, the data "
+                         f"has no {'observation.command'!r} feature")
+    return norm.state(g1.policy_state(episode.states, episode.commands if command_state else None))
+
+
+def teacher_forced_chunks(sampler, latents, states, instruction: str, seed: int, frames: int):
+    """Yield (k, chunk) for the closed loop's cycles at k = 0, K, 2K, ... < ``frames``, each run on the
+    recorded frame latent and state at k, the rolling window carried from cycle to cycle."""
+    from rwam_drake.wam.sampler import Observation
+    sampler.reset(seed)
+    for k in range(0, frames, sampler.config.chunk_len):
+        yield k, sampler.next_chunk(Observation(latents[k], states[k], instruction))
+
+
 def episode_errors(sampler, norm, latents: np.ndarray, episode, seed: int, smooth_actions: int = 1) -> list[dict]:
     """Per cycle: {"cycle", "frame", "latent_mse", "hands_mse"} of one teacher-forced episode, against the
     labels the model was trained on (``smooth_actions``: see ``windows.smooth_latents``)."""
     from rwam_drake import g1
-    from rwam_drake.wam.sampler import Observation
     from rwam_drake.windows import chunk_labels, smooth_latents
     K = sampler.config.chunk_len
     actions = smooth_latents(norm.actions(episode.actions), smooth_actions)
     on_plan = None if episode.on_plan_actions is None else smooth_latents(norm.actions(episode.on_plan_actions), smooth_actions)
-    command = episode.commands if sampler.config.state_dim == g1.COMMAND_STATE_DIM else None
-    if sampler.config.state_dim == g1.COMMAND_STATE_DIM and command is None:
-        raise ValueError(f"episode {episode.episode_index}: the model observes the decoder command, the data "
-                         f"has no {'observation.command'!r} feature")
-    states = norm.state(g1.policy_state(episode.states, command))
-    n = len(actions)
-    sampler.reset(seed)
+    states = policy_states(sampler, norm, episode)
     rows = []
-    for c, k in enumerate(range(0, n, K)):
-        chunk = sampler.next_chunk(Observation(latents[k], states[k], episode.instruction))
+    chunks = teacher_forced_chunks(sampler, latents, states, episode.instruction, seed, len(actions))
+    for c, (k, chunk) in enumerate(chunks):
         want = chunk_labels(actions, on_plan, k, K)
         err = (chunk - want) ** 2
         rows.append({"cycle": c, "frame": k, "latent_mse": float(err[:, g1.ACTION_LATENT].mean()),
@@ -120,7 +133,6 @@ def frame_swap(sampler, norm, latents: list, episodes: list, frames: list[int], 
     from rwam_drake.wam.sampler import Observation
     from rwam_drake.windows import smooth_latents
     K, L = sampler.config.chunk_len, g1.ACTION_LATENT
-    command_state = sampler.config.state_dim == g1.COMMAND_STATE_DIM
 
     def predict(latent, state, instruction):
         sampler.reset(seed)
@@ -131,7 +143,7 @@ def frame_swap(sampler, norm, latents: list, episodes: list, frames: list[int], 
 
     by_task = defaultdict(list)  # per episode once: (episode, frame latents, normalized states, labels)
     for ep, lat in zip(episodes, latents):
-        states = norm.state(g1.policy_state(ep.states, ep.commands if command_state else None))
+        states = policy_states(sampler, norm, ep)
         labels = smooth_latents(norm.actions(ep.actions), smooth_actions)[:, L]
         by_task[ep.meta.get("task_name", ep.instruction)].append((ep, lat, states, labels))
     out = {}
@@ -178,19 +190,16 @@ def teacher_forced_gain(sampler, norm, latents: list, episodes: list, at_frame: 
     from rwam_drake import g1
     from rwam_drake.robots import G1Pinocchio
     from rwam_drake.stats import slope_se, slopes_se
-    from rwam_drake.wam.sampler import Observation
     from rwam_drake.windows import target_labels
     if at_frame < 0:
         raise ValueError(f"--layout-gain: frame {at_frame} lies before the episode's start")
-    K = sampler.config.chunk_len
-    command_state = sampler.config.state_dim == g1.COMMAND_STATE_DIM
     pin = G1Pinocchio()
 
     def palms_xy(joints43):
         q = pin.configuration(g1.NOMINAL_PELVIS_XYZ, g1.NOMINAL_PELVIS_QUAT_WXYZ, joints43)
         return [pin.frame_pose(q, frame)[:2, 3] for frame in g1.PALMS]
 
-    if len(tasks := {getattr(ep, "meta", {}).get("task_name") for ep in episodes}) > 1:
+    if len(tasks := {ep.meta.get("task_name") for ep in episodes}) > 1:
         raise ValueError(f"--layout-gain regresses one task's layouts; the data holds {', '.join(sorted(map(str, tasks)))} "
                          f"(take one with --data DIR@TASK)")
     runs = [(ep, lat) for ep, lat in zip(episodes, latents) if at_frame < len(ep.states)]
@@ -200,10 +209,9 @@ def teacher_forced_gain(sampler, norm, latents: list, episodes: list, at_frame: 
     pred = []
     for i, (ep, lat) in enumerate(runs):
         donor = runs[(i + 1) % len(runs)][0] if swap_states else ep
-        states = norm.state(g1.policy_state(donor.states, donor.commands if command_state else None))
-        sampler.reset(seed)
-        for k in range(0, at_frame + 1, K):  # the rolling cycles up to the one whose chunk holds at_frame
-            chunk = sampler.next_chunk(Observation(lat[k], states[k], ep.instruction))
+        states = policy_states(sampler, norm, donor)
+        # the rolling cycles up to the one whose chunk holds at_frame; the last one's chunk is the prediction
+        *_, (k, chunk) = teacher_forced_chunks(sampler, lat, states, ep.instruction, seed, at_frame + 1)
         pred.append(palms_xy(np.asarray(norm.actions_back(chunk)[at_frame - k], np.float64)))
     pred = np.asarray(pred)
     out = {"episodes": len(pred), "at_frame": at_frame, "swap_states": swap_states}
@@ -259,6 +267,12 @@ def run_regression_baseline(p: argparse.ArgumentParser, args) -> int:
     return 0
 
 
+def record_header(args) -> dict:
+    """What every ``--json`` record of a checkpoint's run starts with: the model, the data and its selection."""
+    return {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
+            "seeds": None if args.seeds is None else seeds_text(args.seeds), "seed": args.seed}
+
+
 def run_frame_swap(p: argparse.ArgumentParser, args, sampler, norm, latents, episodes, smooth: int) -> int:
     """``--frame-swap K,K,...``: print and (``--json``) write ``frame_swap`` at those frames."""
     from rwam_drake.io import atomic_write_json
@@ -274,9 +288,7 @@ def run_frame_swap(p: argparse.ArgumentParser, args, sampler, norm, latents, epi
                   f"{r['frame_and_state_response']:.2f} with frame and state (cosine {r['frame_and_state_cosine']:+.2f}); "
                   f"fit error {r['fit_error']:.2f}")
     if args.json:
-        atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
-                                      "seeds": None if args.seeds is None else seeds_text(args.seeds),
-                                      "seed": args.seed, "smooth_actions": smooth, "frame_swap": res})
+        atomic_write_json(args.json, {**record_header(args), "smooth_actions": smooth, "frame_swap": res})
     return 0
 
 
@@ -298,9 +310,7 @@ def run_layout_gain(p: argparse.ArgumentParser, args, sampler, norm, latents, ep
               f"{r['spread_m'][1] * 1000:.1f} mm, error {r['rms_error_m'] * 1000:.1f} mm rms"
               + (f"; on the states' layout x {g('state_x')}, y {g('state_y')}" if args.swap_states else ""))
     if args.json:
-        atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
-                                      "seeds": None if args.seeds is None else seeds_text(args.seeds),
-                                      "seed": args.seed, "at_s": args.layout_gain, "swap_states": args.swap_states,
+        atomic_write_json(args.json, {**record_header(args), "at_s": args.layout_gain, "swap_states": args.swap_states,
                                       "layout_gain": res})
     return 0
 
@@ -394,9 +404,8 @@ def main(argv=None) -> int:
         print(f"[offline_eval] {task}: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
                                                      for k, v in s.items()))
     if args.json:
-        atomic_write_json(args.json, {"checkpoint": str(args.checkpoint), "data": str(args.data), "every": args.every,
-                                      "seeds": None if args.seeds is None else seeds_text(args.seeds),
-                                      "smooth_actions": smooth, "summary": summary, "episodes": dict(per_episode)})
+        atomic_write_json(args.json, {**record_header(args), "smooth_actions": smooth, "summary": summary,
+                                      "episodes": dict(per_episode)})
     return 0
 
 
