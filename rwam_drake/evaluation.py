@@ -111,6 +111,8 @@ class EvalConfig:
             if outside or len(set(pool)) != len(pool):
                 raise ValueError(f"EvalConfig.seeds {self.seeds!r}: evaluation seeds are distinct and lie in "
                                  f"{dataset.EVAL_SEEDS.start}-{dataset.EVAL_SEEDS.stop - 1}" + (f" (not {outside})" if outside else ""))
+        if self.seeds in dataset.SEED_SETS and self.rollouts > len(pool):  # else fewer would run than asked, unsaid
+            raise ValueError(f"EvalConfig.rollouts {self.rollouts}: the seed set {self.seeds!r} holds {len(pool)} seeds")
         return pool[:self.rollouts]
 
     def policy_fields(self, method: str, checkpoint) -> dict:

@@ -102,10 +102,11 @@ def load_policy_model(checkpoint=None, untrained: bool = False, seed: int = 0,
     return model, info
 
 
-def check_frozen_parts(checkpoint, extra: dict, codec_dir=None, vision_dir=None) -> None:
+def check_frozen_parts(checkpoint, extra: dict, codec_dir=None, vision_dir=None, *, codec: bool = True) -> None:
     """Refuse a frame encoder or codec other than the ones a checkpoint was trained with (its config's
     ``vision_sha256`` and ``codec_sha256``), naming the file: a policy fed another encoder's latents, or
-    whose actions another codec decodes, runs and computes something else."""
+    whose actions another codec decodes, runs and computes something else. ``codec=False`` checks the
+    frame encoder only (offline, where no codec decodes the model's actions)."""
     from rwam_drake.codec import codec_weights_digest
     from rwam_drake.vision import vision_weights_digest
     trained_with = extra.get("vision_sha256")
@@ -114,7 +115,7 @@ def check_frozen_parts(checkpoint, extra: dict, codec_dir=None, vision_dir=None)
                          f"encoder than {vision_dir or 'weights/vision'}: pass the one the policy was trained with "
                          f"(--vision DIR; vision_dir in a scenario)")
     codec_digest = extra.get("codec_sha256")  # recorded since issue 35; older checkpoints carry none
-    if codec_digest is not None and codec_digest != codec_weights_digest(codec_dir):
+    if codec and codec_digest is not None and codec_digest != codec_weights_digest(codec_dir):
         raise ValueError(f"{checkpoint}/config.json: field 'codec_sha256' ({codec_digest[:12]}...) names another codec "
                          f"than {codec_dir or 'weights/codec'}: pass the one the policy was trained with "
                          f"(--codec DIR; codec_dir in a scenario)")

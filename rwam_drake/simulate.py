@@ -155,6 +155,8 @@ def scenario_from_args(parser: argparse.ArgumentParser, args, given: set = froze
                         or args.window is not None or args.num_steps is not None):
         parser.error("--checkpoint/--untrained/--latency/--window/--num-steps apply to learned policies "
                      "(rolling, joint, fast) only")
+    if args.untrained and args.checkpoint is not None:
+        parser.error("--untrained and --checkpoint exclude each other")
     if args.checkpoint is not None and not os.path.isdir(args.checkpoint):
         parser.error(f"--checkpoint {args.checkpoint!r}: no such directory")
     if args.vision is not None and not learned:
@@ -164,7 +166,7 @@ def scenario_from_args(parser: argparse.ArgumentParser, args, given: set = froze
     commander = commander_for(args.policy) if args.codec is None else commander_for(args.policy, codec_dir=args.codec)
     if learned:
         commander = PolicyConfig(method=args.policy, checkpoint=args.checkpoint,
-                                 untrained=args.untrained and args.checkpoint is None, latency_ms=args.latency,
+                                 untrained=args.untrained, latency_ms=args.latency,
                                  asynchronous=args.asynchronous, align_async=args.align_async,
                                  instruction=args.instruction, window=args.window, num_steps=args.num_steps,
                                  codec_dir=args.codec, vision_dir=args.vision)

@@ -88,6 +88,8 @@ class TrainConfig:
                   (self.chunk_len is None or self.chunk_len >= 1, "chunk_len", ">= 1"),
                   (self.action_width is None or self.action_width >= 1, "action_width", ">= 1"),
                   (self.noise_mix in NOISE_MIXES, "noise_mix", f"one of {', '.join(NOISE_MIXES)}"),
+                  (0.0 <= self.noise_mix_p <= 1.0 and (self.noise_mix == "none") == (self.noise_mix_p == 0),
+                   "noise_mix/noise_mix_p", "a mix with a share in (0, 1], or none with 0 (either alone trains nothing)"),
                   (0.0 <= self.action_lag_p <= 1.0 and self.action_lag >= 1, "action_lag_p/action_lag",
                    "a share in [0, 1] / >= 1"),
                   (self.action_lag_p == 0 or (self.method == "rolling" and self.future_video), "action_lag_p",

@@ -159,6 +159,20 @@ def test_a_policy_refuses_another_codec_than_it_was_trained_with(tmp_path):
         load_policy(ck)
 
 
+def test_the_shipped_policy_names_its_codec_and_refuses_another(tmp_path):
+    from rwam_drake.codec import codec_weights_digest
+    from rwam_drake.policy import load_policy
+    meta = json.loads((weights_dir("policy") / "config.json").read_text())
+    assert meta["extra"]["codec_sha256"] == codec_weights_digest(weights_dir("codec"))
+    other = tmp_path / "codec"
+    shutil.copytree(weights_dir("codec"), other)
+    blob = bytearray((other / "codec.safetensors").read_bytes())
+    blob[-1] ^= 1  # one bit of one weight: another codec, loadable
+    (other / "codec.safetensors").write_bytes(bytes(blob))
+    with pytest.raises(ValueError, match="codec_sha256.*another codec"):
+        load_policy(weights_dir("policy"), codec_dir=other)
+
+
 def test_a_corrupted_dataset_is_refused_naming_the_file(tmp_path, capsys):
     from rwam_drake import dataset, train
     root = tmp_path / "demos"

@@ -126,3 +126,11 @@ def test_the_frame_encoder_trains_on_demonstrations_holding_out_whole_episodes_a
     assert extra["frames"] == 2 * 3 and np.isfinite(extra["heldout_psnr_db"])  # 0.3 s: decisions at 0, 0.1, 0.2 s
     model, _ = load_vision(out)
     assert model.encode(np.zeros((224, 320, 3), np.uint8)).shape == (16, 16)
+
+
+def test_the_frozen_part_trainers_ask_where_to_write_and_never_default_into_the_shipped_weights(capsys):
+    from rwam_drake.tools import train_codec, train_vision
+    for main in (train_codec.main, train_vision.main):
+        with pytest.raises(SystemExit) as e:
+            main([])
+        assert e.value.code == 2 and "--out" in capsys.readouterr().err

@@ -198,7 +198,9 @@ def test_shards_of_a_job_array_share_the_output_and_the_last_one_writes_the_resu
 def test_seed_sets_select_the_seeds_and_the_results_name_the_set(tmp_path, capsys):
     assert evaluation.EvalConfig(out="x").seed_list() == list(range(20))  # dev: 0-39, the first 20
     assert evaluation.EvalConfig(out="x", seeds="test", rollouts=40).seed_list() == list(range(40, 80))
-    assert evaluation.EvalConfig(out="x", seeds="5,7").seed_list() == [5, 7]
+    assert evaluation.EvalConfig(out="x", seeds="5,7").seed_list() == [5, 7]  # a list given: its seeds, all of them
+    with pytest.raises(ValueError, match="EvalConfig.rollouts 50: the seed set 'dev' holds 40 seeds"):
+        evaluation.EvalConfig(out="x", rollouts=50).validate()
     for bad in ("tset", "95-105", "3,3"):
         with pytest.raises(ValueError, match="EvalConfig.seeds"):
             evaluation.EvalConfig(out="x", seeds=bad).validate()

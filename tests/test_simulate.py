@@ -56,6 +56,7 @@ def test_smoke_episode_writes_video_and_json_and_prints_the_result_line(tmp_path
     (["--task", "plate_stack", "--policy", "rolling", "--untrained", "--async"], "--async needs --latency"),
     (["--task", "plate_stack", "--policy", "expert", "--vision", "weights/vision"], "--vision applies to learned"),
     (["--task", "plate_stack", "--policy", "expert", "--codec", "weights/codec"], "the scripted expert uses no codec"),
+    (["--task", "plate_stack", "--policy", "rolling", "--untrained", "--checkpoint", "weights/policy"], "exclude each other"),
 ])
 def test_bad_arguments_exit_2_listing_valid_choices(argv, needle, capsys):
     with pytest.raises(SystemExit) as e:

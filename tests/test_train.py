@@ -5,6 +5,7 @@ import dataclasses
 import json
 import os
 import subprocess
+import shutil
 import sys
 
 import numpy as np
@@ -13,6 +14,7 @@ import torch
 from safetensors.torch import load_file
 
 from rwam_drake import collect, simulate, train, training
+from rwam_drake.io import weights_dir
 from rwam_drake.windows import WindowData
 
 TINY = ["--method", "rolling", "--preset", "WAM-T", "--steps", "12", "--batch", "4", "--ckpt-every", "4",
@@ -126,6 +128,10 @@ def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path, capsy
         with pytest.raises(SystemExit):
             train.main(["--data", str(demos), "--out", str(tmp_path / "bad2")] + TRAIN + bad)
         assert "TrainConfig.action_lag" in capsys.readouterr().err
+    for bad in (["--noise-mix", "random"], ["--noise-mix-p", "0.5"]):  # either alone would train the default objective
+        with pytest.raises(SystemExit):
+            train.main(["--data", str(demos), "--out", str(tmp_path / "bad3")] + TRAIN + bad)
+        assert "TrainConfig.noise_mix/noise_mix_p" in capsys.readouterr().err
 
 
 def test_a_compiled_run_trains_the_same_model_to_rounding_and_resumes_only_compiled(trained, demos, tmp_path, capsys):
@@ -331,6 +337,14 @@ def test_offline_eval_scores_a_run_on_its_demonstrations_per_task(trained, demos
         with pytest.raises(SystemExit):
             offline_eval.main((["--checkpoint", str(trained)] if "--layout-gain" in bad else []) + ["--data", str(demos)] + bad)
     assert "positive" in (err := capsys.readouterr().err) and "--regression-baseline takes every episode" in err
+    other = tmp_path / "other_vision"  # another frame encoder than the run's: its latents would mean something else
+    shutil.copytree(weights_dir("vision"), other)
+    blob = bytearray((other / "vision.safetensors").read_bytes())
+    blob[-1] ^= 1
+    (other / "vision.safetensors").write_bytes(bytes(blob))
+    with pytest.raises(SystemExit):
+        offline_eval.main(["--checkpoint", str(trained), "--data", str(demos), "--vision", str(other)])
+    assert "vision_sha256" in capsys.readouterr().err
 
 
 def test_smoothed_labels_average_the_motion_latent_over_centred_frames_and_leave_the_hands():

@@ -359,7 +359,7 @@ def main(argv=None) -> int:
     set_threads(args.threads)
     from rwam_drake import dataset
     from rwam_drake.io import atomic_write_json, progress_bar
-    from rwam_drake.policy import load_policy_model
+    from rwam_drake.policy import check_frozen_parts, load_policy_model
     from rwam_drake.vision import load_vision, vision_weights_digest
     from rwam_drake.wam.sampler import WindowSampler
     from rwam_drake.windows import Normalization, frame_latents
@@ -369,6 +369,7 @@ def main(argv=None) -> int:
         return run_regression_baseline(p, args)
     try:
         model, info = load_policy_model(args.checkpoint)
+        check_frozen_parts(args.checkpoint, info.get("extra", {}), vision_dir=args.vision, codec=False)
         root, tasks = dataset.split_data_spec(args.data)
         episodes = dataset.select_tasks(root, dataset.load_episodes(root), tasks)
         episodes = select_seeds(episodes, args.seeds, args.data)[::args.every]

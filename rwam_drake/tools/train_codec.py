@@ -1,4 +1,4 @@
-"""Train the SONIC-style motion-latent codec: ``python -m rwam_drake.tools.train_codec [--out weights/codec]``.
+"""Train the SONIC-style motion-latent codec: ``python -m rwam_drake.tools.train_codec --out runs/frozen/codec``.
 
 Data (all kinematic, no simulator):
   * expert motions: each task's plan through ``rwam_drake.planner.ExpertPlanner`` (``--tasks``, default
@@ -10,8 +10,9 @@ Training: AdamW, cosine schedule, teacher forcing with noise on the decoder's "l
 lagged noisy joint positions/velocities as proprioception. Evaluation: closed-loop reconstruction RMS
 (decoder fed its own outputs, ``codec.decode_sequence``) on the held-out expert seeds.
 
-Seeded and single-threaded by default (``--threads 1``): the same command reproduces the shipped
-weights. Expert motions are cached in ``.cache/codec_data``, keyed by what they are sampled from (the
+Seeded and single-threaded by default (``--threads 1``): the same command reproduces the same weights.
+``--out`` has no default: the shipped ``weights/codec`` (trained on seeds 0-9, which training seeds now
+exclude) is only ever replaced on purpose, with the policy trained through it. Expert motions are cached in ``.cache/codec_data``, keyed by what they are sampled from (the
 plan's numbers and its IK knots), so edits to source text alone do not invalidate them; the weights'
 config records a digest of the motions they were trained on (``expert_motions_sha256``).
 """
@@ -26,7 +27,7 @@ import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
 from rwam_drake import g1
 from rwam_drake.cli import add_training_args, seeds_text, training_seeds
 from rwam_drake.expert_motion import expert_motion, motions_digest, random_motion
-from rwam_drake.io import weights_dir
+
 import numpy as np
 
 def windows(seq_norm: np.ndarray):
@@ -98,7 +99,7 @@ def fit(codec, cfg, data, steps: int, batch: int, lr: float, gen, t0: float) -> 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.tools.train_codec", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", default=str(weights_dir("codec")))
+    p.add_argument("--out", required=True, help="where to write the weights (e.g. runs/frozen/codec)")
     p.add_argument("--tasks", default="plate_stack,doll_place,bead_pour",
                    help="comma-separated tasks whose expert motions the codec is trained on")
     p.add_argument("--train-seeds", type=training_seeds, default="1000-1019", help="expert layouts trained on (training seeds: 1000 up)")

@@ -1,13 +1,14 @@
-"""Train the head-camera frame autoencoder: ``python -m rwam_drake.tools.train_vision --data DIR [--out weights/vision]``.
+"""Train the head-camera frame autoencoder: ``python -m rwam_drake.tools.train_vision --data DIR --out runs/frozen/vision``.
 
-Frames: with ``--data`` (how the shipped encoder is made), every ``--stride``-th frame of a demonstration
+Frames: with ``--data`` (how ``scripts/rebuild_frozen.sh`` makes it; the shipped ``weights/vision`` was trained on renders), every ``--stride``-th frame of a demonstration
 dataset's episodes, every ``--holdout``-th episode of each task held out (``tools.probe``'s split), so the
 reported PSNR is on layouts the encoder never saw. Without it, frames are rendered kinematically (no
 dynamics): the task's diagram with its head camera, the robot posed along the scripted expert's motion and
 along random smooth motions (``rwam_drake.expert_motion``), the plates at their seeded poses (``--seeds``,
 training seeds only) or scattered on the table; rendered frames are cached in ``.cache/vision_frames``,
 keyed by the sources they depend on (``render_source_key``). Seeded, single-threaded: the same command
-reproduces the same weights. The weights' config records the seeds of the layouts trained on.
+reproduces the same weights. The weights' config records the seeds of the layouts trained on. ``--out`` has
+no default: the shipped ``weights/vision`` is only ever replaced on purpose, with the policy trained on it.
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ import time
 import rwam_drake  # noqa: F401
 from rwam_drake import g1
 from rwam_drake.cli import add_training_args, seeds_text, training_seeds
-from rwam_drake.io import REPO_ROOT, atomic_save_npy, cache_root, weights_dir
+from rwam_drake.io import REPO_ROOT, atomic_save_npy, cache_root
 import numpy as np
 
 CACHE = cache_root() / "vision_frames"
@@ -108,7 +109,7 @@ def _digest(root) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rwam_drake.tools.train_vision", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", default=str(weights_dir("vision")))
+    p.add_argument("--out", required=True, help="where to write the weights (e.g. runs/frozen/vision)")
     p.add_argument("--task", default="plate_stack")
     p.add_argument("--seeds", type=training_seeds, default="1000-1005", help="rendered layouts (without --data)")
     p.add_argument("--per-seed", type=int, default=80)
