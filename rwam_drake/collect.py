@@ -12,7 +12,11 @@ seeds 0-99 (``rwam_drake.dataset.EVAL_SEEDS``).
 
 Recovery data (``--perturb ARMS,WAIST,LEGS``, DART-style): the expert executes its plan plus smooth
 per-joint noise of these amplitudes (``rwam_drake.scenario.MotionPerturbation``) while the recorded action
-stays the clean expert's, the latent that brings the robot back onto the plan.
+stays the clean expert's, the latent that brings the robot back onto the plan. ``--layout-shift M``: the
+body follows the plan made for the objects shifted by up to M metres (seeded per episode), faded back to
+the true plan on the way into each grasp, while the labels stay the true plan's, among them its joint
+targets (``action.plan_targets``, what ``joint_targets`` training learns from such episodes): states that
+point at the wrong layout, with only the frame to show the right one.
 
 Writes are atomic per episode and a rerun resumes: each finished episode is staged under ``DIR/staging``
 (its record written last), and the dataset's tables are rebuilt from the staged episodes in plan order
@@ -37,15 +41,16 @@ def plan_episodes(tasks: list[str], episodes: int, seed_start: int) -> list[tupl
 
 
 def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: float, duration_s, threads: int,
-                    perturb_rad: tuple = (0.0, 0.0, 0.0), codec_dir: str | None = None) -> dict:
+                    perturb_rad: tuple = (0.0, 0.0, 0.0), codec_dir: str | None = None,
+                    layout_shift_m: float = 0.0) -> dict:
     """Run one expert_latent episode with the camera recording and stage it under ``root``."""
     from rwam_drake import dataset
     from rwam_drake.episode import demonstration, run_episode
     from rwam_drake.scenario import ExpertLatentConfig, MotionPerturbation, Scenario, WorldConfig, plant_config
     set_threads(threads)
     arms, waist, legs = perturb_rad
-    commander = ExpertLatentConfig(perturbation=MotionPerturbation(arms_rad=arms, waist_rad=waist, legs_rad=legs),
-                                   codec_dir=codec_dir)
+    commander = ExpertLatentConfig(perturbation=MotionPerturbation(arms_rad=arms, waist_rad=waist, legs_rad=legs,
+                                                                   layout_shift_m=layout_shift_m), codec_dir=codec_dir)
     scenario = Scenario(task=task, seed=seed, commander=commander,
                         world=WorldConfig(keep_frames=True, plant=plant_config(time_step_s)))
     ep = run_episode(scenario, duration_s, progress=False)
@@ -84,7 +89,7 @@ def run_shard(args, root: Path, plan) -> None:
                   f"sim_s={rec['sim_s']:.1f} wall_s={rec['wall_s']:.0f}")  # a line per episode, bar or not
         sys.stdout.flush()
 
-    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb, args.codec)
+    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb, args.codec, args.layout_shift)
             for pos, task, seed in todo]
     run_jobs(collect_episode, jobs, args.workers, report)
     bar.close()
@@ -107,6 +112,9 @@ def main(argv=None) -> int:
     p.add_argument("--perturb", type=_parse_perturb, default=(0.0, 0.0, 0.0), metavar="ARMS,WAIST,LEGS",
                    help="recovery data: execute the plan plus smooth joint noise of these amplitudes (rad, std), "
                         "record the clean expert action (default: none)")
+    p.add_argument("--layout-shift", type=float, default=0.0, metavar="M",
+                   help="recovery data: the body follows the plan for objects shifted by up to M metres in x and y, "
+                        "faded out into each grasp; labels stay the true plan's (default 0: none)")
     p.add_argument("--codec", default=None, metavar="DIR",
                    help="the motion-latent codec the expert acts through (default: weights/codec); the dataset "
                         "records its digest, and a policy trained on it runs with that codec")
@@ -116,6 +124,8 @@ def main(argv=None) -> int:
     add_time_step_arg(p)
     args = p.parse_args(argv)
     tasks = list(parse_tasks(p, args.tasks))
+    if not 0.0 <= args.layout_shift < 0.1:
+        p.error(f"--layout-shift {args.layout_shift}: expected metres in [0, 0.1) (the layouts vary by about 0.015)")
     if args.seed_start < dataset.TRAIN_SEED_START:
         p.error(f"--seed-start {args.seed_start}: training seeds must be >= {dataset.TRAIN_SEED_START} "
                 f"(seeds below are evaluation seeds)")
@@ -133,7 +143,7 @@ def main(argv=None) -> int:
         p.error(f"--codec: {e}")
     try:
         dataset.init_collection(root, plan, keep_failed=args.keep_failed, perturb_rad=args.perturb,
-                                codec_sha256=codec_sha256)
+                                codec_sha256=codec_sha256, layout_shift_m=args.layout_shift)
     except ValueError as e:
         p.error(str(e))
     t0 = time.perf_counter()

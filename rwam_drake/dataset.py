@@ -36,6 +36,7 @@ ROBOT_TYPE = "unitree_g1_dex3"
 IMAGE_KEY, STATE_KEY, ACTION_KEY = "observation.images.head", "observation.state", "action"
 ON_PLAN_KEY = "action.on_plan"  # perturbed collections: the expert's action had it followed the plan
 COMMAND_KEY = "observation.command"  # the decoder's body command (29 targets) each decision saw
+PLAN_TARGETS_KEY = "action.plan_targets"  # perturbed collections: the true plan's joint targets (labels)
 CHUNKS_SIZE = 1000
 DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
@@ -64,13 +65,15 @@ class ExtraFeature:
 OPTIONAL_FEATURES = (
     ExtraFeature(ON_PLAN_KEY, "on_plan_actions", "action_on_plan", tuple(ACTION_NAMES)),
     ExtraFeature(COMMAND_KEY, "commands", "command", tuple(g1.BODY_JOINTS)),
+    ExtraFeature(PLAN_TARGETS_KEY, "plan_targets", "plan_targets", tuple(g1.ROBOT_JOINTS)),
 )
 
 
 def features(optional: tuple[str, ...] = ()) -> dict:
     """The LeRobot feature table of a G1 demonstration, with the ``OPTIONAL_FEATURES`` keys in
     ``optional`` (``action.on_plan``: the perturbed expert's on-plan actions beside the corrective
-    ``action`` labels; ``observation.command``: the decoder's body command each decision saw)."""
+    ``action`` labels; ``observation.command``: the decoder's body command each decision saw;
+    ``action.plan_targets``: the perturbed expert's true-plan joint targets, its ``joint_targets`` labels)."""
     scalar = lambda dtype: {"dtype": dtype, "shape": [1], "names": None}  # noqa: E731
     return {
         IMAGE_KEY: {"dtype": "video", "shape": [g1.IMAGE_HEIGHT, g1.IMAGE_WIDTH, 3], "names": ["height", "width", "channels"],
@@ -143,15 +146,18 @@ def writer_lock(root, shard: tuple[int, int] = (0, 1)):
 
 def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = False,
                     perturb_rad: tuple = (0.0, 0.0, 0.0), layout_scale: float = 1.0,
-                    codec_sha256: str | None = None) -> None:
+                    codec_sha256: str | None = None, layout_shift_m: float = 0.0) -> None:
     """Create ``root`` for ``plan`` [(position, task, seed)], or check that an existing collection there
-    has the same plan, motion perturbation, layout scale and codec (a resumed run must not mix them).
+    has the same plan, motion perturbation (``perturb_rad``, ``layout_shift_m``), layout scale and codec (a
+    resumed run must not mix them).
     ``codec_sha256``: the digest of the codec the expert acted through (what the actions are made with)."""
     root = Path(root)
     rec = {"plan": [list(e) for e in plan], "keep_failed": bool(keep_failed),
            "train_seed_start": TRAIN_SEED_START, "eval_seeds": [EVAL_SEEDS.start, EVAL_SEEDS.stop - 1]}
     if any(perturb_rad):
         rec["perturb_rad"] = {"arms": perturb_rad[0], "waist": perturb_rad[1], "legs": perturb_rad[2]}
+    if layout_shift_m > 0:
+        rec["layout_shift_m"] = float(layout_shift_m)
     if layout_scale != 1.0:
         rec["layout_scale"] = float(layout_scale)
     if codec_sha256 is not None:
@@ -162,11 +168,13 @@ def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = 
             old = json.loads(path.read_text())
             if (old["plan"] != rec["plan"] or old["keep_failed"] != rec["keep_failed"]
                     or old.get("perturb_rad") != rec.get("perturb_rad")
+                    or old.get("layout_shift_m") != rec.get("layout_shift_m")
                     or old.get("layout_scale", 1.0) != rec.get("layout_scale", 1.0)
                     or old.get("codec_sha256") != rec.get("codec_sha256")):
                 codec = old.get("codec_sha256")
                 raise ValueError(f"{root}: holds a collection with another plan ({len(old['plan'])} episodes, "
                                  f"keep_failed={old['keep_failed']}, perturb_rad={old.get('perturb_rad')}, "
+                                 f"layout_shift_m={old.get('layout_shift_m')}, "
                                  f"layout_scale={old.get('layout_scale', 1.0)}, "
                                  f"codec_sha256={codec[:12] + '...' if codec else None}); "
                                  f"choose another --out, or resume with the same options")
@@ -401,6 +409,7 @@ class EpisodeData:
     meta: dict            # the episodes-table row (seed, success, ... when present)
     on_plan_actions: np.ndarray | None = None  # (N, 78) float32, perturbed collections only
     commands: np.ndarray | None = None         # (N, 29) float32 decoder body commands, where recorded
+    plan_targets: np.ndarray | None = None     # (N, 43) float32 the true plan's joint targets, perturbed only
 
     def read_frames(self, indices=None) -> np.ndarray:
         """(N, 224, 320, 3) uint8 RGB frames of this episode (all, or those at ``indices``)."""

@@ -128,6 +128,7 @@ class Demonstration:
     object_positions: np.ndarray  # (N, objects, 3) float32 world positions [m] (privileged: for probes, not policies)
     on_plan_actions: np.ndarray | None = None  # (N, 78) perturbed expert: the actions had it followed the plan
     commands: np.ndarray | None = None  # (N, 29) the decoder's body command [rad] each decision saw
+    plan_targets: np.ndarray | None = None  # (N, 43) perturbed expert: the true plan's joint targets (labels)
 
 
 def demonstration(ep: Episode) -> Demonstration:
@@ -156,9 +157,11 @@ def demonstration(ep: Episode) -> Demonstration:
         poses = world.task.object_poses(plant, scratch)
         names = names or sorted(poses)
         positions.append([poses[k][:3, 3] for k in names])
-    on_plan = None
+    on_plan = plan_targets = None
     if world.on_plan_logger is not None:
         on_plan = world.on_plan_logger.FindLog(ctx).data().T[1:n + 1].astype(np.float32)
+    if world.plan_target_logger is not None:
+        plan_targets = world.plan_target_logger.FindLog(ctx).data().T[1:n + 1].astype(np.float32)
     commands = None
     if world.target_logger is not None:
         # the 50 Hz log's row at time k * 0.1 s holds the command before that instant's update: the one
@@ -169,7 +172,7 @@ def demonstration(ep: Episode) -> Demonstration:
             raise ValueError(f"demonstration: {n} frames but {len(log)} logged body commands")
         commands = log[:n].astype(np.float32)
     return Demonstration(frames, np.ascontiguousarray(q.T, np.float32), actions[1:n + 1].astype(np.float32), times,
-                         names, np.asarray(positions, np.float32), on_plan, commands)
+                         names, np.asarray(positions, np.float32), on_plan, commands, plan_targets)
 
 
 def judged_episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, offset_m, progress: bool,

@@ -139,16 +139,22 @@ class MotionPerturbation:
     sinusoids, std = the amplitude, ramped in over the first ``ramp_s``) but still records the clean
     expert action: the latent that moves the robot from where the noise put it back onto the plan. A
     policy cloned from such episodes sees how to recover from its own drift. Zero (the default): none.
-    ``seed`` defaults to the episode seed."""
+
+    ``layout_shift_m`` > 0: the body executes the plan made for the objects shifted by a seeded horizontal
+    offset (each of x, y uniform in +-this), faded to the true plan on the way into each contact (so the
+    grasps still hold) and back out after it, while the recorded labels stay the true plan's. The states
+    then point at a wrong layout and only the frame at the right one: the data that a policy copying its
+    own state (instead of looking) is wrong on. ``seed`` defaults to the episode seed."""
     arms_rad: float = 0.0
     waist_rad: float = 0.0
     legs_rad: float = 0.0
     ramp_s: float = 1.0
     seed: int | None = None
+    layout_shift_m: float = 0.0
 
     @property
     def active(self) -> bool:
-        return max(self.arms_rad, self.waist_rad, self.legs_rad) > 0.0
+        return max(self.arms_rad, self.waist_rad, self.legs_rad, self.layout_shift_m) > 0.0
 
 
 @dataclass
@@ -168,7 +174,7 @@ class ExpertLatentConfig:
 
     def validate(self) -> None:
         _check_probe(self, "commander")
-        for name in ("arms_rad", "waist_rad", "legs_rad", "ramp_s"):
+        for name in ("arms_rad", "waist_rad", "legs_rad", "ramp_s", "layout_shift_m"):
             v = getattr(self.perturbation, name)
             if not (_finite(v) and v >= 0.0):
                 raise ValueError(f"scenario field 'commander.perturbation.{name}' must be >= 0, got {v!r}")

@@ -86,8 +86,12 @@ def target_labels(episode: dataset.EpisodeData) -> np.ndarray:
     """(T, 43) ``joint_targets`` labels of an episode: at frame t, the decoder's body command recorded at
     frame t + 1 (where frame t's latent took it, 0.1 s later; the last frame's repeats) and frame t's 14
     hand commands. Unlike the latent, these are absolute and free of the codec's quantization dither, so
-    where an object lies shows up in them directly (the encoder re-derives the latent, closed loop)."""
+    where an object lies shows up in them directly (the encoder re-derives the latent, closed loop).
+    A perturbed episode's labels are the true plan's targets it records (``plan_targets``): its commands
+    carry the perturbation."""
     from rwam_drake import g1
+    if episode.plan_targets is not None:
+        return np.asarray(episode.plan_targets, np.float32)
     if episode.commands is None:
         raise ValueError(f"episode {episode.episode_index} lacks the {dataset.COMMAND_KEY!r} feature that "
                          f"joint_targets labels are made of; record it with the current collect")
@@ -148,11 +152,13 @@ class WindowData:
         if action_space == "joint_targets" and smooth_actions != 1:
             raise ValueError(f"smooth_actions={smooth_actions}: joint_targets labels carry no quantization dither "
                              f"to average away; use 1")
-        perturbed = [e.episode_index for e in episodes if e.on_plan_actions is not None]
+        perturbed = [e.episode_index for e in episodes
+                     if e.on_plan_actions is not None and e.plan_targets is None]
         if action_space == "joint_targets" and perturbed:
             raise ValueError(f"joint_targets: {len(perturbed)} perturbed (collect --perturb) episodes (indices "
-                             f"{perturbed[:5]}...): their recorded commands include the injected motion noise, so "
-                             f"they are no targets; train joint_targets on clean collections")
+                             f"{perturbed[:5]}...) record no {dataset.PLAN_TARGETS_KEY!r}: their recorded commands "
+                             f"include the injected motion, so they are no targets; recollect them with the current "
+                             f"collect, or train joint_targets on clean collections")
         if command_state:
             missing = [e.episode_index for e in episodes if e.commands is None]
             if missing:

@@ -57,6 +57,7 @@ class World:
     meshcat: Meshcat | None = None
     policy_info: dict | None = None          # where the learned model came from ({"untrained": ...})
     on_plan_logger: VectorLogSink | None = None  # expert_latent, perturbed: the on-plan actions (every 0.1 s)
+    plan_target_logger: VectorLogSink | None = None  # expert_latent, perturbed: the plan's joint targets (0.1 s)
     lcm: object | None = None                # with Meshcat: the in-process LCM its visualizers hold by reference
 
     def robot_summary(self, root_context) -> RobotSummary:
@@ -95,20 +96,21 @@ class Commander:
     policy_info: dict | None = None
     label_logger: VectorLogSink | None = None
     on_plan_logger: VectorLogSink | None = None
+    plan_target_logger: VectorLogSink | None = None
 
 
 def _robot_state(st: Station):
     return st.plant.get_state_output_port(st.instance)
 
 
-def _planner(st: Station):
+def _planner(st: Station, shift_m=(0.0, 0.0, 0.0)):
     """The expert's plan from the objects' initial poses, shifted by the commander's ``plan_offset_m``
-    and its grasps loosened by ``grip_slack_m`` / ``grip_yaw_rad`` (zero by default): probes
-    of how much localization and grasp error the expert tolerates."""
+    (and ``shift_m``) and its grasps loosened by ``grip_slack_m`` / ``grip_yaw_rad`` (zero by default):
+    probes of how much localization and grasp error the expert tolerates."""
     from rwam_drake.planner import ExpertPlanner, loosen_grip
     poses = st.task.initial_object_poses()
     c = st.scenario.commander
-    offset = np.asarray(c.plan_offset_m, float)
+    offset = np.asarray(c.plan_offset_m, float) + np.asarray(shift_m, float)
     if offset.any():
         poses = {name: T.copy() for name, T in poses.items()}
         for T in poses.values():
@@ -149,23 +151,30 @@ def add_expert_latent(st: Station) -> Commander:
     pt = st.scenario.commander.perturbation
     noise = None
     planner = _planner(st)
-    if pt.active:  # arm noise only in free motion: the grasps tolerate a few millimetres
+    if max(pt.arms_rad, pt.waist_rad, pt.legs_rad) > 0:  # arm noise only in free motion: grasps tolerate a few mm
         noise = MotionNoise.from_groups(pt.arms_rad, pt.waist_rad, pt.legs_rad,
                                         st.scenario.seed if pt.seed is None else pt.seed, pt.ramp_s,
                                         arm_gate=planner.free_motion_gate)
-    commander = st.builder.AddSystem(ExpertLatentCommander(st.plant, st.instance, planner, codec, noise=noise))
+    shifted = None
+    if pt.layout_shift_m > 0:  # its own stream of the seed, apart from the task's and the noise's
+        rng = np.random.default_rng([int(st.scenario.seed if pt.seed is None else pt.seed), 0x736866])
+        shifted = _planner(st, np.r_[rng.uniform(-pt.layout_shift_m, pt.layout_shift_m, 2), 0.0])
+    commander = st.builder.AddSystem(ExpertLatentCommander(st.plant, st.instance, planner, codec, noise=noise,
+                                                           shifted=shifted))
     commander.set_name("expert_latent_commander")
     st.builder.Connect(_robot_state(st), commander.GetInputPort("robot_state"))
     decoder, action_logger, target_logger = add_decoder(st, commander, codec)
     st.builder.Connect(decoder.GetOutputPort("body_targets_rad"), commander.GetInputPort("current_command_rad"))
     label_logger = LogVectorOutput(commander.GetOutputPort("expert_action"), st.builder, g1.CONTROL_PERIOD_S)
     label_logger.set_name("expert_action_logger")
-    on_plan_logger = None
-    if noise is not None:
+    on_plan_logger = plan_target_logger = None
+    if pt.active:
         on_plan_logger = LogVectorOutput(commander.GetOutputPort("on_plan_action"), st.builder, g1.CONTROL_PERIOD_S)
         on_plan_logger.set_name("on_plan_action_logger")
+        plan_target_logger = LogVectorOutput(commander.GetOutputPort("plan_targets"), st.builder, g1.CONTROL_PERIOD_S)
+        plan_target_logger.set_name("plan_target_logger")
     return Commander(commander, decoder, decoder, action_logger=action_logger, target_logger=target_logger,
-                     label_logger=label_logger, on_plan_logger=on_plan_logger)
+                     label_logger=label_logger, on_plan_logger=on_plan_logger, plan_target_logger=plan_target_logger)
 
 
 def replay_actions(cfg, task: str, seed: int) -> np.ndarray:
@@ -307,7 +316,7 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
                  plant_state_logger=plant_state_logger, decoder=cmd.decoder, policy=cmd.policy,
                  action_logger=cmd.action_logger, target_logger=cmd.target_logger, replan_logger=cmd.replan_logger,
                  label_logger=cmd.label_logger, meshcat=meshcat, policy_info=cmd.policy_info,
-                 on_plan_logger=cmd.on_plan_logger, lcm=lcm)
+                 on_plan_logger=cmd.on_plan_logger, plan_target_logger=cmd.plan_target_logger, lcm=lcm)
 
 
 def initialize(world: World, root_context) -> None:

@@ -95,6 +95,25 @@ def test_a_perturbed_collection_records_the_on_plan_actions_beside_the_correctiv
     assert dataset.ON_PLAN_KEY in json.loads((root / "meta/stats.json").read_text())
 
 
+def test_a_layout_shifted_collection_records_the_true_plans_joint_targets_as_its_labels(tmp_path, capsys):
+    from rwam_drake.windows import WindowData, target_labels
+    root = tmp_path / "shifted"
+    argv = ["--tasks", "doll_place", "--episodes", "1", "--duration", "1.0", "--keep-failed", "--no-progress",
+            "--layout-shift", "0.015", "--out", str(root)]
+    assert collect.main(argv) == 0
+    info = json.loads((root / "meta/info.json").read_text())
+    assert info["features"][dataset.PLAN_TARGETS_KEY]["shape"] == [43]
+    assert json.loads((root / dataset.COLLECTION).read_text())["layout_shift_m"] == 0.015
+    (ep,) = dataset.load_episodes(root)
+    assert ep.plan_targets.shape == (10, 43) and ep.on_plan_actions is not None
+    np.testing.assert_array_equal(target_labels(ep), ep.plan_targets)  # joint_targets learn the true plan
+    lat = [np.zeros((10, 2, 2), np.float32)]
+    WindowData([ep], lat, chunk_len=2, window=2, text_vocab=64, text_len=6, action_space="joint_targets")
+    with pytest.raises(SystemExit):  # a resume must not mix shifted and unshifted episodes
+        collect.main(argv[:-4] + ["--out", str(root)])
+    assert "layout_shift_m=0.015" in capsys.readouterr().err
+
+
 def test_an_interrupted_collection_resumes_to_the_same_dataset(collected, tmp_path, monkeypatch):
     root = tmp_path / "demos"
     real = collect.collect_episode

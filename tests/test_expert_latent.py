@@ -55,6 +55,41 @@ def test_arm_noise_is_kept_to_free_motion_away_from_contact_waypoints():
     assert np.array_equal(noise(5.0), free(5.0))
 
 
+def test_a_shifted_plan_fades_out_into_each_contact_and_back_in_after_it():
+    from rwam_drake.planner import ExpertPlanner, Waypoint
+    plan = [Waypoint(2.0, None), Waypoint(1.0, None, contact=True), Waypoint(1.0, None, contact=True),
+            Waypoint(2.0, None), Waypoint(1.0, None)]
+    planner = ExpertPlanner(plan, ik=object())  # the fade needs the timing only
+    # waypoint k is approached over its own duration: into waypoint 1 over 2-3 s (1 -> 0 by minimum jerk),
+    # held on to waypoint 2 (3-4 s), out of the contacts towards waypoint 3 (4-6 s)
+    fade = [planner.contact_fade(t) for t in (0.0, 1.9, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 6.5, 9.0)]
+    assert fade == pytest.approx([1.0, 1.0, 0.5, 0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0])
+
+
+def test_a_layout_shifted_expert_reaches_for_the_wrong_layout_but_labels_the_true_plans_targets():
+    shifted = scenario(commander="expert_latent", task="plate_stack")
+    shifted.commander.perturbation = MotionPerturbation(layout_shift_m=0.03)
+    ep = run_episode(shifted, 6.0, progress=False)
+    w, c = ep.world, ep.context
+    assert w.label_logger is not None and w.plan_target_logger is not None
+    labels = np.asarray(w.plan_target_logger.FindLog(c).data().T)[1:]  # row k + 1: emitted at k * 0.1 s
+    # the true plan, from the commander's own knots and the pelvis it measured at each decision
+    planner, cc = w.commander.planner, w.commander.GetMyContextFromRoot(c)
+    knots = cc.get_discrete_state(w.commander._knots.index).value()[1:].reshape(w.commander._knots.shape)
+    xyz, quat, _, _, _ = w.layer.layout.split(np.asarray(w.state_logger.FindLog(c).data()))
+    tick = g1.CONTROL_PERIOD_S / g1.DECODER_TICKS_PER_ACTION
+    true = np.array([planner.targets_at(k * 0.1 + (g1.DECODER_TICKS_PER_ACTION - 1) * tick, xyz[:, k], quat[:, k], knots)
+                     for k in range(len(labels))])
+    # where the true plan goes (to the path IK's response to the pelvis logged a plant step apart)
+    np.testing.assert_allclose(labels[:, :g1.NUM_BODY], true[:, g1.BODY], atol=0.01)
+    hands_now = np.array([planner.targets_at(k * 0.1, xyz[:, k], quat[:, k], knots)[g1.HANDS] for k in range(len(labels))])
+    np.testing.assert_allclose(labels[:, g1.NUM_BODY:], hands_now, atol=1e-9)  # the hand commands now, unshifted
+    commands = np.asarray(w.target_logger.FindLog(c).data().T)[::5]  # 50 Hz: the command at each 0.1 s
+    reached = commands[1:len(labels) + 1] - labels[:len(commands) - 1, :g1.NUM_BODY]  # where each action took it
+    early, late = slice(5, 40), slice(52, 58)  # before the layout matters; reaching above the first plate
+    assert np.abs(reached[early]).max() < 0.05 < np.abs(reached[late]).max()  # the codec's error; then the shift
+
+
 def test_a_perturbed_expert_executes_noisy_latents_but_records_the_clean_correcting_ones():
     plain = scenario(commander="expert_latent")
     noisy = scenario(commander="expert_latent")

@@ -33,6 +33,7 @@ def test_a_scenario_round_trips_through_yaml_and_a_file(tmp_path):
     ("commander: !PolicyConfig {}\nworld: {camera: false}", "world.camera"),
     ("commander: !PolicyConfig {latency_ms: -5}", "latency"),
     ("commander: !ExpertLatentConfig {perturbation: {arms_rad: -0.1}}", "perturbation.arms_rad"),
+    ("commander: !ExpertLatentConfig {perturbation: {layout_shift_m: -0.01}}", "perturbation.layout_shift_m"),
     ("commander: !ExpertConfig {perturbation: {arms_rad: 0.03}}", "perturbation"),  # only expert_latent perturbs
     ("commander: {plan_offset_m: [0.0, 0.01]}", "3 finite numbers"),
     ("commander: !PolicyConfig {plan_offset_m: [0.0, 0.0, 0.01]}", "plan_offset_m"),  # the expert's probe only

@@ -177,8 +177,15 @@ def test_joint_target_labels_are_the_next_frames_decoder_command_and_this_frames
                    smooth_actions=5)
     from dataclasses import replace
     perturbed = replace(ep, on_plan_actions=ep.actions)  # a perturbed episode's commands carry the noise
-    with pytest.raises(ValueError, match="perturbed"):
+    with pytest.raises(ValueError, match="perturbed.*action.plan_targets"):
         WindowData([perturbed], lat, chunk_len=2, window=2, text_vocab=64, text_len=6, action_space="joint_targets")
+    # one that records its true plan's targets learns those, whatever its commands did
+    plan = np.random.default_rng(0).normal(size=(len(ep.states), g1.TARGET_ACTION_SIZE)).astype(np.float32)
+    labelled = replace(perturbed, plan_targets=plan)
+    np.testing.assert_array_equal(target_labels(labelled), plan)
+    data = WindowData([labelled, ep], lat * 2, chunk_len=2, window=2, text_vocab=64, text_len=6,
+                      action_space="joint_targets")
+    np.testing.assert_allclose(data.norm.actions_back(data.actions[0]), plan, atol=1e-4)
 
 
 def test_a_joint_targets_model_trains_and_drives_the_diagram_through_the_codec(demos, tmp_path, capsys):

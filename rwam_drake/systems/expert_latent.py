@@ -11,6 +11,14 @@ With a ``MotionNoise`` (DART-style recovery data) it executes the plan plus the 
 its ``expert_action`` output is still the clean expert's: the latent that takes the decoder from where
 the noise left it back onto the plan. Without one, ``expert_action`` equals ``action``.
 
+With a ``shifted`` planner (the plan for a shifted layout, ``MotionPerturbation.layout_shift_m``) it
+executes that plan instead, faded back to the true one on the way into each contact
+(``ExpertPlanner.contact_fade``), while every label stays the true plan's.
+
+``plan_targets`` is the true plan's absolute joint targets, the ``joint_targets`` label whatever was
+executed: the 29 body targets the decoder reaches by the end of this action (the last of its five ticks)
+and the 14 hand commands now. Unperturbed, they equal the decoder's recorded commands to the codec's error.
+
 ``on_plan_action`` is the latent of the same planned motion from where the plan itself is now (the plan's
 current targets as the decoder's command): what the expert emits at this step if every earlier step had
 followed the plan. A policy executes a chunk of 16 actions open loop, so its label for a chunk that
@@ -22,10 +30,10 @@ Input ports
   ``robot_state`` (G1 instance state), ``current_command_rad`` (29: the decoder's body targets now).
 Output ports
   ``action`` (78, executed), ``action_stamp`` (1), ``expert_action`` (78, the clean label),
-  ``on_plan_action`` (78, the label had the motion followed the plan).
+  ``on_plan_action`` (78, the label had the motion followed the plan), ``plan_targets`` (43).
 Discrete state
-  ``action`` ([stamp, action, expert_action, on_plan_action]: 1 + 3 x 78); ``knots`` (see
-  ``systems.expert.PlanKnots``).
+  ``action`` ([stamp, action, expert_action, on_plan_action, plan_targets]: 1 + 3 x 78 + 43); ``knots``
+  (see ``systems.expert.PlanKnots``; a second set for the shifted plan).
 """
 from __future__ import annotations
 
@@ -40,15 +48,17 @@ from rwam_drake.systems.expert import PlanKnots
 
 class ExpertLatentCommander(LeafSystem):
     def __init__(self, plant, instance, planner: ExpertPlanner, codec: C.MotionCodec,
-                 period_s: float = g1.CONTROL_PERIOD_S, noise: MotionNoise | None = None):
+                 period_s: float = g1.CONTROL_PERIOD_S, noise: MotionNoise | None = None,
+                 shifted: ExpertPlanner | None = None):
         super().__init__()
-        self.planner, self.codec, self.noise = planner, codec, noise
+        self.planner, self.codec, self.noise, self.shifted = planner, codec, noise, shifted
         self.layout = robots.G1StateLayout.from_plant(plant, instance)
         self.tick_s = period_s / g1.DECODER_TICKS_PER_ACTION
         self.DeclareVectorInputPort("robot_state", self.layout.nq + self.layout.nv)
         self.DeclareVectorInputPort("current_command_rad", g1.NUM_BODY)
-        self._x = self.DeclareDiscreteState(np.zeros(1 + 3 * g1.ACTION_SIZE))
+        self._x = self.DeclareDiscreteState(np.zeros(1 + 3 * g1.ACTION_SIZE + g1.NUM_JOINTS))
         self._knots = PlanKnots(self, planner)
+        self._shifted_knots = PlanKnots(self, shifted) if shifted is not None else None
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         n = g1.ACTION_SIZE
         self.DeclareVectorOutputPort("action", n,
@@ -61,7 +71,10 @@ class ExpertLatentCommander(LeafSystem):
                                      lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[1 + n:1 + 2 * n]),
                                      {self.xd_ticket()})
         self.DeclareVectorOutputPort("on_plan_action", n,
-                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[1 + 2 * n:]),
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[1 + 2 * n:1 + 3 * n]),
+                                     {self.xd_ticket()})
+        self.DeclareVectorOutputPort("plan_targets", g1.NUM_JOINTS,
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._x).value()[1 + 3 * n:]),
                                      {self.xd_ticket()})
 
     def _update(self, context, discrete_state):
@@ -76,10 +89,18 @@ class ExpertLatentCommander(LeafSystem):
         latent = self.codec.encode(future[:, g1.BODY], current)
         label = np.r_[latent, future[0, g1.HANDS]]
         executed = on_plan = label
-        if self.noise is not None:
-            offsets = np.array([self.noise(t + k * self.tick_s) for k in range(g1.DECODER_TICKS_PER_ACTION)])
-            executed = np.r_[self.codec.encode(future[:, g1.BODY] + offsets, current), future[0, g1.HANDS]]
+        if self.noise is not None or self.shifted is not None:
+            body = future[:, g1.BODY].copy()
+            ticks = [t + k * self.tick_s for k in range(g1.DECODER_TICKS_PER_ACTION)]
+            if self.shifted is not None:
+                sk = self._shifted_knots.get(context, discrete_state, xyz, quat)
+                away = np.array([self.shifted.targets_at(tk, xyz, quat, sk)[g1.BODY] for tk in ticks]) - body
+                body += np.array([self.planner.contact_fade(tk) for tk in ticks])[:, None] * away
+            if self.noise is not None:
+                body += np.array([self.noise(tk) for tk in ticks])
+            executed = np.r_[self.codec.encode(body, current), future[0, g1.HANDS]]
             # the plan's targets now stand in for the decoder's command (the last tick of the previous latent)
             plan_now = self.planner.targets_at(t, xyz, quat, knots)[g1.BODY]
             on_plan = np.r_[self.codec.encode(future[:, g1.BODY], plan_now), future[0, g1.HANDS]]
-        discrete_state.get_mutable_vector(self._x).set_value(np.r_[stamp + 1.0, executed, label, on_plan])
+        targets = np.r_[future[-1, g1.BODY], future[0, g1.HANDS]]
+        discrete_state.get_mutable_vector(self._x).set_value(np.r_[stamp + 1.0, executed, label, on_plan, targets])
