@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Issue 36's decisive ablation: the shipped recipe with the video branch off (no video tokens, no video
+# loss; `train --no-video`), trained on the rebuilt data like scripts/issue36_shift.sh's baseline B and
+# evaluated alike on development seeds 0-19, then compared with B on the same seeds. About 90 min on 2
+# CPU cores after scripts/rebuild_frozen.sh; every step resumes if rerun.
+#   bash scripts/issue36_novideo.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=.venv/bin/python
+bash scripts/rebuild_frozen.sh
+RUN=runs/v3/rolling_novideo
+$PY -m rwam_drake.train --data datasets/plate_v5 datasets/doll_bead_v2 --vision runs/frozen/vision --no-video \
+    --out "$RUN" --threads 2 --snapshot-every 1500 --compile
+$PY -m rwam_drake.evaluate --checkpoint "$RUN" --codec runs/frozen/codec --vision runs/frozen/vision \
+    --rollouts 20 --workers 2 --out "$RUN/eval_dev"
+[ -d runs/v3/rolling/eval_dev ] && $PY -m rwam_drake.experiments.compare --run rolling=runs/v3/rolling/eval_dev \
+    --run no_video="$RUN/eval_dev" --methods rolling --out runs/v3/compare_novideo
+echo "done: $RUN/eval_dev"
