@@ -124,8 +124,8 @@ def main(argv=None) -> int:
     add_time_step_arg(p)
     args = p.parse_args(argv)
     tasks = list(parse_tasks(p, args.tasks))
-    if not 0.0 <= args.layout_shift < 0.1:
-        p.error(f"--layout-shift {args.layout_shift}: expected metres in [0, 0.1) (the layouts vary by about 0.015)")
+    if not 0.0 <= args.layout_shift <= 0.05:
+        p.error(f"--layout-shift {args.layout_shift}: expected metres in [0, 0.05] (the layouts vary by about 0.015)")
     if args.seed_start < dataset.TRAIN_SEED_START:
         p.error(f"--seed-start {args.seed_start}: training seeds must be >= {dataset.TRAIN_SEED_START} "
                 f"(seeds below are evaluation seeds)")

@@ -158,6 +158,8 @@ def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = 
         rec["perturb_rad"] = {"arms": perturb_rad[0], "waist": perturb_rad[1], "legs": perturb_rad[2]}
     if layout_shift_m > 0:
         rec["layout_shift_m"] = float(layout_shift_m)
+    if any(perturb_rad) or layout_shift_m > 0:  # since the layout shift; a collection begun before has no such column
+        rec["plan_targets"] = True
     if layout_scale != 1.0:
         rec["layout_scale"] = float(layout_scale)
     if codec_sha256 is not None:
@@ -169,12 +171,13 @@ def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = 
             if (old["plan"] != rec["plan"] or old["keep_failed"] != rec["keep_failed"]
                     or old.get("perturb_rad") != rec.get("perturb_rad")
                     or old.get("layout_shift_m") != rec.get("layout_shift_m")
+                    or old.get("plan_targets") != rec.get("plan_targets")
                     or old.get("layout_scale", 1.0) != rec.get("layout_scale", 1.0)
                     or old.get("codec_sha256") != rec.get("codec_sha256")):
                 codec = old.get("codec_sha256")
                 raise ValueError(f"{root}: holds a collection with another plan ({len(old['plan'])} episodes, "
                                  f"keep_failed={old['keep_failed']}, perturb_rad={old.get('perturb_rad')}, "
-                                 f"layout_shift_m={old.get('layout_shift_m')}, "
+                                 f"layout_shift_m={old.get('layout_shift_m')}, plan_targets={old.get('plan_targets')}, "
                                  f"layout_scale={old.get('layout_scale', 1.0)}, "
                                  f"codec_sha256={codec[:12] + '...' if codec else None}); "
                                  f"choose another --out, or resume with the same options")

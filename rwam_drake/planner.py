@@ -170,17 +170,20 @@ class ExpertPlanner:
         return float(min(1.0, gap / ramp_s))
 
     def contact_fade(self, t: float) -> float:
-        """1 in free motion, 0 at and between ``contact`` waypoints, fading (minimum jerk) from 1 to 0 over
-        the segment into a contact and back to 1 over the segment out of one: how much of a shifted plan
-        (``MotionPerturbation.layout_shift_m``) the body may follow without spoiling a grasp."""
+        """How much of a shifted plan (``MotionPerturbation.layout_shift_m``) the body may follow without
+        spoiling a grasp: 1 in free motion; fading (minimum jerk) to 0 over the segment into a contact
+        waypoint; 0 at and between contacts and over the segment out of one (hands just released beside an
+        object rise clear of it first); back to 1 over the segment after that."""
         k = self.waypoint_index(t)
         if k >= len(self.plan):
             return 1.0
-        into, out_of = self.plan[k].contact, k > 0 and self.plan[k - 1].contact
-        if into == out_of:
-            return 0.0 if into else 1.0
+        contact = lambda i: i >= 0 and self.plan[i].contact  # noqa: E731
         s = float(min_jerk((t - self.t_knots[k]) / max(self.plan[k].duration_s, 1e-9)))
-        return 1.0 - s if into else s
+        if contact(k):
+            return 0.0 if contact(k - 1) else 1.0 - s
+        if contact(k - 1):
+            return 0.0
+        return s if contact(k - 2) else 1.0
 
     def solve_knots(self, pelvis_xyz, pelvis_quat_wxyz) -> np.ndarray:
         """Joint configuration at every waypoint, (len(plan), 43). Each IK is warm-started from the

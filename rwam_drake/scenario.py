@@ -186,7 +186,8 @@ class ReplayConfig:
     latent optionally averaged over ``smooth_actions`` centred frames and/or given white Gaussian noise of
     ``noise_std`` x the dataset's per-dimension action std (seeded by ``noise_seed``). The scenario's task
     and seed must be the episode's. ``targets``: play its ``joint_targets`` labels instead (next-frame decoder
-    commands and hand commands, ``windows.target_labels``), each encoded against the decoder's command."""
+    commands and hand commands, or a perturbed episode's recorded plan targets: ``windows.target_labels``),
+    each encoded against the decoder's command."""
     data: str | None = None
     episode: int = 0
     smooth_actions: int = 1

@@ -58,12 +58,12 @@ def test_arm_noise_is_kept_to_free_motion_away_from_contact_waypoints():
 def test_a_shifted_plan_fades_out_into_each_contact_and_back_in_after_it():
     from rwam_drake.planner import ExpertPlanner, Waypoint
     plan = [Waypoint(2.0, None), Waypoint(1.0, None, contact=True), Waypoint(1.0, None, contact=True),
-            Waypoint(2.0, None), Waypoint(1.0, None)]
+            Waypoint(1.0, None), Waypoint(2.0, None), Waypoint(1.0, None)]
     planner = ExpertPlanner(plan, ik=object())  # the fade needs the timing only
     # waypoint k is approached over its own duration: into waypoint 1 over 2-3 s (1 -> 0 by minimum jerk),
-    # held on to waypoint 2 (3-4 s), out of the contacts towards waypoint 3 (4-6 s)
-    fade = [planner.contact_fade(t) for t in (0.0, 1.9, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 6.5, 9.0)]
-    assert fade == pytest.approx([1.0, 1.0, 0.5, 0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0])
+    # held on to waypoint 2 (3-4 s) and away from it, clear of the object (4-5 s), back in over 5-7 s
+    fade = [planner.contact_fade(t) for t in (0.0, 1.9, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 6.0, 7.0, 7.5, 9.0)]
+    assert fade == pytest.approx([1.0, 1.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0])
 
 
 def test_a_layout_shifted_expert_reaches_for_the_wrong_layout_but_labels_the_true_plans_targets():
@@ -78,8 +78,8 @@ def test_a_layout_shifted_expert_reaches_for_the_wrong_layout_but_labels_the_tru
     knots = cc.get_discrete_state(w.commander._knots.index).value()[1:].reshape(w.commander._knots.shape)
     xyz, quat, _, _, _ = w.layer.layout.split(np.asarray(w.state_logger.FindLog(c).data()))
     tick = g1.CONTROL_PERIOD_S / g1.DECODER_TICKS_PER_ACTION
-    true = np.array([planner.targets_at(k * 0.1 + (g1.DECODER_TICKS_PER_ACTION - 1) * tick, xyz[:, k], quat[:, k], knots)
-                     for k in range(len(labels))])
+    lead = (g1.DECODER_TICKS_PER_ACTION - 2) * tick  # phase 3 of 5: the command recorded 0.1 s later (clean labels)
+    true = np.array([planner.targets_at(k * 0.1 + lead, xyz[:, k], quat[:, k], knots) for k in range(len(labels))])
     # where the true plan goes (to the path IK's response to the pelvis logged a plant step apart)
     np.testing.assert_allclose(labels[:, :g1.NUM_BODY], true[:, g1.BODY], atol=0.01)
     hands_now = np.array([planner.targets_at(k * 0.1, xyz[:, k], quat[:, k], knots)[g1.HANDS] for k in range(len(labels))])

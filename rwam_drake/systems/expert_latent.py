@@ -16,8 +16,10 @@ executes that plan instead, faded back to the true one on the way into each cont
 (``ExpertPlanner.contact_fade``), while every label stays the true plan's.
 
 ``plan_targets`` is the true plan's absolute joint targets, the ``joint_targets`` label whatever was
-executed: the 29 body targets the decoder reaches by the end of this action (the last of its five ticks)
-and the 14 hand commands now. Unperturbed, they equal the decoder's recorded commands to the codec's error.
+executed: the 29 body targets due at the fourth of the action's five ticks (the decoder, which ticks
+with this system, decodes phase j at tick j + 1, so the command recorded 0.1 s later is phase 3's: what
+``windows.target_labels`` takes as a clean episode's label) and the 14 hand commands now. Unperturbed,
+they equal those recorded commands to the codec's error (0.005 rad RMS).
 
 ``on_plan_action`` is the latent of the same planned motion from where the plan itself is now (the plan's
 current targets as the decoder's command): what the expert emits at this step if every earlier step had
@@ -52,6 +54,10 @@ class ExpertLatentCommander(LeafSystem):
                  shifted: ExpertPlanner | None = None):
         super().__init__()
         self.planner, self.codec, self.noise, self.shifted = planner, codec, noise, shifted
+        if shifted is not None and (not np.array_equal(shifted.t_knots, planner.t_knots)
+                                    or [w.contact for w in shifted.plan] != [w.contact for w in planner.plan]):
+            raise ValueError("ExpertLatentCommander: the shifted plan must keep the plan's timing and contacts "
+                             "(the fade into each contact is timed by the plan)")
         self.layout = robots.G1StateLayout.from_plant(plant, instance)
         self.tick_s = period_s / g1.DECODER_TICKS_PER_ACTION
         self.DeclareVectorInputPort("robot_state", self.layout.nq + self.layout.nv)
@@ -102,5 +108,5 @@ class ExpertLatentCommander(LeafSystem):
             # the plan's targets now stand in for the decoder's command (the last tick of the previous latent)
             plan_now = self.planner.targets_at(t, xyz, quat, knots)[g1.BODY]
             on_plan = np.r_[self.codec.encode(future[:, g1.BODY], plan_now), future[0, g1.HANDS]]
-        targets = np.r_[future[-1, g1.BODY], future[0, g1.HANDS]]
+        targets = np.r_[future[g1.DECODER_TICKS_PER_ACTION - 2, g1.BODY], future[0, g1.HANDS]]
         discrete_state.get_mutable_vector(self._x).set_value(np.r_[stamp + 1.0, executed, label, on_plan, targets])
