@@ -14,14 +14,14 @@ import copy
 import dataclasses
 import hashlib
 import json
-import math
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from rwam_drake.io import code_version  # noqa: F401  (re-exported: what a run records of the code)
 from rwam_drake.wam.config import METHODS, NOISE_MIXES, WamConfig
+from rwam_drake.wam.optim import (ema_decay_at, lr_at, setup_distributed, step_generator,  # noqa: F401 (re-exported)
+                                  update_ema, window_for_step)
 from rwam_drake.wam.presets import PRESETS
 
 __all__ = ["TrainConfig", "TrainError", "train", "lr_at", "ema_decay_at", "code_version", "RUN_FIELDS"]
@@ -100,7 +100,11 @@ class TrainConfig:
                   (0 <= self.state_noise < float("inf"), "state_noise", "a finite std >= 0 (0: off)"),
                   (self.windows is None or (self.windows and min(self.windows) >= 1), "windows", "window sizes >= 1"),
                   (self.windows is None or self.method == "rolling", "windows",
-                   "unset for the baselines (they denoise one chunk)")]
+                   "unset for the baselines (they denoise one chunk)"),
+                  (self.windows is None or WamConfig.window in self.windows, "windows",
+                   f"a set that holds W = {WamConfig.window}, the window the model runs at by default"),
+                  (self.method == "rolling" or (not self.a2a and self.noise_mix == "none"), "a2a/noise_mix",
+                   "off for the baselines (one chunk: no chunk mask to open, no profile to mix)")]
         for ok, name, want in checks:
             if not ok:
                 got = {n: getattr(self, n, None) for n in name.split("/")}
@@ -141,57 +145,6 @@ class TrainConfig:
         return None
 
 
-def lr_at(step: int, steps: int, lr: float, warmup_frac: float = 0.05) -> float:
-    """5% linear warm-up, then cosine decay to 0."""
-    warm = max(1, int(round(warmup_frac * steps)))
-    if step < warm:
-        return lr * (step + 1) / warm
-    return lr * 0.5 * (1.0 + math.cos(math.pi * min(1.0, (step - warm) / max(1, steps - warm))))
-
-
-def ema_decay_at(step: int, decay: float) -> float:
-    """The averaging weight at ``step`` (0-based): short memory while the weights move fast early on."""
-    return min(decay, (1.0 + step) / (10.0 + step))
-
-
-def step_generator(seed: int, rank: int, step: int):
-    from rwam_drake.wam.sampler import cycle_generator
-    return cycle_generator(seed * 1009 + rank, step)  # a stateless, well-mixed stream per (seed, rank, step)
-
-
-def window_for_step(windows, seed: int, step: int) -> int:
-    """The window size of one training step: the same on every rank (DDP replicas stay in step) and a
-    pure function of (seed, step), so a resumed run draws what an uninterrupted one did."""
-    import torch
-    from rwam_drake.wam.sampler import cycle_generator
-    g = cycle_generator(seed * 1009 + 104729, step)  # apart from every rank's batch stream
-    return windows[int(torch.randint(len(windows), (1,), generator=g))]
-
-
-def setup_distributed():
-    """(rank, world size, device); initializes torch.distributed under torchrun."""
-    import torch
-    import torch.distributed as dist
-    if "RANK" not in os.environ:
-        return 0, 1, torch.device("cpu")
-    cuda = torch.cuda.is_available()
-    dist.init_process_group("nccl" if cuda else "gloo")
-    rank = dist.get_rank()
-    device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0))) if cuda else torch.device("cpu")
-    if cuda:
-        torch.cuda.set_device(device)
-    return rank, dist.get_world_size(), device
-
-
-def update_ema(ema, model, decay: float) -> None:
-    import torch
-    with torch.no_grad():
-        for e, p in zip(ema.parameters(), model.parameters()):
-            e.lerp_(p.detach(), 1.0 - decay)
-        for e, b in zip(ema.buffers(), model.buffers()):
-            e.copy_(b)
-
-
 @dataclass
 class _Data:
     episodes: list
@@ -208,6 +161,10 @@ def load_data(cfg: TrainConfig, progress: bool) -> _Data:
     from rwam_drake.windows import dataset_digest, frame_latents
     try:
         specs = [dataset.split_data_spec(spec) for spec in cfg.data]
+        roots = [Path(root).resolve() for root, _ in specs]
+        for i, j in ((i, j) for i in range(len(specs)) for j in range(i)):
+            if roots[i] == roots[j] and (not specs[i][1] or not specs[j][1] or set(specs[i][1]) & set(specs[j][1])):
+                raise ValueError(f"{cfg.data[j]} and {cfg.data[i]} name the same episodes (each would count twice)")
         if cfg.verify:
             for root, _ in specs:
                 dataset.verify_dataset(root)
@@ -268,17 +225,22 @@ def model_config(cfg: TrainConfig, latents):
         raise TrainError(str(e)) from None
 
 
-def initial_weights(run, wcfg, vision_key: str) -> dict:
+def initial_weights(run, wcfg, data: "_Data", cfg: TrainConfig) -> dict:
     """What ``init_from`` starts from: the run's published weights and normalization, after checking that
-    its architecture (every ``WamConfig.ARCH_FIELDS``) and frame encoder are this run's. The new run keeps
-    the old normalization, so the weights see inputs scaled as they were trained on."""
+    its architecture (every ``WamConfig.ARCH_FIELDS``), frame encoder, codec, method and video branch are
+    this run's. The new run keeps the old normalization, so the weights see inputs scaled as they were."""
     from rwam_drake.wam.checkpoint import load_checkpoint
     from rwam_drake.windows import Normalization
     try:
         model, _, extra = load_checkpoint(run, expected_config=wcfg)
-        if extra.get("vision_sha256") not in (None, vision_key):
-            raise ValueError(f"it was trained on another frame encoder (vision_sha256 {extra['vision_sha256'][:12]}..., "
-                             f"this run's {vision_key[:12]}...)")
+        for key, mine in (("vision_sha256", data.vision_key), ("codec_sha256", data.codec_key)):
+            if extra.get(key) not in (None, mine):
+                raise ValueError(f"it was trained with another {'frame encoder' if key[0] == 'v' else 'codec'} "
+                                 f"({key} {extra[key][:12]}..., this run's data {mine[:12]}...)")
+        source = extra.get("train_config", {})
+        for name in ("method", "future_video"):  # not architecture, but what the weights were trained to do
+            if name in source and source[name] != getattr(cfg, name):
+                raise ValueError(f"it was trained with {name}={source[name]!r}, this run asks {getattr(cfg, name)!r}")
         if "normalization" not in extra:
             raise ValueError("its config.json has no 'normalization' (extra.normalization)")
     except (FileNotFoundError, ValueError) as e:
@@ -306,7 +268,9 @@ def run_metadata(cfg: TrainConfig, wcfg, data: _Data, windows_data, init, world:
             "vision_sha256": data.vision_key, "codec_sha256": data.codec_key, "seed": cfg.seed, "smooth_actions": 1, "ema": cfg.ema,
             "train_windows": None if cfg.windows is None else list(cfg.windows),
             "task_frames": windows_data.frames_per_task(), "task_weights": None,
-            "on_plan_labels": any(e.on_plan_actions is not None for e in data.episodes),
+            "on_plan_labels": cfg.action_space == "latent" and any(e.on_plan_actions is not None for e in data.episodes),
+            "plan_target_labels": cfg.action_space == "joint_targets" and any(e.plan_targets is not None
+                                                                            for e in data.episodes),
             "code_version": code_version(), "train_config": cfg.to_dict(),
             **({"init_from": init["provenance"]} if init is not None else {}),
             "recipe": {"optimizer": "AdamW", "lr": cfg.lr, "weight_decay": cfg.weight_decay, "warmup": 0.05,
@@ -396,8 +360,9 @@ def _loop(cfg: TrainConfig, wcfg, data, r: _Run, net, device, rank: int, end: in
     from rwam_drake.io import progress_bar
     from rwam_drake.wam import flow_matching_loss, save_checkpoint
     run, log = Path(cfg.out), Path(cfg.out) / "train_log.jsonl"
-    if r.start == 0 and rank == 0 and log.exists():
-        log.unlink()
+    if rank == 0 and log.exists():  # a resume keeps the rows up to its checkpoint, not those of the lost steps
+        kept = [row for row in log.read_text().splitlines() if row and json.loads(row)["step"] <= r.start]
+        log.write_text("".join(row + "\n" for row in kept))
     bar = progress_bar(rank == 0 and cfg.progress, total=cfg.steps, initial=r.start, desc="train", unit="step")
     t0 = time.perf_counter()
     r.model.train()
@@ -447,7 +412,7 @@ def train(cfg: TrainConfig, stop_after: int | None = None) -> Path:
     log = (lambda msg: print(msg, flush=True)) if rank == 0 else (lambda msg: None)
     data = load_data(cfg, progress=rank == 0 and cfg.progress)
     wcfg = model_config(cfg, data.latents)
-    init = None if cfg.init_from is None else initial_weights(cfg.init_from, wcfg, data.vision_key)
+    init = None if cfg.init_from is None else initial_weights(cfg.init_from, wcfg, data, cfg)
     try:
         W = wcfg.window if cfg.method == "rolling" else 1  # the baselines denoise one chunk
         windows_data = WindowData(data.episodes, data.latents, wcfg.chunk_len, W if cfg.windows is None else max(cfg.windows),

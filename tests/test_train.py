@@ -44,9 +44,13 @@ def trained_whole_and_resumed(args, tmp_path):
     whole, halves = tmp_path / "whole", tmp_path / "halves"
     assert train.main(args + ["--out", str(whole)]) == 0
     assert train.main(args + ["--out", str(halves), "--stop-after", "6"]) == 0
+    with open(halves / "train_log.jsonl", "a") as f:  # as if steps past the checkpoint were logged, then lost
+        f.write(json.dumps({"step": 7, "loss": 0.0}) + "\n")
     assert train.main(args + ["--out", str(halves)]) == 0
     a, b = load_file(whole / "model.safetensors"), load_file(halves / "model.safetensors")
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    steps = [[json.loads(row)["step"] for row in (r / "train_log.jsonl").read_text().splitlines()] for r in (whole, halves)]
+    assert steps[0] == steps[1]  # the log of the resumed run has each step once, as an uninterrupted one
     return whole, halves, a
 
 
@@ -128,10 +132,14 @@ def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path, capsy
         with pytest.raises(SystemExit):
             train.main(["--data", str(demos), "--out", str(tmp_path / "bad2")] + TRAIN + bad)
         assert "TrainConfig.action_lag" in capsys.readouterr().err
-    for bad in (["--noise-mix", "random"], ["--noise-mix-p", "0.5"]):  # either alone would train the default objective
+    with pytest.raises(SystemExit):  # a source named twice would count each of its episodes twice
+        train.main(["--data", str(demos), f"{demos}@doll_place", "--out", str(tmp_path / "twice")] + TRAIN)
+    assert "name the same episodes" in capsys.readouterr().err
+    for bad in (["--noise-mix", "random"], ["--noise-mix-p", "0.5"],  # either alone would train the default objective
+                ["--a2a", "--method", "joint"]):  # one chunk: nothing for either to change
         with pytest.raises(SystemExit):
             train.main(["--data", str(demos), "--out", str(tmp_path / "bad3")] + TRAIN + bad)
-        assert "TrainConfig.noise_mix/noise_mix_p" in capsys.readouterr().err
+        assert "TrainConfig." in capsys.readouterr().err
 
 
 def test_a_compiled_run_trains_the_same_model_to_rounding_and_resumes_only_compiled(trained, demos, tmp_path, capsys):
@@ -238,6 +246,10 @@ def test_a_fine_tuned_run_starts_from_the_given_runs_weights_and_normalization(t
         train.main(["--data", str(demos), "--out", str(tmp_path / "wider"), "--init-from", str(trained),
                     "--action-width", "8"] + TRAIN)
     assert "'action_width' is 16, expected 8" in capsys.readouterr().err
+    for flags, needle in ((["--no-video"], "future_video=True"), (["--method", "fast"], "method='rolling'")):
+        with pytest.raises(SystemExit):  # the same architecture, trained to do something else
+            train.main(["--data", str(demos), "--out", str(tmp_path / "other"), "--init-from", str(trained)] + TRAIN + flags)
+        assert needle in capsys.readouterr().err
 
 
 def test_the_ema_decay_starts_short_and_reaches_the_requested_value():
@@ -273,9 +285,9 @@ def test_training_with_the_window_drawn_per_step_covers_the_set_and_runs_at_any_
     draws = [training.window_for_step((1, 2, 3, 4, 5, 6, 7, 8), 0, s) for s in range(200)]
     assert set(draws) == set(range(1, 9)) and draws == [training.window_for_step(tuple(range(1, 9)), 0, s) for s in range(200)]
     run = tmp_path / "anyw"
-    assert train.main(["--data", str(demos), "--out", str(run), "--windows", "1-3"] + TRAIN) == 0
+    assert train.main(["--data", str(demos), "--out", str(run), "--windows", "1,3,5"] + TRAIN) == 0
     meta = json.loads((run / "config.json").read_text())
-    assert meta["extra"]["train_windows"] == [1, 2, 3] and meta["config"]["window"] == 5  # run-time default unchanged
+    assert meta["extra"]["train_windows"] == [1, 3, 5] and meta["config"]["window"] == 5  # run-time default unchanged
     from rwam_drake.policy import WamPolicy, load_policy_model
     from rwam_drake.vision import load_vision
     from rwam_drake.wam.sampler import Observation
@@ -286,8 +298,9 @@ def test_training_with_the_window_drawn_per_step_covers_the_set_and_runs_at_any_
         chunk = pol.sampler.next_chunk(Observation(np.zeros((model.config.video_tokens, model.config.video_dim), np.float32),
                                                    np.zeros(43, np.float32), "stack the plates"))
         assert chunk.shape == (model.config.chunk_len, 78) and np.isfinite(chunk).all()
-    with pytest.raises(SystemExit):
-        train.main(["--data", str(demos), "--out", str(tmp_path / "x"), "--windows", "0-3"] + TRAIN)
+    for bad in ("0-3", "1-3"):  # no window 0; a set without W = 5, at which the model runs by default
+        with pytest.raises(SystemExit):
+            train.main(["--data", str(demos), "--out", str(tmp_path / "x"), "--windows", bad] + TRAIN)
 
 
 def test_a_batch_keeps_the_first_w_chunks_of_each_sample(demos):
@@ -610,7 +623,7 @@ def test_the_teacher_forced_layout_gain_is_one_for_the_demonstrations_own_target
         cmd[:, g1.ARMS] += rng.normal(scale=0.05, size=14).astype(np.float32) + np.linspace(0, 0.5, T)[:, None]
         states = np.tile(g1.default_joint_positions(), (T, 1))
         states[:, 0] = i  # a leg joint names the episode (it moves no palm)
-        episodes.append(SimpleNamespace(states=states, commands=cmd, meta={"task_name": "plate_stack"},
+        episodes.append(SimpleNamespace(states=states, commands=cmd, meta={"task_name": "plate_stack"}, plan_targets=None,
                                         actions=np.zeros((T, g1.ACTION_SIZE), np.float32), instruction="stack"))
         latents.append(np.full((T, 16, 16), i, np.float32))
     labels = [np.pad(target_labels(ep), ((0, K), (0, 0)), mode="edge") for ep in episodes]

@@ -362,7 +362,7 @@ def main(argv=None) -> int:
     from rwam_drake.policy import check_frozen_parts, load_policy_model
     from rwam_drake.vision import load_vision, vision_weights_digest
     from rwam_drake.wam.sampler import WindowSampler
-    from rwam_drake.windows import Normalization, frame_latents
+    from rwam_drake.windows import frame_latents
     if args.regression_baseline:
         if args.seeds is not None or args.layout_gain is not None or "@" in str(args.data):
             p.error("--regression-baseline takes every episode of a plain --data DIR: drop --seeds, --layout-gain and @TASK")
@@ -386,8 +386,8 @@ def main(argv=None) -> int:
         p.error(f"{args.checkpoint}: config field 'action_space' is {model.config.action_space!r}; offline_eval "
                 f"measures latent models only, apart from --layout-gain (evaluate and hand_tracks run any model closed loop)")
     norm = info.get("normalization")
-    if norm is None:
-        norm = Normalization.identity(model.config.action_dim, model.config.state_dim)
+    if norm is None:  # scored on unscaled values, it would measure something else (load_policy refuses it too)
+        p.error(f"{args.checkpoint}/config.json has no 'normalization' (extra.normalization)")
     smooth = int(info.get("extra", {}).get("smooth_actions", 1))
     model.eval()
     sampler = WindowSampler(model, seed=args.seed)

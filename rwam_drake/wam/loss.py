@@ -48,14 +48,20 @@ class NoiseProfile:
     sigma_action: torch.Tensor | None = None  # (B, W) the action chunks' own levels (the action-lag lever)
 
 
+def _draw(fn, shape, generator: torch.Generator, device, dtype=None) -> torch.Tensor:
+    """``fn`` (torch.rand / randn) drawn on the generator's own device, then moved: a run's CPU-seeded
+    stream serves a CUDA run too (a CPU generator cannot fill a CUDA tensor), and CPU runs draw as before."""
+    return fn(shape, generator=generator, device=generator.device, dtype=dtype).to(device)
+
+
 def sample_noise_profile(batch_size: int, W: int, config: WamConfig, generator: torch.Generator,
                          device="cpu") -> NoiseProfile:
     """Draw tau, the mode and the per-chunk levels of a batch (all randomness from ``generator``)."""
     B, rho = int(batch_size), config.rho
-    tau = torch.rand(B, generator=generator, device=device)
-    u_mode = torch.rand(B, generator=generator, device=device)
-    u_mix = torch.rand(B, generator=generator, device=device)
-    u_lvl = torch.rand(B, W, generator=generator, device=device)
+    tau = _draw(torch.rand, B, generator, device)
+    u_mode = _draw(torch.rand, B, generator, device)
+    u_mix = _draw(torch.rand, B, generator, device)
+    u_lvl = _draw(torch.rand, (B, W), generator, device)
 
     rolling = u_mode < config.beta
     mode = torch.where(rolling, MODE_ROLLING, MODE_INIT)
@@ -73,7 +79,7 @@ def sample_noise_profile(batch_size: int, W: int, config: WamConfig, generator: 
         sigma = torch.where(alt[:, None], alt_sigma, sigma)
     sigma_action = None
     if config.action_lag_p > 0:  # drawn only when on: the default's stream of draws is unchanged
-        lag = (mode == MODE_ROLLING) & (torch.rand(B, generator=generator, device=device) < config.action_lag_p)
+        lag = (mode == MODE_ROLLING) & (_draw(torch.rand, B, generator, device) < config.action_lag_p)
         L = config.action_lag
         ahead = torch.cat([sigma[:, L:], sigma.new_ones(B, min(L, W))], dim=1)
         sigma_action = torch.where(lag[:, None], ahead, sigma)
@@ -107,8 +113,8 @@ def flow_matching_loss(model: MoTDenoiser, batch: dict, generator: torch.Generat
     prof = profile or sample_noise_profile(B, W, cfg, generator, device=actions.device)
     sig = prof.sigma.to(actions.dtype)
     sig_a = sig if prof.sigma_action is None else prof.sigma_action.to(actions.dtype)
-    eps_v = torch.randn(video.shape, generator=generator, device=video.device, dtype=video.dtype)
-    eps_a = torch.randn(actions.shape, generator=generator, device=actions.device, dtype=actions.dtype)
+    eps_v = _draw(torch.randn, video.shape, generator, video.device, video.dtype)
+    eps_a = _draw(torch.randn, actions.shape, generator, actions.device, actions.dtype)
     s4 = sig[:, :, None, None]
     noisy_v = (1 - s4) * video + s4 * eps_v  # eq. (6)
     s4a = sig_a[:, :, None, None]
@@ -116,8 +122,7 @@ def flow_matching_loss(model: MoTDenoiser, batch: dict, generator: torch.Generat
     own = {} if sig_a is sig else {"sigma_action": sig_a}
     state = batch["state"]
     if cfg.state_noise > 0:  # drawn only when on, after the rest: the default's stream of draws is unchanged
-        state = state + cfg.state_noise * torch.randn(state.shape, generator=generator, device=state.device,
-                                                      dtype=state.dtype)
+        state = state + cfg.state_noise * _draw(torch.randn, state.shape, generator, state.device, state.dtype)
     pred_v, pred_a = model(batch["obs_latent"], batch["text_ids"], state,
                            noisy_v if cfg.future_video else None, noisy_a, sig, actions_see_video=cfg.method != "fast",
                            **own)

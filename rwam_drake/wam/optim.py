@@ -1,0 +1,57 @@
+"""The training loop's schedules and plumbing, Drake-free: the learning rate (warm-up, cosine), the EMA's
+decay, the stateless per-(seed, rank, step) generators and window draws that make a resumed run draw what
+an uninterrupted one did, and torch.distributed set-up under torchrun."""
+import math
+import os
+
+import torch
+
+from rwam_drake.wam.sampler import cycle_generator
+
+__all__ = ["lr_at", "ema_decay_at", "step_generator", "window_for_step", "setup_distributed", "update_ema"]
+
+
+def lr_at(step: int, steps: int, lr: float, warmup_frac: float = 0.05) -> float:
+    """5% linear warm-up, then cosine decay to 0."""
+    warm = max(1, int(round(warmup_frac * steps)))
+    if step < warm:
+        return lr * (step + 1) / warm
+    return lr * 0.5 * (1.0 + math.cos(math.pi * min(1.0, (step - warm) / max(1, steps - warm))))
+
+
+def ema_decay_at(step: int, decay: float) -> float:
+    """The averaging weight at ``step`` (0-based): short memory while the weights move fast early on."""
+    return min(decay, (1.0 + step) / (10.0 + step))
+
+
+def step_generator(seed: int, rank: int, step: int):
+    return cycle_generator(seed * 1009 + rank, step)  # a stateless, well-mixed stream per (seed, rank, step)
+
+
+def window_for_step(windows, seed: int, step: int) -> int:
+    """The window size of one training step: the same on every rank (DDP replicas stay in step) and a
+    pure function of (seed, step), so a resumed run draws what an uninterrupted one did."""
+    g = cycle_generator(seed * 1009 + 104729, step)  # apart from every rank's batch stream
+    return windows[int(torch.randint(len(windows), (1,), generator=g))]
+
+
+def setup_distributed():
+    """(rank, world size, device); initializes torch.distributed under torchrun."""
+    import torch.distributed as dist
+    if "RANK" not in os.environ:
+        return 0, 1, torch.device("cpu")
+    cuda = torch.cuda.is_available()
+    dist.init_process_group("nccl" if cuda else "gloo")
+    rank = dist.get_rank()
+    device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0))) if cuda else torch.device("cpu")
+    if cuda:
+        torch.cuda.set_device(device)
+    return rank, dist.get_world_size(), device
+
+
+def update_ema(ema, model, decay: float) -> None:
+    with torch.no_grad():
+        for e, p in zip(ema.parameters(), model.parameters()):
+            e.lerp_(p.detach(), 1.0 - decay)
+        for e, b in zip(ema.buffers(), model.buffers()):
+            e.copy_(b)
