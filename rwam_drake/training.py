@@ -294,8 +294,8 @@ def check_resume(cfg: TrainConfig, run: Path) -> None:
 
 
 def check_inputs(run: Path, inputs: dict) -> None:
-    """A resumed run must see what it started with: the number of ranks, the datasets' and the frame
-    encoder's digests (the same paths may hold other bytes)."""
+    """A resumed run must see what it started with: the number of ranks, the datasets', the frame
+    encoder's and a fine-tune's source weights' digests (the same paths may hold other bytes)."""
     path = run / "train_inputs.json"
     if not path.is_file():
         return
@@ -423,7 +423,8 @@ def train(cfg: TrainConfig, stop_after: int | None = None) -> Path:
     log("[train] tasks: " + ", ".join(f"{t} {n} frames ({100 * n / len(windows_data):.0f}%)"
                                       for t, n in windows_data.frames_per_task().items()))
     check_inputs(run, inputs := {"ranks": world, "data_sha256": [src["sha256"] for src in data.sources],
-                                 "vision_sha256": data.vision_key})
+                                 "vision_sha256": data.vision_key,
+                                 **({} if init is None else {"init_from_sha256": init["provenance"]["sha256"]})})
     run.mkdir(parents=True, exist_ok=True)
     if rank == 0:
         atomic_write_text(run / "train_config.yaml", cfg.to_yaml())

@@ -246,6 +246,15 @@ def test_a_fine_tuned_run_starts_from_the_given_runs_weights_and_normalization(t
         train.main(["--data", str(demos), "--out", str(tmp_path / "wider"), "--init-from", str(trained),
                     "--action-width", "8"] + TRAIN)
     assert "'action_width' is 16, expected 8" in capsys.readouterr().err
+    source = tmp_path / "source"  # a fine-tune resumed after its source changed would mix two starting points
+    shutil.copytree(trained, source)
+    tuned = ["--data", str(demos), "--out", str(tmp_path / "tuned"), "--init-from", str(source)] + TRAIN
+    assert train.main(tuned + ["--stop-after", "2"]) == 0
+    shutil.rmtree(source)  # the source retrained in place: other weights at the same path
+    assert train.main(["--data", str(demos), "--out", str(source), "--seed", "1"] + TRAIN) == 0
+    with pytest.raises(SystemExit):
+        train.main(tuned)
+    assert "init_from_sha256" in capsys.readouterr().err
     for flags, needle in ((["--no-video"], "future_video=True"), (["--method", "fast"], "method='rolling'")):
         with pytest.raises(SystemExit):  # the same architecture, trained to do something else
             train.main(["--data", str(demos), "--out", str(tmp_path / "other"), "--init-from", str(trained)] + TRAIN + flags)
