@@ -98,10 +98,11 @@ class ExpertLatentCommander(LeafSystem):
         if self.noise is not None or self.shifted is not None:
             body = future[:, g1.BODY].copy()
             ticks = [t + k * self.tick_s for k in range(g1.DECODER_TICKS_PER_ACTION)]
-            if self.shifted is not None:
+            fade = np.array([self.planner.contact_fade(tk) for tk in ticks]) if self.shifted is not None else None
+            if fade is not None and fade.any():  # at and beside contacts the shifted plan is not followed: skip its IK
                 sk = self._shifted_knots.get(context, discrete_state, xyz, quat)
                 away = np.array([self.shifted.targets_at(tk, xyz, quat, sk)[g1.BODY] for tk in ticks]) - body
-                body += np.array([self.planner.contact_fade(tk) for tk in ticks])[:, None] * away
+                body += fade[:, None] * away
             if self.noise is not None:
                 body += np.array([self.noise(tk) for tk in ticks])
             executed = np.r_[self.codec.encode(body, current), future[0, g1.HANDS]]
