@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Issue 36's layout-shift lever, measured in one session from an empty machine (about 2 h on 2 CPU cores):
+# the shipped policy fine-tuned on plate_stack demonstrations of 40 training layouts (seeds 1000-1039),
+# once as recorded (the control) and once with the body's plan drawn for objects shifted by up to 15 mm
+# (the recovery set; labels stay the true plan's). Both fine-tunes are alike but for the data (1500 steps,
+# lr 5e-4, the shipped codec and frame encoder, so the shipped weights are their starting point), and all
+# three policies run plate_stack on development seeds 0-19, compared paired on the same seeds.
+# Resumable: rerun it after an interruption; finished steps are skipped.
+#   bash scripts/issue36_shift_ft.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=.venv/bin/python
+OUT=runs/v3ft
+N=${EPISODES:-40}
+STEPS=${STEPS:-1500}
+
+trained() {  # RUN STEPS: has RUN finished STEPS steps?
+  $PY - "$1" "$2" <<'PYEOF'
+import json, sys
+from pathlib import Path
+cfg = Path(sys.argv[1]) / "config.json"
+done = cfg.is_file() and json.loads(cfg.read_text())["extra"].get("trained_steps") == int(sys.argv[2])
+sys.exit(0 if done else 1)
+PYEOF
+}
+evaluated() { [ -f "$1/results.json" ]; }
+
+$PY -m rwam_drake.collect --tasks plate_stack --episodes "$N" --workers 2 --out datasets/plate_ctrl40
+$PY -m rwam_drake.collect --tasks plate_stack --episodes "$N" --layout-shift 0.015 --workers 2 \
+    --out datasets/plate_shift40
+
+tune=(--init-from weights/policy --lr 5e-4 --steps "$STEPS" --threads 2 --compile)
+trained $OUT/ft_control "$STEPS" || $PY -m rwam_drake.train --data datasets/plate_ctrl40 "${tune[@]}" --out $OUT/ft_control
+trained $OUT/ft_shift "$STEPS" || $PY -m rwam_drake.train --data datasets/plate_shift40 "${tune[@]}" --out $OUT/ft_shift
+
+evaluated $OUT/shipped_eval || $PY -m rwam_drake.evaluate --tasks plate_stack --rollouts 20 --workers 2 \
+    --out $OUT/shipped_eval
+for run in $OUT/ft_control $OUT/ft_shift; do
+  evaluated "$run/eval_dev_plate" || $PY -m rwam_drake.evaluate --checkpoint "$run" --tasks plate_stack \
+      --rollouts 20 --workers 2 --out "$run/eval_dev_plate"
+done
+$PY -m rwam_drake.experiments.compare --run shipped=$OUT/shipped_eval --run control=$OUT/ft_control/eval_dev_plate \
+    --run shift=$OUT/ft_shift/eval_dev_plate --methods rolling --out $OUT/compare_shift
+echo "done: $OUT/compare_shift/compare.md"
