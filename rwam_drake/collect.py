@@ -57,6 +57,8 @@ def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: floa
     record = {"pos": pos, "task": task, "seed": seed, "instruction": ep.world.task.instruction,
               "success": ep.result.success, "end_reason": ep.result.reason, "sim_s": ep.result.sim_s,
               "wall_s": round(ep.result.wall_s, 2), "layout_scale": 1.0, "scenario": scenario.to_yaml()}
+    if layout_shift_m > 0:  # where the body's plan thought the objects were, for analysis (the labels don't use it)
+        record["layout_shift_xy_m"] = list(commander.perturbation.layout_offset_m(seed))
     dataset.stage_episode(root, record, demonstration(ep))
     return record
 

@@ -344,8 +344,8 @@ def publish(root) -> dict:
                 "splits": {"train": f"0:{len(episodes)}"}, "data_path": DATA_PATH, "video_path": VIDEO_PATH,
                 "features": features(tuple(o.key for o in optional))}
         atomic_write_json(root / "meta/info.json", info)
-        coll["episodes"] = [{k: r[k] for k in ("pos", "task", "seed", "instruction", "success", "end_reason",
-                                               "length", "sim_s", "wall_s")} for r in records]
+        keys = ("pos", "task", "seed", "instruction", "success", "end_reason", "length", "sim_s", "wall_s")
+        coll["episodes"] = [{k: r[k] for k in (*keys, "layout_shift_xy_m") if k in r} for r in records]
         coll["failed"] = [{k: r[k] for k in ("pos", "task", "seed", "end_reason")} for r in failed]
         atomic_write_json(root / COLLECTION, coll)
         atomic_write_json(root / CHECKSUMS, {"sha256": _file_digests(root)})  # last: it vouches for the rest

@@ -156,6 +156,16 @@ class MotionPerturbation:
     def active(self) -> bool:
         return max(self.arms_rad, self.waist_rad, self.legs_rad, self.layout_shift_m) > 0.0
 
+    def layout_offset_m(self, episode_seed: int) -> tuple[float, float]:
+        """The (x, y) offset, in metres, of the layout the body plans for: each uniform in +-layout_shift_m,
+        from its own stream of the seed (apart from the task's and the noise's); (0, 0) when off."""
+        if self.layout_shift_m <= 0:
+            return 0.0, 0.0
+        import numpy as np
+        rng = np.random.default_rng([int(episode_seed if self.seed is None else self.seed), 0x736866])
+        x, y = rng.uniform(-self.layout_shift_m, self.layout_shift_m, 2)
+        return float(x), float(y)
+
 
 @dataclass
 class ExpertLatentConfig:

@@ -156,9 +156,8 @@ def add_expert_latent(st: Station) -> Commander:
                                         st.scenario.seed if pt.seed is None else pt.seed, pt.ramp_s,
                                         arm_gate=planner.free_motion_gate)
     shifted = None
-    if pt.layout_shift_m > 0:  # its own stream of the seed, apart from the task's and the noise's
-        rng = np.random.default_rng([int(st.scenario.seed if pt.seed is None else pt.seed), 0x736866])
-        shifted = _planner(st, np.r_[rng.uniform(-pt.layout_shift_m, pt.layout_shift_m, 2), 0.0])
+    if pt.layout_shift_m > 0:
+        shifted = _planner(st, np.r_[pt.layout_offset_m(st.scenario.seed), 0.0])
     commander = st.builder.AddSystem(ExpertLatentCommander(st.plant, st.instance, planner, codec, noise=noise,
                                                            shifted=shifted))
     commander.set_name("expert_latent_commander")

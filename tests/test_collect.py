@@ -103,7 +103,12 @@ def test_a_layout_shifted_collection_records_the_true_plans_joint_targets_as_its
     assert collect.main(argv) == 0
     info = json.loads((root / "meta/info.json").read_text())
     assert info["features"][dataset.PLAN_TARGETS_KEY]["shape"] == [43]
-    assert json.loads((root / dataset.COLLECTION).read_text())["layout_shift_m"] == 0.015
+    coll = json.loads((root / dataset.COLLECTION).read_text())
+    assert coll["layout_shift_m"] == 0.015
+    from rwam_drake.scenario import MotionPerturbation  # the offset the body planned for, as the world drew it
+    (drawn,) = [e["layout_shift_xy_m"] for e in coll["episodes"]]
+    assert drawn == list(MotionPerturbation(layout_shift_m=0.015).layout_offset_m(coll["episodes"][0]["seed"]))
+    assert 0 < max(map(abs, drawn)) <= 0.015
     (ep,) = dataset.load_episodes(root)
     assert ep.plan_targets.shape == (10, 43) and ep.on_plan_actions is not None
     np.testing.assert_array_equal(target_labels(ep), ep.plan_targets)  # joint_targets learn the true plan
