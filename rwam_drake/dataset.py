@@ -353,7 +353,8 @@ def publish(root) -> dict:
             "missing": len(coll["plan"]) - len(records)}
 
 
-CHECKSUMS = "meta/checksums.json"  # sha256 of every data, video and episodes/tasks file (this project's, beside LeRobot's)
+CHECKSUMS = "meta/checksums.json"  # sha256 of every data, video and metadata file (this project's, beside LeRobot's)
+_META_JSON = ("meta/info.json", "meta/stats.json", COLLECTION)
 
 
 def _write_parquet(table, path) -> None:
@@ -361,15 +362,11 @@ def _write_parquet(table, path) -> None:
     pq.write_table(table, path, write_page_checksum=True)  # a flipped byte is an error when read, not a value
 
 
-def _dataset_files(root: Path) -> list[Path]:
-    return sorted([*root.glob("data/chunk-*/file-*.parquet"), *root.glob("videos/*/chunk-*/file-*.mp4"),
-                   *root.glob("meta/episodes/chunk-*/file-*.parquet"), root / "meta/tasks.parquet"])
-
-
-def _file_digests(root: Path) -> dict[str, str]:
+def _file_digests(root: Path) -> dict[str, str]:  # the collection record too: training reads its codec digest
     import hashlib
-    return {str(f.relative_to(root)): hashlib.sha256(f.read_bytes()).hexdigest() for f in _dataset_files(root)
-            if f.is_file()}
+    files = [*root.glob("data/chunk-*/file-*.parquet"), *root.glob("videos/*/chunk-*/file-*.mp4"),
+             *root.glob("meta/episodes/chunk-*/file-*.parquet"), root / "meta/tasks.parquet", *(root / m for m in _META_JSON)]
+    return {str(f.relative_to(root)): hashlib.sha256(f.read_bytes()).hexdigest() for f in sorted(files) if f.is_file()}
 
 
 def verify_dataset(root) -> None:
@@ -377,11 +374,11 @@ def verify_dataset(root) -> None:
     a ValueError names the first file that is missing, unlisted or changed."""
     root = Path(root)
     listed_path = root / CHECKSUMS
-    if not listed_path.is_file():
-        raise ValueError(f"{root}: no {CHECKSUMS} (published before checksums were recorded, or not by "
-                         f"rwam_drake.collect): rerun collect with the same --out to republish it, or skip the check "
-                         f"(train --no-verify)")
-    listed = json.loads(listed_path.read_text())["sha256"]
+    listed = json.loads(listed_path.read_text())["sha256"] if listed_path.is_file() else {}
+    if not set(_META_JSON) & set(listed):  # none, or one from before it covered the metadata files
+        raise ValueError(f"{root}: no {CHECKSUMS}, or one that predates its metadata files' digests (published by an "
+                         f"older rwam_drake or not by rwam_drake.collect): rerun collect with the same --out to "
+                         f"republish it (nothing is recollected), or skip the check (train --no-verify)")
     have = _file_digests(root)
     for name in sorted(set(listed) | set(have)):
         if name not in have:

@@ -179,6 +179,12 @@ def test_a_corrupted_dataset_is_refused_naming_the_file(tmp_path, capsys):
     assert collect.main(["--tasks", "doll_place", "--episodes", "1", "--duration", "0.4", "--keep-failed",
                          "--no-progress", "--out", str(root)]) == 0
     dataset.verify_dataset(root)  # as published
+    record = root / dataset.COLLECTION  # the collection record names the codec a policy trained on it runs with
+    text = record.read_text()
+    record.write_text(text.replace('"keep_failed": true', '"keep_failed": false'))
+    with pytest.raises(ValueError, match="rwam_collection.json: its sha256 differs"):
+        dataset.verify_dataset(root)
+    record.write_text(text)
     data = next(root.glob("data/chunk-*/file-*.parquet"))
     raw = bytearray(data.read_bytes())
     raw[len(raw) // 3: len(raw) // 3 + 200] = bytes(200)  # 200 bytes zeroed inside the state/action pages

@@ -14,7 +14,7 @@ ARGS = ["--tasks", "plate_stack,doll_place", "--episodes", "1", "--duration", "0
 
 
 def digest_tree(root):
-    """SHA-256 of every dataset file (the collection log's wall times excluded)."""
+    """SHA-256 of every dataset file (the collection log's wall times, and so its checksum, excluded)."""
     out = {}
     for p in sorted(root.rglob("*")):
         if p.is_file() and not p.name.startswith((".lock", ".writer-")):  # locks are bookkeeping, not data
@@ -23,6 +23,10 @@ def digest_tree(root):
                 d = json.loads(data)
                 for e in d.get("episodes", [d]):
                     e.pop("wall_s", None)
+                data = json.dumps(d, sort_keys=True).encode()
+            elif p.name == "checksums.json":  # it vouches for the log too, wall times and all (compared above)
+                d = json.loads(data)
+                d["sha256"].pop("meta/rwam_collection.json")
                 data = json.dumps(d, sort_keys=True).encode()
             out[str(p.relative_to(root))] = hashlib.sha256(data).hexdigest()
     return out
