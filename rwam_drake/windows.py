@@ -121,10 +121,21 @@ def dataset_digest(root) -> str:
     return h.hexdigest()
 
 
+def _encoding_code_key() -> str:
+    """The frame encoder's and the video reader's code and PyAV's version: latents another of these made
+    (a changed layer, another decoder) are encoded again, not reused."""
+    import av
+    from rwam_drake import video, vision
+    h = hashlib.sha256(av.__version__.encode())
+    for module in (vision, video):
+        h.update(Path(module.__file__).read_bytes())
+    return h.hexdigest()
+
+
 def frame_latents(root, episodes: list[dataset.EpisodeData], vision, vision_key: str, progress: bool = True) -> list[np.ndarray]:
     """(N, Tv, Dv) frame-encoder latents of every episode's frames, cached per dataset and encoder."""
     from rwam_drake.io import progress_bar
-    cache = cache_root() / "latents" / f"{dataset_digest(root)[:16]}_{vision_key[:16]}"
+    cache = cache_root() / "latents" / f"{dataset_digest(root)[:16]}_{vision_key[:16]}_{_encoding_code_key()[:12]}"
     out = []
     for ep in progress_bar(progress, episodes, desc="encode frames", unit="episode", leave=False):
         path = cache / f"episode_{ep.episode_index:06d}.npy"

@@ -668,3 +668,12 @@ def test_offline_eval_takes_the_episodes_of_the_given_collection_seeds_and_names
     assert "no episode of seed(s) 1002" in capsys.readouterr().out
     with pytest.raises(ValueError, match="no episode of seeds 5-6 .it holds 1000-1001,1003"):
         select_seeds(eps, [5, 6], "d")
+
+
+def test_cached_frame_latents_are_not_reused_by_another_decoder_or_encoder_code(monkeypatch):
+    import av
+    from rwam_drake import windows
+    key = windows._encoding_code_key()
+    assert windows._encoding_code_key() == key  # stable in one environment: the cache is reused
+    monkeypatch.setattr(av, "__version__", av.__version__ + ".other")
+    assert windows._encoding_code_key() != key  # another PyAV decodes other pixels: encode again
