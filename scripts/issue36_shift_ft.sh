@@ -4,7 +4,8 @@
 # once as recorded (the control) and once with the body's plan drawn for objects shifted by up to 15 mm
 # (the recovery set; labels stay the true plan's). Both fine-tunes are alike but for the data (1500 steps,
 # lr 5e-4, the shipped codec and frame encoder, so the shipped weights are their starting point), and all
-# three policies run plate_stack on development seeds 0-19, compared paired on the same seeds.
+# three policies run plate_stack on development seeds 0-19, compared paired on the same seeds, then by the
+# teacher-forced layout gain on 12 held-out layouts.
 # Resumable: rerun it after an interruption; finished steps are skipped.
 #   bash scripts/issue36_shift_ft.sh
 set -euo pipefail
@@ -41,4 +42,14 @@ for run in $OUT/ft_control $OUT/ft_shift; do
 done
 $PY -m rwam_drake.experiments.compare --run shipped=$OUT/shipped_eval --run control=$OUT/ft_control/eval_dev_plate \
     --run shift=$OUT/ft_shift/eval_dev_plate --methods rolling --out $OUT/compare_shift
-echo "done: $OUT/compare_shift/compare.md"
+# the mechanism, teacher-forced on 12 layouts none of the three saw (seeds 3000-3011): does the frame or the
+# state steer the palms at the first grasp (offline_eval --layout-gain --swap-states)?
+$PY -m rwam_drake.collect --tasks plate_stack --episodes 12 --seed-start 3000 --workers 2 --out datasets/plate_val12
+for run in weights/policy $OUT/ft_control $OUT/ft_shift; do
+  name=$(basename "$run"); [ "$name" = policy ] && name=shipped
+  for swap in "" --swap-states; do
+    $PY -m rwam_drake.experiments.offline_eval --checkpoint "$run" --data datasets/plate_val12 --every 1 \
+        --layout-gain 7.8 $swap --json "$OUT/layout_gain_${name}${swap:+_swap}.json"
+  done
+done
+echo "done: $OUT/compare_shift/compare.md, $OUT/layout_gain_*.json"
