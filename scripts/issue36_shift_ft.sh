@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Issue 36's layout-shift lever, measured in one session from an empty machine (about 2 h on 2 CPU cores):
-# the shipped policy fine-tuned on plate_stack demonstrations of 40 training layouts (seeds 1000-1039),
+# the shipped policy fine-tuned on plate_stack demonstrations of 30 training layouts (seeds 1000-1029),
 # once as recorded (the control) and once with the body's plan drawn for objects shifted by up to 15 mm
 # (the recovery set; labels stay the true plan's). Both fine-tunes are alike but for the data (1500 steps,
 # lr 5e-4, the shipped codec and frame encoder, so the shipped weights are their starting point), and all
@@ -12,7 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=.venv/bin/python
 OUT=runs/v3ft
-N=${EPISODES:-40}
+N=${EPISODES:-30}
 STEPS=${STEPS:-1500}
 
 trained() {  # RUN STEPS: has RUN finished STEPS steps?
@@ -26,13 +26,13 @@ PYEOF
 }
 evaluated() { [ -f "$1/results.json" ]; }
 
-$PY -m rwam_drake.collect --tasks plate_stack --episodes "$N" --workers 2 --out datasets/plate_ctrl40
+$PY -m rwam_drake.collect --tasks plate_stack --episodes "$N" --workers 2 --out datasets/plate_ctrl$N
 $PY -m rwam_drake.collect --tasks plate_stack --episodes "$N" --layout-shift 0.015 --workers 2 \
-    --out datasets/plate_shift40
+    --out datasets/plate_shift$N
 
 tune=(--init-from weights/policy --lr 5e-4 --steps "$STEPS" --threads 2 --compile)
-trained $OUT/ft_control "$STEPS" || $PY -m rwam_drake.train --data datasets/plate_ctrl40 "${tune[@]}" --out $OUT/ft_control
-trained $OUT/ft_shift "$STEPS" || $PY -m rwam_drake.train --data datasets/plate_shift40 "${tune[@]}" --out $OUT/ft_shift
+trained $OUT/ft_control "$STEPS" || $PY -m rwam_drake.train --data datasets/plate_ctrl$N "${tune[@]}" --out $OUT/ft_control
+trained $OUT/ft_shift "$STEPS" || $PY -m rwam_drake.train --data datasets/plate_shift$N "${tune[@]}" --out $OUT/ft_shift
 
 evaluated $OUT/shipped_eval || $PY -m rwam_drake.evaluate --tasks plate_stack --rollouts 20 --workers 2 \
     --out $OUT/shipped_eval
