@@ -11,7 +11,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=.venv/bin/python
-OUT=runs/v3ft
+OUT=${OUT:-runs/v3ft}
 N=${EPISODES:-30}
 STEPS=${STEPS:-1500}
 
