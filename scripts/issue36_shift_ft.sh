@@ -14,6 +14,7 @@ PY=.venv/bin/python
 OUT=${OUT:-runs/v3ft}
 N=${EPISODES:-30}
 STEPS=${STEPS:-1500}
+ROLLOUTS=${ROLLOUTS:-20}
 
 trained() {  # RUN STEPS: has RUN finished STEPS steps?
   $PY - "$1" "$2" <<'PYEOF'
@@ -24,7 +25,9 @@ done = cfg.is_file() and json.loads(cfg.read_text())["extra"].get("trained_steps
 sys.exit(0 if done else 1)
 PYEOF
 }
-evaluated() { [ -f "$1/results.json" ]; }
+evaluated() {  # DIR: has DIR all $ROLLOUTS rollouts and their results.json? (a shorter run resumes)
+  [ -f "$1/results.json" ] && [ "$(ls "$1/rollouts" | wc -l)" -ge "$ROLLOUTS" ]
+}
 
 $PY -m rwam_drake.collect --tasks plate_stack --episodes "$N" --workers 2 --out datasets/plate_ctrl$N
 $PY -m rwam_drake.collect --tasks plate_stack --episodes "$N" --layout-shift 0.015 --workers 2 \
@@ -34,11 +37,11 @@ tune=(--init-from weights/policy --lr 5e-4 --steps "$STEPS" --threads 2 --compil
 trained $OUT/ft_control "$STEPS" || $PY -m rwam_drake.train --data datasets/plate_ctrl$N "${tune[@]}" --out $OUT/ft_control
 trained $OUT/ft_shift "$STEPS" || $PY -m rwam_drake.train --data datasets/plate_shift$N "${tune[@]}" --out $OUT/ft_shift
 
-evaluated $OUT/shipped_eval || $PY -m rwam_drake.evaluate --tasks plate_stack --rollouts 20 --workers 2 \
+evaluated $OUT/shipped_eval || $PY -m rwam_drake.evaluate --tasks plate_stack --rollouts "$ROLLOUTS" --workers 2 \
     --out $OUT/shipped_eval
 for run in $OUT/ft_control $OUT/ft_shift; do
   evaluated "$run/eval_dev_plate" || $PY -m rwam_drake.evaluate --checkpoint "$run" --tasks plate_stack \
-      --rollouts 20 --workers 2 --out "$run/eval_dev_plate"
+      --rollouts "$ROLLOUTS" --workers 2 --out "$run/eval_dev_plate"
 done
 $PY -m rwam_drake.experiments.compare --run shipped=$OUT/shipped_eval --run control=$OUT/ft_control/eval_dev_plate \
     --run shift=$OUT/ft_shift/eval_dev_plate --methods rolling --out $OUT/compare_shift
