@@ -16,15 +16,7 @@ bash scripts/rebuild_frozen.sh
 FROZEN=(--codec runs/frozen/codec --vision runs/frozen/vision)
 DATA=(datasets/plate_v5 datasets/doll_bead_v2)
 
-trained() {  # RUN STEPS: has RUN finished STEPS steps?
-  $PY - "$1" "$2" <<'EOF'
-import json, sys
-from pathlib import Path
-cfg = Path(sys.argv[1]) / "config.json"
-done = cfg.is_file() and json.loads(cfg.read_text())["extra"].get("trained_steps") == int(sys.argv[2])
-sys.exit(0 if done else 1)
-EOF
-}
+source scripts/run_steps.sh  # trained RUN STEPS
 
 $PY -m rwam_drake.collect --tasks plate_stack --episodes 50 --layout-shift 0.015 --workers 2 \
     --codec runs/frozen/codec --out datasets/plate_shift

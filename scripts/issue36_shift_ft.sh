@@ -16,15 +16,7 @@ N=${EPISODES:-30}
 STEPS=${STEPS:-1500}
 ROLLOUTS=${ROLLOUTS:-20}
 
-trained() {  # RUN STEPS: has RUN finished STEPS steps?
-  $PY - "$1" "$2" <<'PYEOF'
-import json, sys
-from pathlib import Path
-cfg = Path(sys.argv[1]) / "config.json"
-done = cfg.is_file() and json.loads(cfg.read_text())["extra"].get("trained_steps") == int(sys.argv[2])
-sys.exit(0 if done else 1)
-PYEOF
-}
+source scripts/run_steps.sh  # trained RUN STEPS
 evaluated() {  # DIR: has DIR all $ROLLOUTS rollouts and their results.json? (a shorter run resumes)
   [ -f "$1/results.json" ] && [ "$(ls "$1/rollouts" | wc -l)" -ge "$ROLLOUTS" ]
 }
