@@ -42,7 +42,7 @@ def plan_episodes(tasks: list[str], episodes: int, seed_start: int) -> list[tupl
 
 def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: float, duration_s, threads: int,
                     perturb_rad: tuple = (0.0, 0.0, 0.0), codec_dir: str | None = None,
-                    layout_shift_m: float = 0.0) -> dict:
+                    layout_shift_m: float = 0.0, plan_labels: bool = False) -> dict:
     """Run one expert_latent episode with the camera recording and stage it under ``root``."""
     from rwam_drake import dataset
     from rwam_drake.episode import demonstration, run_episode
@@ -50,7 +50,8 @@ def collect_episode(root: str, pos: int, task: str, seed: int, time_step_s: floa
     set_threads(threads)
     arms, waist, legs = perturb_rad
     commander = ExpertLatentConfig(perturbation=MotionPerturbation(arms_rad=arms, waist_rad=waist, legs_rad=legs,
-                                                                   layout_shift_m=layout_shift_m), codec_dir=codec_dir)
+                                                                   layout_shift_m=layout_shift_m), codec_dir=codec_dir,
+                                   plan_labels=plan_labels)
     scenario = Scenario(task=task, seed=seed, commander=commander,
                         world=WorldConfig(keep_frames=True, plant=plant_config(time_step_s)))
     ep = run_episode(scenario, duration_s, progress=False)
@@ -91,7 +92,8 @@ def run_shard(args, root: Path, plan) -> None:
                   f"sim_s={rec['sim_s']:.1f} wall_s={rec['wall_s']:.0f}")  # a line per episode, bar or not
         sys.stdout.flush()
 
-    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb, args.codec, args.layout_shift)
+    jobs = [(str(root), pos, task, seed, step_s, args.duration, args.threads, args.perturb, args.codec, args.layout_shift,
+             args.plan_labels)
             for pos, task, seed in todo]
     run_jobs(collect_episode, jobs, args.workers, report)
     bar.close()
@@ -120,6 +122,9 @@ def main(argv=None) -> int:
     p.add_argument("--codec", default=None, metavar="DIR",
                    help="the motion-latent codec the expert acts through (default: weights/codec); the dataset "
                         "records its digest, and a policy trained on it runs with that codec")
+    p.add_argument("--plan-labels", action="store_true",
+                   help="record the plan's joint targets (action.plan_targets) as the joint_targets labels, "
+                        "free of the codec's reconstruction error (perturbed collections always do)")
     p.add_argument("--keep-failed", action="store_true", help="keep unsuccessful episodes in the training data")
     p.add_argument("--no-progress", action="store_true")
     add_threads_arg(p)
@@ -145,7 +150,8 @@ def main(argv=None) -> int:
         p.error(f"--codec: {e}")
     try:
         dataset.init_collection(root, plan, keep_failed=args.keep_failed, perturb_rad=args.perturb,
-                                codec_sha256=codec_sha256, layout_shift_m=args.layout_shift)
+                                codec_sha256=codec_sha256, layout_shift_m=args.layout_shift,
+                                plan_labels=args.plan_labels)
     except ValueError as e:
         p.error(str(e))
     t0 = time.perf_counter()

@@ -36,7 +36,7 @@ ROBOT_TYPE = "unitree_g1_dex3"
 IMAGE_KEY, STATE_KEY, ACTION_KEY = "observation.images.head", "observation.state", "action"
 ON_PLAN_KEY = "action.on_plan"  # perturbed collections: the expert's action had it followed the plan
 COMMAND_KEY = "observation.command"  # the decoder's body command (29 targets) each decision saw
-PLAN_TARGETS_KEY = "action.plan_targets"  # perturbed collections: the true plan's joint targets (labels)
+PLAN_TARGETS_KEY = "action.plan_targets"  # perturbed or --plan-labels: the true plan's joint targets (labels)
 CHUNKS_SIZE = 1000
 DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
@@ -73,7 +73,7 @@ def features(optional: tuple[str, ...] = ()) -> dict:
     """The LeRobot feature table of a G1 demonstration, with the ``OPTIONAL_FEATURES`` keys in
     ``optional`` (``action.on_plan``: the perturbed expert's on-plan actions beside the corrective
     ``action`` labels; ``observation.command``: the decoder's body command each decision saw;
-    ``action.plan_targets``: the perturbed expert's true-plan joint targets, its ``joint_targets`` labels)."""
+    ``action.plan_targets``: the true plan's joint targets, the ``joint_targets`` labels where recorded)."""
     scalar = lambda dtype: {"dtype": dtype, "shape": [1], "names": None}  # noqa: E731
     return {
         IMAGE_KEY: {"dtype": "video", "shape": [g1.IMAGE_HEIGHT, g1.IMAGE_WIDTH, 3], "names": ["height", "width", "channels"],
@@ -146,10 +146,10 @@ def writer_lock(root, shard: tuple[int, int] = (0, 1)):
 
 def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = False,
                     perturb_rad: tuple = (0.0, 0.0, 0.0), layout_scale: float = 1.0,
-                    codec_sha256: str | None = None, layout_shift_m: float = 0.0) -> None:
+                    codec_sha256: str | None = None, layout_shift_m: float = 0.0, plan_labels: bool = False) -> None:
     """Create ``root`` for ``plan`` [(position, task, seed)], or check that an existing collection there
-    has the same plan, motion perturbation (``perturb_rad``, ``layout_shift_m``), layout scale and codec (a
-    resumed run must not mix them).
+    has the same plan, motion perturbation (``perturb_rad``, ``layout_shift_m``), labels, layout scale and
+    codec (a resumed run must not mix them).
     ``codec_sha256``: the digest of the codec the expert acted through (what the actions are made with)."""
     root = Path(root)
     rec = {"plan": [list(e) for e in plan], "keep_failed": bool(keep_failed),
@@ -158,7 +158,7 @@ def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = 
         rec["perturb_rad"] = {"arms": perturb_rad[0], "waist": perturb_rad[1], "legs": perturb_rad[2]}
     if layout_shift_m > 0:
         rec["layout_shift_m"] = float(layout_shift_m)
-    if any(perturb_rad) or layout_shift_m > 0:  # since the layout shift; a collection begun before has no such column
+    if plan_labels or any(perturb_rad) or layout_shift_m > 0:  # a perturbed collection begun before has no such column
         rec["plan_targets"] = True
     if layout_scale != 1.0:
         rec["layout_scale"] = float(layout_scale)

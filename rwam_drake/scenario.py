@@ -171,12 +171,15 @@ class MotionPerturbation:
 class ExpertLatentConfig:
     """The ``expert_latent`` commander: the scripted expert through the motion-latent codec (encode ->
     decode), the path every demonstration takes. The probes are ``ExpertConfig``'s; ``perturbation`` adds
-    recovery noise; ``codec_dir`` defaults to the shipped ``weights/codec``."""
+    recovery noise; ``codec_dir`` defaults to the shipped ``weights/codec``. ``plan_labels``: record the plan's
+    joint targets (``plan_targets``) unperturbed too, clean ``joint_targets`` labels (the recorded commands
+    carry the codec's reconstruction error, 2-5 mrad on the legs); a perturbed episode always records them."""
     plan_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     grip_slack_m: float = 0.0
     grip_yaw_rad: float = 0.0
     perturbation: MotionPerturbation = field(default_factory=MotionPerturbation)
     codec_dir: str | None = None
+    plan_labels: bool = False
 
     @property
     def name(self) -> str:

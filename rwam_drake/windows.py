@@ -85,10 +85,10 @@ def smooth_latents(actions: np.ndarray, n: int) -> np.ndarray:
 def target_labels(episode: dataset.EpisodeData) -> np.ndarray:
     """(T, 43) ``joint_targets`` labels of an episode: at frame t, the decoder's body command recorded at
     frame t + 1 (where frame t's latent took it, 0.1 s later; the last frame's repeats) and frame t's 14
-    hand commands. Unlike the latent, these are absolute and free of the codec's quantization dither, so
-    where an object lies shows up in them directly (the encoder re-derives the latent, closed loop).
-    A perturbed episode's labels are the true plan's targets it records (``plan_targets``): its commands
-    carry the perturbation."""
+    hand commands. Unlike the latent, these are absolute, so where an object lies shows up in them directly
+    (the encoder re-derives the latent, closed loop); they carry the codec's reconstruction error (2-5 mrad
+    on the legs). An episode that records the true plan's targets (``plan_targets``: perturbed, where its
+    commands carry the perturbation, or ``collect --plan-labels``) is labelled with those."""
     from rwam_drake import g1
     if episode.plan_targets is not None:
         return np.asarray(episode.plan_targets, np.float32)

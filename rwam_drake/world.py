@@ -167,9 +167,10 @@ def add_expert_latent(st: Station) -> Commander:
     label_logger = LogVectorOutput(commander.GetOutputPort("expert_action"), st.builder, g1.CONTROL_PERIOD_S)
     label_logger.set_name("expert_action_logger")
     on_plan_logger = plan_target_logger = None
-    if pt.active:
+    if pt.active:  # unperturbed, the on-plan actions are the labels
         on_plan_logger = LogVectorOutput(commander.GetOutputPort("on_plan_action"), st.builder, g1.CONTROL_PERIOD_S)
         on_plan_logger.set_name("on_plan_action_logger")
+    if pt.active or st.scenario.commander.plan_labels:
         plan_target_logger = LogVectorOutput(commander.GetOutputPort("plan_targets"), st.builder, g1.CONTROL_PERIOD_S)
         plan_target_logger.set_name("plan_target_logger")
     return Commander(commander, decoder, decoder, action_logger=action_logger, target_logger=target_logger,

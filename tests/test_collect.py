@@ -123,6 +123,25 @@ def test_a_layout_shifted_collection_records_the_true_plans_joint_targets_as_its
     assert "layout_shift_m=0.015" in capsys.readouterr().err
 
 
+def test_plan_labels_record_the_plans_joint_targets_without_perturbing_the_motion(tmp_path, capsys):
+    from rwam_drake import g1
+    from rwam_drake.windows import target_labels
+    root = tmp_path / "clean"
+    argv = ["--tasks", "doll_place", "--episodes", "1", "--duration", "1.0", "--keep-failed", "--no-progress",
+            "--plan-labels", "--out", str(root)]
+    assert collect.main(argv) == 0
+    info = json.loads((root / "meta/info.json").read_text())
+    assert dataset.PLAN_TARGETS_KEY in info["features"] and dataset.ON_PLAN_KEY not in info["features"]
+    (ep,) = dataset.load_episodes(root)
+    np.testing.assert_array_equal(target_labels(ep), ep.plan_targets)
+    # the decoder's next command is the plan's target up to the codec's reconstruction error (a few mrad)
+    gap = ep.plan_targets[:-1, :g1.NUM_BODY] - ep.commands[1:]
+    assert 0 < np.abs(gap).max() < 0.03, np.abs(gap).max()
+    with pytest.raises(SystemExit):  # a resume must not mix the two kinds of labels
+        collect.main(argv[:-3] + ["--out", str(root)])
+    assert "plan_targets=True" in capsys.readouterr().err
+
+
 def test_an_interrupted_collection_resumes_to_the_same_dataset(collected, tmp_path, monkeypatch):
     root = tmp_path / "demos"
     real = collect.collect_episode
