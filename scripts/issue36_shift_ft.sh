@@ -44,14 +44,15 @@ $PY -m rwam_drake.experiments.compare --run shipped=$OUT/shipped_eval --run cont
     --run clean=$OUT/ft_clean/eval_dev_plate --run shift=$OUT/ft_shift/eval_dev_plate --methods rolling \
     --out $OUT/compare_shift
 [ "$GAIN" = 1 ] || exit 0
-# the mechanism, teacher-forced on 12 layouts none of the three saw (seeds 3000-3011): does the frame or the
+# the mechanism, teacher-forced on 12 layouts none of the four saw (seeds 3000-3011): does the frame or the
 # state steer the palms at the first grasp (offline_eval --layout-gain --swap-states)?
 $PY -m rwam_drake.collect --tasks plate_stack --episodes 12 --seed-start 3000 --workers 2 --out datasets/plate_val12
 for run in weights/policy $OUT/ft_control $OUT/ft_clean $OUT/ft_shift; do
   name=$(basename "$run"); [ "$name" = policy ] && name=shipped
   for swap in "" --swap-states; do
-    $PY -m rwam_drake.experiments.offline_eval --checkpoint "$run" --data datasets/plate_val12 --every 1 \
-        --layout-gain 7.8 $swap --json "$OUT/layout_gain_${name}${swap:+_swap}.json"
+    json="$OUT/layout_gain_${name}${swap:+_swap}.json"
+    [ -f "$json" ] || $PY -m rwam_drake.experiments.offline_eval --checkpoint "$run" --data datasets/plate_val12 --every 1 \
+        --layout-gain 7.8 $swap --json "$json"
   done
 done
 echo "done: $OUT/compare_shift/compare.md, $OUT/layout_gain_*.json"
