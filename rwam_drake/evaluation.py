@@ -127,13 +127,29 @@ class EvalConfig:
                 "codec_dir": self.codec_dir, "vision_dir": self.vision_dir}
 
 
+def checkpoint_digest(checkpoint) -> str | None:
+    """SHA-256 over a checkpoint's weights and config.json (None without one, or where they are missing)."""
+    import hashlib
+    if checkpoint is None:
+        return None
+    files = [Path(checkpoint) / name for name in ("model.safetensors", "config.json")]
+    if not all(f.is_file() for f in files):
+        return None
+    h = hashlib.sha256()
+    for f in files:
+        h.update(hashlib.sha256(f.read_bytes()).digest())
+    return h.hexdigest()
+
+
 def run_settings(policy: dict, time_step_s: float) -> dict:
-    """The settings a rollout ran under, as asked (a checkpoint path made absolute): a rerun into the same
-    folder must ask the same, or it would mix records of different runs."""
+    """The settings a rollout ran under, as asked (a checkpoint path made absolute, and the digest of what
+    it holds): a rerun into the same folder must ask the same, or it would mix records of different runs."""
     out = dict(policy, time_step_s=float(time_step_s))
     for key in ("checkpoint", "codec_dir", "vision_dir"):
         if out.get(key) is not None:
             out[key] = str(Path(out[key]).resolve())
+    if "checkpoint" in out:
+        out["checkpoint_sha256"] = checkpoint_digest(out["checkpoint"])
     return out
 
 
@@ -152,6 +168,12 @@ def mismatched_setting(record: dict, asked: dict):
         return "settings", "not recorded", "recorded"
     have = {**{k: v for k, v in ADDED_SETTINGS.items() if k in asked},
             **{k: v for k, v in have.items() if not (k in RETIRED_SETTINGS and v == RETIRED_SETTINGS[k])}}
+    asked = dict(asked)
+    if have.get("checkpoint_sha256") and asked.get("checkpoint_sha256"):
+        # the same weights from another checkout resume; other weights at the same path do not
+        have, asked = ({k: v for k, v in d.items() if k != "checkpoint"} for d in (have, asked))
+    elif "checkpoint_sha256" not in have:  # a record from before digests: its path must match
+        asked.pop("checkpoint_sha256", None)
     for name in sorted(set(have) | set(asked)):
         if have.get(name) != asked.get(name):
             return name, have.get(name), asked.get(name)

@@ -154,6 +154,26 @@ def test_a_record_is_checked_on_every_setting_it_was_run_with():
     assert evaluation.mismatched_setting({"seed": 0}, asked)[0] == "settings"  # a record of unknown settings
 
 
+def test_a_resumed_evaluation_knows_its_checkpoint_by_content_not_by_path(tmp_path):
+    import shutil
+    a = tmp_path / "checkout_a" / "policy"
+    a.mkdir(parents=True)
+    (a / "model.safetensors").write_bytes(b"weights")
+    (a / "config.json").write_text("{}")
+    b = tmp_path / "checkout_b" / "policy"
+    shutil.copytree(a, b)
+    fields = {"checkpoint": str(a), "untrained": False, "window": None}
+    recorded = {"settings": evaluation.run_settings(fields, 0.005)}
+    moved = evaluation.run_settings(dict(fields, checkpoint=str(b)), 0.005)
+    assert evaluation.mismatched_setting(recorded, moved) is None  # the same weights, another checkout
+    (a / "model.safetensors").write_bytes(b"retrained")  # other weights at the same path
+    name, _, _ = evaluation.mismatched_setting(recorded, evaluation.run_settings(fields, 0.005))
+    assert name == "checkpoint_sha256"
+    old = {"settings": {k: v for k, v in recorded["settings"].items() if k != "checkpoint_sha256"}}
+    assert evaluation.mismatched_setting(old, evaluation.run_settings(fields, 0.005)) is None  # before digests
+    assert evaluation.mismatched_setting(old, moved)[0] == "checkpoint"  # ... the path decides
+
+
 def test_the_window_sweep_runs_each_w_with_the_papers_step_rule_and_the_same_settings(tmp_path, monkeypatch):
     import dataclasses
     from types import SimpleNamespace
