@@ -15,6 +15,7 @@ and ``rwam_drake.stats``.
 """
 from __future__ import annotations
 
+import functools
 import json
 import os
 import sys
@@ -129,15 +130,21 @@ class EvalConfig:
 
 def checkpoint_digest(checkpoint) -> str | None:
     """SHA-256 over a checkpoint's weights and config.json (None without one, or where they are missing)."""
-    import hashlib
     if checkpoint is None:
         return None
-    files = [Path(checkpoint) / name for name in ("model.safetensors", "config.json")]
+    files = [Path(checkpoint).resolve() / name for name in ("model.safetensors", "config.json")]
     if not all(f.is_file() for f in files):
         return None
+    # every planned rollout asks: hash each file once while its size and modification time stay
+    return _digest_of(tuple((str(f), f.stat().st_size, f.stat().st_mtime_ns) for f in files))
+
+
+@functools.lru_cache(maxsize=64)
+def _digest_of(files: tuple) -> str:
+    import hashlib
     h = hashlib.sha256()
-    for f in files:
-        h.update(hashlib.sha256(f.read_bytes()).digest())
+    for path, _, _ in files:
+        h.update(hashlib.sha256(Path(path).read_bytes()).digest())
     return h.hexdigest()
 
 
