@@ -15,7 +15,6 @@ and ``rwam_drake.stats``.
 """
 from __future__ import annotations
 
-import functools
 import json
 import os
 import sys
@@ -129,23 +128,16 @@ class EvalConfig:
 
 
 def checkpoint_digest(checkpoint) -> str | None:
-    """SHA-256 over a checkpoint's weights and config.json (None without one, or where they are missing)."""
-    if checkpoint is None:
-        return None
-    files = [Path(checkpoint).resolve() / name for name in ("model.safetensors", "config.json")]
-    if not all(f.is_file() for f in files):
-        return None
-    # every planned rollout asks: hash each file once while its size and modification time stay
-    return _digest_of(tuple((str(f), f.stat().st_size, f.stat().st_mtime_ns) for f in files))
-
-
-@functools.lru_cache(maxsize=64)
-def _digest_of(files: tuple) -> str:
+    """SHA-256 of a checkpoint's config.json, which names its weights' digest (``weights_sha256``, checked
+    when they load): what the checkpoint holds. None without one, or for a config that predates that field."""
     import hashlib
-    h = hashlib.sha256()
-    for path, _, _ in files:
-        h.update(hashlib.sha256(Path(path).read_bytes()).digest())
-    return h.hexdigest()
+    cfg = Path(checkpoint) / "config.json" if checkpoint is not None else None
+    try:
+        if cfg is None or "weights_sha256" not in json.loads(cfg.read_text()):
+            return None
+    except (OSError, ValueError):  # missing or unreadable: the rollout's load names the file
+        return None
+    return hashlib.sha256(cfg.read_bytes()).hexdigest()
 
 
 def run_settings(policy: dict, time_step_s: float) -> dict:

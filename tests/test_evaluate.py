@@ -155,18 +155,22 @@ def test_a_record_is_checked_on_every_setting_it_was_run_with():
 
 
 def test_a_resumed_evaluation_knows_its_checkpoint_by_content_not_by_path(tmp_path):
+    import hashlib
     import shutil
+
+    def save(d, weights: bytes):  # as save_weights_dir writes them: config.json names its weights' digest
+        (d / "model.safetensors").write_bytes(weights)
+        (d / "config.json").write_text(json.dumps({"weights_sha256": hashlib.sha256(weights).hexdigest()}))
     a = tmp_path / "checkout_a" / "policy"
     a.mkdir(parents=True)
-    (a / "model.safetensors").write_bytes(b"weights")
-    (a / "config.json").write_text("{}")
+    save(a, b"weights")
     b = tmp_path / "checkout_b" / "policy"
     shutil.copytree(a, b)
     fields = {"checkpoint": str(a), "untrained": False, "window": None}
     recorded = {"settings": evaluation.run_settings(fields, 0.005)}
     moved = evaluation.run_settings(dict(fields, checkpoint=str(b)), 0.005)
     assert evaluation.mismatched_setting(recorded, moved) is None  # the same weights, another checkout
-    (a / "model.safetensors").write_bytes(b"retrained")  # other weights at the same path
+    save(a, b"retrained")  # other weights at the same path
     name, _, _ = evaluation.mismatched_setting(recorded, evaluation.run_settings(fields, 0.005))
     assert name == "checkpoint_sha256"
     old = {"settings": {k: v for k, v in recorded["settings"].items() if k != "checkpoint_sha256"}}
