@@ -285,6 +285,19 @@ def test_attention_bias_is_the_boolean_mask_as_zero_or_minus_infinity():
     assert bias.dtype == torch.float32 and torch.equal(bias == 0, mask) and torch.isneginf(bias[~mask]).all()
 
 
+def test_both_passes_build_every_tensor_on_the_batchs_device():
+    """Nothing is made on the CPU behind a GPU batch's back (the meta device stands in for CUDA here)."""
+    cfg = WAM_T()
+    net, B, C = MoTDenoiser(cfg).to("meta"), 2, W
+    z = lambda *shape: torch.zeros(*shape, device="meta")
+    obs, state, sigma = z(B, cfg.video_tokens, cfg.video_dim), z(B, cfg.state_dim), z(B, C)
+    text = torch.ones(B, 5, dtype=torch.long, device="meta")
+    video, actions = z(B, C, cfg.video_tokens, cfg.video_dim), z(B, C, cfg.chunk_len, cfg.action_dim)
+    assert net(obs, text, state, video, actions, sigma).action.device.type == "meta"
+    ctx = net.encode_context(obs, text, state)
+    assert net.denoise(ctx, video, actions, sigma).action.device.type == "meta"
+
+
 def test_attention_under_a_cpus_bf16_autocast_runs_in_fp32_and_is_plain_sdpa_outside_it():
     """train --precision bf16's premise: the CPU's bf16 flash-attention backward is slower than fp32's."""
     import torch.nn.functional as F

@@ -110,8 +110,8 @@ def attention_bias(*mask_args) -> torch.Tensor:
 
 
 def bias_of(mask: torch.Tensor) -> torch.Tensor:
-    """A boolean attention mask as an additive float32 mask: SDPA's own conversion, done once."""
-    return torch.zeros(mask.shape).masked_fill_(~mask, float("-inf"))
+    """A boolean attention mask as an additive float32 mask on the mask's device: SDPA's own conversion, done once."""
+    return torch.zeros(mask.shape, device=mask.device).masked_fill_(~mask, float("-inf"))
 
 
 def attend(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
