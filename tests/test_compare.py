@@ -64,3 +64,11 @@ def test_the_paired_test_is_exact_mcnemar():
     assert stats.mcnemar_p(3, 3) == 1.0
     assert stats.mcnemar_p(6, 0) == pytest.approx(2 / 64)  # six changes, all one way
     assert stats.mcnemar_p(1, 7) == pytest.approx(2 * 9 / 256)
+
+
+def test_a_misspelt_method_is_refused_by_name_not_left_out(tmp_path, capsys):
+    write_run(tmp_path / "a", "rolling", successes=2, sim_s=16.0)
+    with pytest.raises(SystemExit):
+        compare.main(["--run", f"a={tmp_path / 'a'}", "--methods", "rolling,jont", "--out", str(tmp_path / "c")])
+    assert "--methods: unknown method(s) ['jont']" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()

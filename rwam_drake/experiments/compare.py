@@ -153,6 +153,7 @@ def plot_runs(summary: dict, out: Path) -> bool:
 
 def main(argv=None) -> int:
     from rwam_drake.io import write_report
+    from rwam_drake.evaluation import EXPERT
     from rwam_drake.wam.config import METHODS
     p = argparse.ArgumentParser(prog="python -m rwam_drake.experiments.compare", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -165,6 +166,9 @@ def main(argv=None) -> int:
     if len(runs) != len(args.run):
         p.error("--run: each LABEL must be given once")
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    known = (*METHODS, EXPERT)  # what evaluate runs
+    if not methods or set(methods) - set(known):
+        p.error(f"--methods: unknown method(s) {sorted(set(methods) - set(known))}; choose from {','.join(known)}")
     records = {}
     for label, path in runs.items():
         if not (Path(path) / "rollouts").is_dir():
