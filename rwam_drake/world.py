@@ -291,8 +291,9 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
 
     recorder = None
     # A learned policy renders when it replans; the 10 Hz recorder (a render every 0.1 s, as in data
-    # collection) runs for the experts, and for a learned policy only when its frames are kept.
-    if camera is not None and (not scenario.learned or config.keep_frames):
+    # collection) runs only when its frames are kept: the experts read no frames, and an unkept render
+    # cost them about a fifth of their wall time (issue 34).
+    if camera is not None and config.keep_frames:
         recorder = builder.AddSystem(FrameRecorder(config.camera_period_s, keep=config.keep_frames))
         recorder.set_name("frame_recorder")
         builder.Connect(camera.color_image_output_port(), recorder.get_input_port(0))

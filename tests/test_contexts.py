@@ -77,3 +77,16 @@ def test_each_context_keeps_its_own_camera_frames():
         Simulator(world.diagram, ctx).AdvanceTo(seconds)
     assert [round(t, 6) for t in world.recorder.times(a)] == [0.0, 0.1, 0.2]
     assert len(world.recorder.frames(b)) == 5 and world.recorder.frames(a)[0].shape == (224, 320, 3)
+
+
+def test_an_expert_keeping_no_frames_renders_none_and_runs_the_same_as_one_that_keeps_them():
+    """The 10 Hz recorder is there only to keep frames (collection, --video): without it an expert's
+    rollout is bitwise the one recorded with it."""
+    from rwam_drake.scenario import Scenario, WorldConfig
+    runs = {}
+    for keep in (True, False):
+        world = build_world(Scenario(world=WorldConfig(keep_frames=keep)))
+        assert (world.recorder is not None) == keep
+        runs[keep] = run(world, 0.6)
+    assert runs[True][1].pop("frame_recorder") == []  # the recorder's own (abstract-only) state
+    assert_same(runs[True], runs[False])
