@@ -8,13 +8,15 @@ from rwam_drake.experiments import speed
 
 
 def test_the_tiny_benchmark_reports_the_loop_training_and_cycle_side_by_side(tmp_path, capsys):
-    assert speed.main(["--tiny", "--out", str(tmp_path), "--threads", "1", "--commanders", "expert,rolling",
+    assert speed.main(["--tiny", "--out", str(tmp_path), "--threads", "1", "--commanders", "expert,expert+frames,rolling",
                        "--precision", "fp32,bf16"]) == 0
     r = json.loads((tmp_path / "speed.json").read_text())
-    assert [row["commander"] for row in r["loop"]] == ["expert", "rolling"]
+    assert [row["commander"] for row in r["loop"]] == ["expert", "expert+frames", "rolling"]
     for row in r["loop"]:
         assert row["realtime_factor"] > 0 and row["ms_per_sim_s"]["plant_geometry_and_framework"] >= 0
-    assert {"policy", "policy.sampler_cycle", "decoder", "whole_body.update"} <= set(r["loop"][1]["ms_per_sim_s"])
+    assert {"policy", "policy.sampler_cycle", "decoder", "whole_body.update"} <= set(r["loop"][2]["ms_per_sim_s"])
+    # the camera renders for a collection's recording (+frames), not for an expert that keeps no frames
+    assert "frame_recorder" in r["loop"][1]["ms_per_sim_s"] and "frame_recorder" not in r["loop"][0]["ms_per_sim_s"]
     assert set(r["training"]["median_s"]) == {"data", "forward", "backward", "optimizer"}
     assert r["training"]["share_of_matmul_peak_3x_forward"] > 0  # training's ceiling on this machine
     assert [t["precision"] for t in r["training_variants"]] == ["fp32", "bf16"]  # each against its own peak

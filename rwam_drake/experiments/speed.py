@@ -43,8 +43,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", default="doll_place", help="the closed loop's scene (default doll_place)")
     p.add_argument("--seconds", type=positive_seconds, default=16.0,
                    help="simulated seconds per commander (default 16: the shipped policy's doll_place seed 0 succeeds at 15.8 s)")
-    p.add_argument("--commanders", default="expert,expert_latent,rolling",
-                   help="comma-separated (default expert,expert_latent,rolling: the shipped policy)")
+    p.add_argument("--commanders", default="expert,expert_latent,expert_latent+frames,rolling",
+                   help="comma-separated; NAME+frames keeps the camera frames, as a collection does (default "
+                        "expert,expert_latent,expert_latent+frames,rolling: the shipped policy)")
     p.add_argument("--train-steps", type=positive_int, default=10, help="training steps timed (default 10)")
     p.add_argument("--cycles", type=positive_int, default=30, help="replanning cycles timed per method (default 30)")
     p.add_argument("--data", nargs="*", default=None, metavar="DIR", help="datasets for real training batches")
@@ -64,15 +65,16 @@ def loop_rows(args) -> list[dict]:
     from rwam_drake.scenario import LEARNED_POLICIES, PolicyConfig, Scenario, WorldConfig, commander_for
     from rwam_drake.speed import loop_profile
     rows = []
-    for name in [c.strip() for c in args.commanders.split(",") if c.strip()]:
+    for label in [c.strip() for c in args.commanders.split(",") if c.strip()]:
+        name, frames = label.removesuffix("+frames"), label.endswith("+frames")  # frames: what collect records
         commander = commander_for(name)
         if name in LEARNED_POLICIES:
             shipped = shipped_policy()
             trained = shipped is not None and shipped[0] == name and not args.tiny
             commander = PolicyConfig(method=name, checkpoint=shipped[1] if trained else None, untrained=not trained)
-        scenario = Scenario(task=args.task, seed=0, commander=commander, world=WorldConfig(keep_frames=False))
-        rows.append(loop_profile(scenario, args.seconds))
-        print(f"[speed] {name}: {rows[-1]['realtime_factor']:.2f}x real time", flush=True)
+        scenario = Scenario(task=args.task, seed=0, commander=commander, world=WorldConfig(keep_frames=frames))
+        rows.append({**loop_profile(scenario, args.seconds), "commander": label})
+        print(f"[speed] {label}: {rows[-1]['realtime_factor']:.2f}x real time", flush=True)
     return rows
 
 
