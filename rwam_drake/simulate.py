@@ -128,6 +128,8 @@ def scenario_file(parser: argparse.ArgumentParser, args, given: set) -> Scenario
     if "time_step_ms" in given:
         scenario.world.plant.time_step = args.time_step_ms / 1000
     if args.video is not None:
+        if not scenario.world.camera:
+            parser.error(f"--video: the scenario {args.scenario} has world.camera false, so there are no frames to write")
         scenario.world.keep_frames = True
     try:
         return scenario.validate()

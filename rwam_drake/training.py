@@ -106,7 +106,9 @@ class TrainConfig:
                   (self.windows is None or WamConfig.window in self.windows, "windows",
                    f"a set that holds W = {WamConfig.window}, the window the model runs at by default"),
                   (self.method == "rolling" or (not self.a2a and self.noise_mix == "none"), "a2a/noise_mix",
-                   "off for the baselines (one chunk: no chunk mask to open, no profile to mix)")]
+                   "off for the baselines (one chunk: no chunk mask to open, no profile to mix)"),
+                  (self.method == "rolling" or self.future_video, "future_video",
+                   "True for the baselines (--no-video is rolling's ablation)")]
         for ok, name, want in checks:
             if not ok:
                 got = {n: getattr(self, n, None) for n in name.split("/")}

@@ -12,17 +12,27 @@ PY=.venv/bin/python
 source scripts/run_steps.sh  # trained RUN STEPS, precision_of RUN
 RUN=${1:?usage: bash scripts/issue36_final.sh RUN  (the rolling run chosen on the development seeds)}
 [ -f "$RUN/config.json" ] && [ -f "$RUN/train_config.yaml" ] || { echo "$RUN: not a finished training run" >&2; exit 2; }
-grep -q '^init_from:' "$RUN/train_config.yaml" && { echo "$RUN is a fine-tune: the baselines would need its whole lineage; \
-train the chosen recipe from scratch first" >&2; exit 2; }
+# the baselines take RUN's recipe where it is theirs too; a rolling-only knob (or a fine-tune's lineage) is refused
+STEPS=$($PY - "$RUN/train_config.yaml" <<'PYEOF'
+import sys, yaml
+cfg = yaml.safe_load(open(sys.argv[1]))
+rolling_only = {"init_from": None, "windows": None, "a2a": False, "noise_mix": "none", "action_lag_p": 0.0,
+                "future_video": True}
+bad = {k: cfg[k] for k, off in rolling_only.items() if cfg.get(k, off) != off}
+if bad:
+    sys.exit(f"{sys.argv[1]}: {bad}: rolling-only (or a fine-tune's lineage); the baselines cannot be trained alike")
+print(cfg["steps"])
+PYEOF
+)
 PREC=$(precision_of "$RUN")
-STEPS=$(awk '$1 == "steps:" {print $2}' "$RUN/train_config.yaml")
+NAME=$(basename "$RUN")
 FROZEN=(--codec runs/frozen/codec --vision runs/frozen/vision)
 for method in joint fast; do
-  out=runs/v3/final_$method
+  out=runs/v3/final_${NAME}_$method  # named after RUN: a baseline of another run is never reused
   trained "$out" "$STEPS" || $PY -m rwam_drake.train --config "$RUN/train_config.yaml" --method "$method" \
       --out "$out" --precision "$PREC" --no-progress
 done
 $PY -m rwam_drake.evaluate --seeds test --rollouts 40 --methods rolling,joint,fast,expert --workers 2 --video 3 \
-    --checkpoint rolling="$RUN" --checkpoint joint=runs/v3/final_joint --checkpoint fast=runs/v3/final_fast \
-    "${FROZEN[@]}" --out runs/v3/final_test
-echo "table: runs/v3/final_test/results.md (test seeds 40-79; goes to the README's headline with its machine)"
+    --checkpoint rolling="$RUN" --checkpoint joint="runs/v3/final_${NAME}_joint" \
+    --checkpoint fast="runs/v3/final_${NAME}_fast" "${FROZEN[@]}" --out "runs/v3/final_${NAME}_test"
+echo "table: runs/v3/final_${NAME}_test/results.md (test seeds 40-79; goes to the README's headline with its machine)"

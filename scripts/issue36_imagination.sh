@@ -31,6 +31,6 @@ trained "$RUN" 3000 || $PY -m rwam_drake.train --data datasets/plate_v5 datasets
     --precision "$PREC" --out "$RUN"
 $PY -m rwam_drake.evaluate --checkpoint "$RUN" "${FROZEN[@]}" --rollouts 20 --workers 2 --out "$RUN/eval_dev"
 still "$RUN"
-$PY -m rwam_drake.experiments.compare --run B="$B/eval_dev" --run lag="$RUN/eval_dev" --run lag_still="$RUN/eval_dev_still" \
+$PY -m rwam_drake.experiments.compare --run lag="$RUN/eval_dev" --run lag_still="$RUN/eval_dev_still" --run B="$B/eval_dev" \
     --methods rolling --out "$RUN/compare_still"
 echo "done: $B/compare_still/compare.md, $RUN/compare_still/compare.md"

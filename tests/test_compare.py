@@ -72,3 +72,6 @@ def test_a_misspelt_method_is_refused_by_name_not_left_out(tmp_path, capsys):
         compare.main(["--run", f"a={tmp_path / 'a'}", "--methods", "rolling,jont", "--out", str(tmp_path / "c")])
     assert "--methods: unknown method(s) ['jont']" in capsys.readouterr().err
     assert not (tmp_path / "c").exists()
+    with pytest.raises(SystemExit):  # a known method none of the runs evaluated
+        compare.main(["--run", f"a={tmp_path / 'a'}", "--methods", "rolling,joint", "--out", str(tmp_path / "c")])
+    assert "no rollout of ['joint'] is in every run" in capsys.readouterr().err

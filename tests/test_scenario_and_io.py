@@ -105,6 +105,11 @@ def test_simulate_runs_a_saved_scenario_and_records_it(tmp_path, capsys):
     with pytest.raises(SystemExit):  # an override that cannot work names the field
         simulate.main(["--scenario", str(path), "--policy", "rolling", "--untrained", "--async", "--no-progress"])
     assert "commander.asynchronous" in capsys.readouterr().err
+    blind = tmp_path / "blind.yaml"  # --video of a world without a camera: refused before the episode runs
+    Scenario(task="plate_stack", world=WorldConfig(camera=False)).save(blind)
+    with pytest.raises(SystemExit):
+        simulate.main(["--scenario", str(blind), "--video", str(tmp_path / "v.mp4"), "--no-progress"])
+    assert "world.camera false" in capsys.readouterr().err
 
 
 def test_the_world_is_drakes_own_configs_and_a_bad_one_names_its_field(tmp_path):

@@ -10,36 +10,54 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = sorted((ROOT / "scripts").glob("*.sh"))
-CALL = re.compile(r"-m (rwam_drake(?:\.\w+)+)(.*?)(?=$|;|&&|\|\||\|)", re.M)
+CALL = re.compile(r"-m (rwam_drake(?:\.\w+)+)(.*?)(?=$|;|&&|\|\||\||\s&(?:\s|$))", re.M)
+FLAG = re.compile(r"(?<![\w-])(--[a-z][\w-]*)")
 
 
 def commands(text: str) -> list[tuple[str, list[str]]]:
     """(module, flags) of each ``python -m rwam_drake.X ...`` in a bash script, continuation lines joined
-    and the script's one-line arrays (``NAME=(--flag value ...)``) expanded where they are used."""
+    and the script's arrays (``NAME=(--flag value ...)``, indexed ones included) expanded where they are used.
+    An array use it cannot expand is an error: its flags would go unchecked."""
     text = text.replace("\\\n", " ")
-    for name, body in re.findall(r"^\s*(\w+)=\((.*)\)", text, flags=re.M):
-        text = text.replace(f'"${{{name}[@]}}"', body).replace(f"${{{name}[@]}}", body)
-    return [(mod, re.findall(r"(?<![\w-])(--[a-z][\w-]*)", rest)) for mod, rest in CALL.findall(text)]
+    for name, body in re.findall(r"^\s*(?:declare -A\s+)?(\w+)=\((.*?)\)\s*$", text, flags=re.M | re.S):
+        body = " ".join(body.split())
+        text = re.sub(r'"?\$\{' + name + r'\[[^]]*\]\}"?', lambda _: body, text)
+    calls = [(mod, rest) for mod, rest in CALL.findall(text)]
+    left = [rest for _, rest in calls if re.search(r"\$\{\w+\[", rest)]
+    assert not left, f"an array these checks cannot expand: {left}"
+    return [(mod, FLAG.findall(rest)) for mod, rest in calls]
 
 
 @lru_cache(maxsize=None)
-def options_of(module: str) -> str:
+def options_of(module: str) -> frozenset:
+    """The option strings of a command's parser, read from the option lines of its --help (not its prose)."""
     out = subprocess.run([sys.executable, "-m", module, "--help"], cwd=ROOT, capture_output=True, text=True,
                          timeout=180)
     assert out.returncode == 0, f"python -m {module} --help: {out.stderr[-1500:]}"
-    return out.stdout
+    heads = [re.split(r"\s{2,}", line.strip())[0] for line in out.stdout.splitlines()
+             if re.match(r"\s*--?\w", line)]  # an option line, not a "- " bullet of the description
+    return frozenset(f for head in heads for f in FLAG.findall(head))
 
 
 def test_the_parser_finds_commands_flags_and_expands_arrays():
-    text = ('A=(--codec c --vision v)\n$PY -m rwam_drake.evaluate --checkpoint "$B" "${A[@]}" \\\n'
-            '    --rollouts 20 --out o && echo done --not-a-flag\n')
-    assert commands(text) == [("rwam_drake.evaluate", ["--checkpoint", "--codec", "--vision", "--rollouts", "--out"])]
+    text = ('A=(--codec c\n   --vision v)\ndeclare -A V=(\n  [x]="--a2a"\n)\n'
+            '$PY -m rwam_drake.evaluate --checkpoint "$B" "${A[@]}" \\\n'
+            '    --rollouts 20 --out o && echo done --not-a-flag\n'
+            '$PY -m rwam_drake.train ${V[$v]} --out x >> log 2>&1 &\n')
+    assert commands(text) == [("rwam_drake.evaluate", ["--checkpoint", "--codec", "--vision", "--rollouts", "--out"]),
+                              ("rwam_drake.train", ["--a2a", "--out"])]
+
+
+def test_known_flags_are_the_parsers_not_words_of_its_description():
+    known = options_of("rwam_drake.train")
+    assert {"--data", "--out", "--precision", "--no-video"} <= known
+    assert "--nproc_per_node" not in known and "--checkpoint" not in known  # named in train's description only
 
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)
 def test_every_flag_a_script_passes_is_one_its_command_takes(script):
     unknown = []
     for module, flags in commands(script.read_text()):
-        known = set(re.findall(r"(?<![\w-])(--[a-z][\w-]*)", options_of(module)))
+        known = options_of(module)
         unknown += [f"{module} {f}" for f in flags if f not in known]
     assert unknown == [], f"{script.name}: flags its commands do not take: {unknown}"

@@ -132,6 +132,9 @@ def test_the_ablation_options_reach_the_checkpoint_config(demos, tmp_path, capsy
         with pytest.raises(SystemExit):
             train.main(["--data", str(demos), "--out", str(tmp_path / "bad2")] + TRAIN + bad)
         assert "TrainConfig.action_lag" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # rolling's ablation, not a silent video-less baseline
+        train.main(["--data", str(demos), "--out", str(tmp_path / "bad3")] + TRAIN + ["--method", "joint", "--no-video"])
+    assert "TrainConfig.future_video" in capsys.readouterr().err
     with pytest.raises(SystemExit):  # a source named twice would count each of its episodes twice
         train.main(["--data", str(demos), f"{demos}@doll_place", "--out", str(tmp_path / "twice")] + TRAIN)
     assert "name the same episodes" in capsys.readouterr().err

@@ -167,7 +167,9 @@ def main(argv=None) -> int:
         p.error("--run: each LABEL must be given once")
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     known = (*METHODS, EXPERT)  # what evaluate runs
-    if not methods or set(methods) - set(known):
+    if not methods:
+        p.error(f"--methods: none given; choose from {','.join(known)}")
+    if set(methods) - set(known):
         p.error(f"--methods: unknown method(s) {sorted(set(methods) - set(known))}; choose from {','.join(known)}")
     records = {}
     for label, path in runs.items():
@@ -180,6 +182,9 @@ def main(argv=None) -> int:
         p.error(f"--run: {e}")
     if not summary["rows"]:
         p.error(f"no (method, task, seed) rollout of {methods} is in every run")
+    absent = [m for m in methods if not any(row["method"] == m for row in summary["rows"])]
+    if absent:
+        p.error(f"--methods: no rollout of {absent} is in every run (drop it, or evaluate it in each run)")
     summary["dirs"] = runs
     write_report(args.out, "compare", summary, markdown(summary), plot_runs, "compare")
     return 0

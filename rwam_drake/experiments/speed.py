@@ -3,8 +3,8 @@
 Writes ``DIR/speed.json`` and ``DIR/speed.md``:
 
 * the closed loop (``rwam_drake.speed.loop_profile``): each commander's real-time factor on one scene
-  (the scripted expert, the expert through the codec, the shipped Rolling-WAM; one process, the camera
-  on), and its wall milliseconds per simulated second split into the plant's step (SAP, geometry, the
+  (the scripted expert, the expert through the codec, the same recording its frames as ``collect`` does
+  (``NAME+frames``), the shipped Rolling-WAM; one process, the camera on), and its wall milliseconds per simulated second split into the plant's step (SAP, geometry, the
   framework) and each Python system, the policy's camera render, frame encoding and sampler apart;
 * training (``train_step_profile``): steps per second of the shipped recipe's model and batch, with
   data, forward, backward and optimizer timed apart (``--data DIR`` draws real batches; otherwise

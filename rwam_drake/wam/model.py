@@ -104,9 +104,10 @@ def attention_mask(n_obs: int, n_video_chunks: int, video_tokens: int, n_action_
 
 
 @lru_cache(maxsize=64)
-def attention_bias(*mask_args) -> torch.Tensor:
-    """``attention_mask(*mask_args)`` as the additive float mask SDPA applies (0 where allowed, -inf not)."""
-    return bias_of(attention_mask(*mask_args))
+def attention_bias(*mask_args, device: torch.device | str = "cpu") -> torch.Tensor:
+    """``attention_mask(*mask_args)`` as the additive float mask SDPA applies (0 where allowed, -inf not), on
+    ``device``: kept there, so a GPU forward copies no mask from the host."""
+    return bias_of(attention_mask(*mask_args)).to(device)
 
 
 def bias_of(mask: torch.Tensor) -> torch.Tensor:
@@ -397,7 +398,8 @@ class MoTDenoiser(nn.Module):
         xa = self._embed_actions(actions)
         lv = self.levels(sigma[:, :Cv], sigma) if levels is None else levels
         bias = attention_bias(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
-                              cfg.a2a_bidirectional, actions_see_video, False).to(actions.device)
+                              cfg.a2a_bidirectional, actions_see_video, False,
+                              device=actions.device)
         cond_bias = bias_of(ctx.cond_mask) if ctx.cond_bias is None else ctx.cond_bias
         for blk, mod, kvv, kva, pkv in zip(self.blocks, lv.blocks, ctx.cond_kv_video, ctx.cond_kv_action, ctx.obs_kv):
             xv, xa, _ = blk(xv, xa, mod, bias, kvv, kva, cond_bias, prefix_kv=pkv)
@@ -424,7 +426,8 @@ class MoTDenoiser(nn.Module):
         cv = self.sigma_video(torch.cat([sigma.new_zeros(B, 1), sigma[:, :Cv]], dim=1))
         ca = self.sigma_action(sigma if sigma_action is None else sigma_action)
         bias = attention_bias(cfg.video_tokens, Cv, cfg.video_tokens, C, cfg.chunk_len,
-                              cfg.a2a_bidirectional, actions_see_video, True).to(actions.device)
+                              cfg.a2a_bidirectional, actions_see_video, True,
+                              device=actions.device)
         for blk, kvv, kva in zip(self.blocks, kv_v, kv_a):
             xv, xa, _ = blk(xv, xa, blk.modulation(cv, ca), bias, kvv, kva, cond_bias)
         v_act = self.action_out(xa, self.action_out.modulation(ca))
