@@ -345,6 +345,8 @@ def evaluate(cfg: EvalConfig) -> Summary | None:
     shard_i, shard_n = cfg.shard
     mine = {job for k, job in enumerate(plan) if k % shard_n == shard_i}
     todo = [job for job in todo if tuple(job[1:4]) in mine]
+    from rwam_drake.tasks import TASKS  # longest episodes first: the workers then end on short ones, together
+    todo.sort(key=lambda job: -TASKS[job[2]].time_limit_s)
     (out / "rollouts").mkdir(parents=True, exist_ok=True)
     print(f"[evaluate] {len(plan)} rollouts ({len(plan) - len(todo)} already done"
           f"{'' if shard_n == 1 else f' or in other shards; this is shard {shard_i}/{shard_n}'}) -> {out}", flush=True)

@@ -274,3 +274,18 @@ def test_a_checkpoint_beside_another_codec_or_frame_encoder_is_refused_before_an
         assert not (out / "rollouts").exists()
     settings = evaluation.run_settings(EvalConfig(out="x", codec_dir="weights/codec").policy_fields("rolling", None), 0.005)
     assert settings["codec_dir"] == str(weights_dir("codec").resolve()) and settings["vision_dir"] is None
+
+
+def test_rollouts_are_handed_to_the_workers_longest_task_first_in_seed_order(tmp_path, monkeypatch):
+    """Two workers finish together when the last jobs are short: tasks by their time limit, longest first
+    (each rollout is the same whenever it runs)."""
+    from rwam_drake import workers
+    from rwam_drake.tasks import TASKS
+    handed = []
+    monkeypatch.setattr(workers, "run_jobs", lambda fn, jobs, n, report: handed.extend(jobs))  # none runs
+    cfg = EvalConfig(out=str(tmp_path / "e"), tasks=("doll_place", "plate_stack", "bead_pour"), rollouts=2,
+                     untrained=True, progress=False)
+    evaluation.evaluate(cfg)
+    order = [(job[2], job[3]) for job in handed]
+    by_limit = sorted(cfg.tasks, key=lambda t: -TASKS[t].time_limit_s)
+    assert order == [(t, s) for t in by_limit for s in (0, 1)] and by_limit[-1] == "doll_place"
