@@ -8,9 +8,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=.venv/bin/python
-source scripts/run_steps.sh  # trained RUN STEPS, precision_of RUN
+source scripts/run_steps.sh  # trained RUN STEPS, precision_of RUN, require_eval_dev RUN
 B=runs/v3/rolling
-[ -f "$B/eval_dev/results.json" ] || { echo "run scripts/issue36_shift.sh first (B and its eval_dev)"; exit 1; }
+require_eval_dev "$B"
 PREC=$(precision_of "$B")
 FROZEN=(--codec runs/frozen/codec --vision runs/frozen/vision)
 $PY -m rwam_drake.collect --tasks plate_stack --episodes 200 --seed-start 1100 --workers 2 --codec runs/frozen/codec \

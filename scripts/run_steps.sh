@@ -19,3 +19,6 @@ precision_of() {  # RUN: the precision RUN trains at (its train_config.yaml's; f
     fastest_precision
   fi
 }
+require_eval_dev() {  # RUN: refuse to go on before RUN and its development-seed evaluation exist
+  [ -f "$1/eval_dev/results.json" ] || { echo "run scripts/issue36_shift.sh first ($1 and its eval_dev)" >&2; exit 1; }
+}
