@@ -4,13 +4,17 @@
 # too), then rolling, joint, fast and the scripted expert run ONCE on the test seeds 40-79, 40 per task,
 # with the rebuilt codec and frame encoder. Never rerun it to choose: the test seeds choose nothing.
 # About 5 h on 2 CPU cores (two trainings of about 55 min each at bf16 + compile on an AVX-512 BF16 CPU,
-# 480 rollouts); every step resumes if rerun.
-#   bash scripts/issue36_final.sh RUN          (RUN: the chosen rolling run, e.g. runs/v3/rolling)
+# 480 rollouts); every step resumes if rerun. Each ALSO run (a rolling model fixed on the development seeds
+# before this is run, such as the no-video ablation) is evaluated once on the same test seeds beside it and
+# compared paired with RUN: reported, never chosen between afterwards.
+#   bash scripts/issue36_final.sh RUN [ALSO ...]   (RUN: the chosen rolling run, e.g. runs/v3/rolling)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=.venv/bin/python
 source scripts/run_steps.sh  # trained RUN STEPS, precision_of RUN
-RUN=${1:?usage: bash scripts/issue36_final.sh RUN  (the rolling run chosen on the development seeds)}
+RUN=${1:?usage: bash scripts/issue36_final.sh RUN [ALSO ...]  (the rolling run chosen on the development seeds)}
+shift
+for also in "$@"; do require_eval_dev "$also"; done  # a row added beside RUN was scored on dev seeds first
 [ -f "$RUN/config.json" ] && [ -f "$RUN/train_config.yaml" ] || { echo "$RUN: not a finished training run" >&2; exit 2; }
 # the baselines take RUN's recipe where it is theirs too; a rolling-only knob (or a fine-tune's lineage) is refused
 STEPS=$($PY - "$RUN/train_config.yaml" <<'PYEOF'
@@ -35,4 +39,13 @@ done
 $PY -m rwam_drake.evaluate --seeds test --rollouts 40 --methods rolling,joint,fast,expert --workers 2 --video 3 \
     --checkpoint rolling="$RUN" --checkpoint joint="runs/v3/final_${NAME}_joint" \
     --checkpoint fast="runs/v3/final_${NAME}_fast" "${FROZEN[@]}" --out "runs/v3/final_${NAME}_test"
+compare_args=(--run "rolling=runs/v3/final_${NAME}_test")
+for also in "$@"; do
+  out="runs/v3/final_${NAME}_test_$(basename "$also")"
+  $PY -m rwam_drake.evaluate --seeds test --rollouts 40 --methods rolling --workers 2 --video 3 \
+      --checkpoint "$also" "${FROZEN[@]}" --out "$out"
+  compare_args+=(--run "$(basename "$also")=$out")
+done
+[ $# -eq 0 ] || $PY -m rwam_drake.experiments.compare "${compare_args[@]}" --methods rolling \
+    --out "runs/v3/final_${NAME}_test_compare"
 echo "table: runs/v3/final_${NAME}_test/results.md (test seeds 40-79; goes to the README's headline with its machine)"
