@@ -11,6 +11,7 @@ PY=.venv/bin/python
 [ $# -gt 0 ] || { echo "usage: bash scripts/issue36_dev40.sh RUN [RUN ...]" >&2; exit 2; }
 source scripts/run_steps.sh  # require_eval_dev RUN
 compare_args=()
+names=()
 for run in "$@"; do
   require_eval_dev "$run"
   out="$run/eval_dev40"
@@ -20,7 +21,8 @@ for run in "$@"; do
   $PY -m rwam_drake.evaluate --checkpoint "$run" --codec runs/frozen/codec --vision runs/frozen/vision \
       --seeds dev --rollouts 40 --workers 2 --out "$out"
   compare_args+=(--run "$(basename "$run")=$out")
+  names+=("$(basename "$run")")
 done
 [ $# -lt 2 ] || $PY -m rwam_drake.experiments.compare "${compare_args[@]}" --methods rolling \
-    --out "runs/v3/compare_dev40_$(basename "$1")"
+    --out "runs/v3/compare_dev40_$(IFS=-; echo "${names[*]}")"
 echo "done: ${compare_args[*]}"

@@ -2,8 +2,9 @@
 # Issue 36's first lever for plate_stack: many more layouts (the expert is free). 200 more plate_stack
 # demonstrations (seeds 1100-1299, beside plate_v5's 1000-1099; clean plan labels, the rebuilt codec), then
 # B's recipe from scratch on the three sets (only the data differs from B: plate_stack frames go from 62% to
-# about 83% of the windows), evaluated on development seeds 0-19 and compared paired with B. About 2 h on 2
-# CPU cores after scripts/issue36_shift.sh's B; every step resumes if rerun.
+# about 83% of the windows), evaluated on development seeds 0-19 and compared paired with B, then on all 40
+# development seeds beside B (scripts/issue36_dev40.sh). About 2.5 h on 2 CPU cores after
+# scripts/issue36_shift.sh's B; every step resumes if rerun.
 #   bash scripts/issue36_more_layouts.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,4 +22,5 @@ trained "$RUN" 9000 || $PY -m rwam_drake.train --data datasets/plate_v5 datasets
 $PY -m rwam_drake.evaluate --checkpoint "$RUN" "${FROZEN[@]}" --rollouts 20 --workers 2 --out "$RUN/eval_dev"
 $PY -m rwam_drake.experiments.compare --run B="$B/eval_dev" --run more="$RUN/eval_dev" --methods rolling \
     --out runs/v3/compare_more
-echo "done: $RUN/eval_dev, runs/v3/compare_more/compare.md"
+bash scripts/issue36_dev40.sh "$B" "$RUN"
+echo "done: $RUN/eval_dev, runs/v3/compare_more/compare.md, runs/v3/compare_dev40_rolling-rolling_more/compare.md"
