@@ -8,6 +8,7 @@
 # before this is run, such as the no-video ablation) is evaluated once on the same test seeds beside it and
 # compared paired with RUN: reported, never chosen between afterwards.
 #   bash scripts/issue36_final.sh RUN [ALSO ...]   (RUN: the chosen rolling run, e.g. runs/v3/rolling)
+#   bash scripts/issue36_final.sh $(.venv/bin/python scripts/issue36_choose.py)   (the rule of docs/results.md)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=.venv/bin/python

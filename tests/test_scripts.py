@@ -61,3 +61,45 @@ def test_every_flag_a_script_passes_is_one_its_command_takes(script):
         known = options_of(module)
         unknown += [f"{module} {f}" for f in flags if f not in known]
     assert unknown == [], f"{script.name}: flags its commands do not take: {unknown}"
+
+
+def _choose_module():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("issue36_choose", ROOT / "scripts" / "issue36_choose.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _dev40(run: Path, plate: int, doll: int, bead: int, rollouts: int = 40, seed_set: str = "dev") -> str:
+    tasks = {t: {"successes": s, "rollouts": rollouts}
+             for t, s in (("plate_stack", plate), ("doll_place", doll), ("bead_pour", bead))}
+    (run / "eval_dev40").mkdir(parents=True)
+    (run / "eval_dev40" / "results.json").write_text(
+        __import__("json").dumps({"seed_set": seed_set, "summary": {"rolling": {"tasks": tasks}}}))
+    return str(run)
+
+
+def test_the_final_choice_takes_the_best_40_seed_average_then_plate_stack_then_the_first(tmp_path, capsys):
+    choose = _choose_module().main
+    b = _dev40(tmp_path / "B", 28, 40, 39)
+    more = _dev40(tmp_path / "more", 30, 38, 39)       # same 107 in all, more plates: chosen
+    nv0 = _dev40(tmp_path / "nv0", 37, 39, 38)
+    nv1 = _dev40(tmp_path / "nv1", 37, 39, 38)         # a full tie: the first given
+    assert choose(["--video", b, more, "--novideo", nv0, nv1]) == [more, nv0]
+    assert capsys.readouterr().out.split() == [more, nv0]
+    better = _dev40(tmp_path / "better", 20, 40, 40)   # 100 < 107: the average comes before plate_stack
+    assert choose(["--video", better, b, "--novideo"]) == [b]
+
+
+def test_the_final_choice_refuses_a_candidate_scored_on_other_seeds(tmp_path):
+    choose = _choose_module().main
+    b = _dev40(tmp_path / "B", 28, 40, 39)
+    short = _dev40(tmp_path / "short", 12, 20, 20, rollouts=20)
+    with pytest.raises(SystemExit, match="60 rollouts on seed set .dev."):
+        choose(["--video", b, short, "--novideo"])
+    with pytest.raises(SystemExit, match="missing"):
+        choose(["--video", b, str(tmp_path / "untrained"), "--novideo"])
+    test = _dev40(tmp_path / "test", 30, 40, 40, seed_set="test")
+    with pytest.raises(SystemExit, match="seed set 'test'"):
+        choose(["--video", b, test, "--novideo"])
