@@ -15,13 +15,14 @@ names=()
 for run in "$@"; do
   require_eval_dev "$run"
   out="$run/eval_dev40"
+  name=$(basename "$run")
   if [ ! -d "$out/rollouts" ]; then  # seeds 0-19's records, copied whole before any is added
-    mkdir -p "$out.tmp" && cp -r "$run/eval_dev/rollouts" "$out.tmp/" && mv "$out.tmp" "$out"
+    rm -rf "$out.tmp" && mkdir -p "$out.tmp" && cp -r "$run/eval_dev/rollouts" "$out.tmp/" && mv "$out.tmp" "$out"
   fi
   $PY -m rwam_drake.evaluate --checkpoint "$run" --codec runs/frozen/codec --vision runs/frozen/vision \
       --seeds dev --rollouts 40 --workers 2 --out "$out"
-  compare_args+=(--run "$(basename "$run")=$out")
-  names+=("$(basename "$run")")
+  compare_args+=(--run "$name=$out")
+  names+=("$name")
 done
 [ $# -lt 2 ] || $PY -m rwam_drake.experiments.compare "${compare_args[@]}" --methods rolling \
     --out "runs/v3/compare_dev40_$(IFS=-; echo "${names[*]}")"

@@ -12,11 +12,12 @@ bash scripts/rebuild_frozen.sh
 source scripts/run_steps.sh  # precision_of RUN
 PREC=$(precision_of runs/v3/rolling)  # B's rounding: the ablation must differ from it in the video only
 SEED=${1:-0}
-RUN=runs/v3/rolling_novideo; [ "$SEED" = 0 ] || RUN=runs/v3/rolling_novideo_s$SEED
+SUFFIX=""; [ "$SEED" = 0 ] || SUFFIX=_s$SEED  # seed 0 keeps the first run's names
+RUN=runs/v3/rolling_novideo$SUFFIX
 $PY -m rwam_drake.train --data datasets/plate_v5 datasets/doll_bead_v2 --vision runs/frozen/vision --no-video \
     --seed "$SEED" --out "$RUN" --threads 2 --snapshot-every 1500 --compile --precision "$PREC"
 $PY -m rwam_drake.evaluate --checkpoint "$RUN" --codec runs/frozen/codec --vision runs/frozen/vision \
     --rollouts 20 --workers 2 --out "$RUN/eval_dev"
 [ -d runs/v3/rolling/eval_dev ] && $PY -m rwam_drake.experiments.compare --run rolling=runs/v3/rolling/eval_dev \
-    --run no_video="$RUN/eval_dev" --methods rolling --out "runs/v3/compare_novideo${RUN#runs/v3/rolling_novideo}"
+    --run no_video="$RUN/eval_dev" --methods rolling --out "runs/v3/compare_novideo$SUFFIX"
 echo "done: $RUN/eval_dev"

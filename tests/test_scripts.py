@@ -1,5 +1,6 @@
 """The experiment scripts call this package's commands with flags those commands take: a misspelt flag
 in a step hours into a resumable script would otherwise fail only when that step is reached."""
+import json
 import re
 import subprocess
 import sys
@@ -76,7 +77,7 @@ def _dev40(run: Path, plate: int, doll: int, bead: int, rollouts: int = 40, seed
              for t, s in (("plate_stack", plate), ("doll_place", doll), ("bead_pour", bead))}
     (run / "eval_dev40").mkdir(parents=True)
     (run / "eval_dev40" / "results.json").write_text(
-        __import__("json").dumps({"seed_set": seed_set, "summary": {"rolling": {"tasks": tasks}}}))
+        json.dumps({"seed_set": seed_set, "summary": {"rolling": {"tasks": tasks}}}))
     return str(run)
 
 
