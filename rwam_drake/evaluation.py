@@ -187,7 +187,7 @@ def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bo
     """One closed-loop episode; its record is written to ``out/rollouts/`` (and its video if asked).
     ``policy``: ``EvalConfig.policy_fields``, a plain dict so that it pickles to a worker."""
     from rwam_drake.episode import run_episode
-    from rwam_drake.io import atomic_write_json
+    from rwam_drake.io import atomic_write_json, code_version
     from rwam_drake.scenario import PolicyConfig, Scenario, WorldConfig, plant_config
     from rwam_drake.systems.camera import write_mp4
     from rwam_drake.wam import set_torch_threads
@@ -204,7 +204,7 @@ def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bo
            "untrained": policy.get("untrained", False), "latency_ms": policy.get("latency_ms"),
            "asynchronous": policy.get("asynchronous", False), "align_async": policy.get("align_async", False),
            "sim_error": r.sim_error, "progress": ep.world.task.progress(r.final_object_poses),
-           "settings": run_settings(policy, time_step_s)}
+           "settings": run_settings(policy, time_step_s), "code_version": code_version()}
     if ep.world.policy is not None:  # the window and steps it sampled with (the checkpoint's or overridden)
         sampler = ep.world.policy.runtime.sampler
         rec.update(window=sampler.W, num_steps=sampler.N)
@@ -279,7 +279,13 @@ class Summary:
                 "untrained": c.untrained, "latency_ms": c.latency, "asynchronous": c.asynchronous,
                 "align_async": c.align_async, "window": c.window, "num_steps": c.num_steps,
                 "denoiser_evals_per_cycle": self.evals, "flops_per_cycle": self.flops,
-                "machine": self.caption, "summary": self.methods, "rollouts": self.records}
+                "machine": self.caption, "code_versions": code_versions(self.records), "summary": self.methods,
+                "rollouts": self.records}
+
+
+def code_versions(records: list) -> list:
+    """The commits the records were run at: a resumed evaluation may span several (each listed, never hidden)."""
+    return sorted({r.get("code_version") or "not recorded" for r in records})
 
 
 def _record_path(out: Path, m: str, t: str, s: int) -> Path:
@@ -376,6 +382,8 @@ def evaluate(cfg: EvalConfig) -> Summary | None:
     caption = (f"Ran on {machine()}, {workers} worker{'s' if workers > 1 else ''} of {cfg.threads or 1} torch "
                f"thread(s); latency is each cycle's compute (ms), FLOPs are analytic (`wam.flops.flops_per_cycle`)."
                + execution_caption(cfg.latency, cfg.asynchronous, cfg.align_async))
+    if len(versions := code_versions(records)) > 1:  # a resume from another checkout: said, not refused
+        caption += f" The records come from {len(versions)} code versions: {', '.join(versions)}."
     summary = Summary(cfg, ckpts, seeds, stats.summarize(records, cfg.methods, cfg.tasks), records,
                       {m: denoiser_evals(ckpts.get(m), cfg.window, cfg.num_steps) for m in cfg.methods},
                       {m: cycle_flops(ckpts.get(m), cfg.window, cfg.num_steps) for m in cfg.methods}, caption)

@@ -12,7 +12,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=.venv/bin/python
-source scripts/run_steps.sh  # trained RUN STEPS, precision_of RUN
+source scripts/run_steps.sh  # trained RUN STEPS, precision_of RUN, trained_alike RUN OTHER
 RUN=${1:?usage: bash scripts/issue36_final.sh RUN [ALSO ...]  (the rolling run chosen on the development seeds)}
 shift
 for also in "$@"; do require_eval_dev "$also"; done  # a row added beside RUN was scored on dev seeds first
@@ -36,6 +36,7 @@ for method in joint fast; do
   out=runs/v3/final_${NAME}_$method  # named after RUN: a baseline of another run is never reused
   trained "$out" "$STEPS" || $PY -m rwam_drake.train --config "$RUN/train_config.yaml" --method "$method" \
       --out "$out" --precision "$PREC" --no-progress
+  trained_alike "$RUN" "$out"
 done
 $PY -m rwam_drake.evaluate --seeds test --rollouts 40 --methods rolling,joint,fast,expert --workers 2 --video 3 \
     --checkpoint rolling="$RUN" --checkpoint joint="runs/v3/final_${NAME}_joint" \

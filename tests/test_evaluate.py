@@ -23,9 +23,14 @@ def test_evaluation_writes_records_resumes_and_summarizes(tmp_path, capsys):
     s = res["summary"]["rolling"]["tasks"]["plate_stack"]
     assert s["rollouts"] == 2 and sum(s["end_reasons"].values()) == 2 and res["seeds"] == [0, 1]
     assert "| rolling | plate_stack |" in (out / "results.md").read_text()
+    assert res["code_versions"] == [rec["code_version"]] and rec["code_version"]
     capsys.readouterr()
+    recs[1].write_text(json.dumps(dict(json.loads(recs[1].read_text()), code_version="0" * 40)))  # another checkout's
     assert evaluate.main(args) == 0
     assert "2 rollouts (2 already done)" in capsys.readouterr().out
+    res = json.loads((out / "results.json").read_text())  # a resume across code versions says so
+    assert res["code_versions"] == sorted(["0" * 40, rec["code_version"]])
+    assert "from 2 code versions" in (out / "results.md").read_text()
 
 
 def test_the_expert_is_the_reference_row_of_the_paper_shaped_table(tmp_path):

@@ -104,3 +104,31 @@ def test_the_final_choice_refuses_a_candidate_scored_on_other_seeds(tmp_path):
     test = _dev40(tmp_path / "test", 30, 40, 40, seed_set="test")
     with pytest.raises(SystemExit, match="seed set 'test'"):
         choose(["--video", b, test, "--novideo"])
+
+
+def _trained_alike(run, other) -> subprocess.CompletedProcess:
+    return subprocess.run(["bash", "-c", f'PY="{sys.executable}"; source scripts/run_steps.sh; trained_alike "$0" "$1"',
+                           str(run), str(other)], cwd=ROOT, capture_output=True, text=True, timeout=60)
+
+
+def _fake_run(path: Path, losses, data="d1", vision="v1") -> Path:
+    path.mkdir(parents=True)
+    (path / "train_inputs.json").write_text(json.dumps({"data_sha256": [data], "vision_sha256": vision}))
+    (path / "train_log.jsonl").write_text("".join(json.dumps({"step": i, "loss": v}) + "\n"
+                                                  for i, v in enumerate(losses)))
+    return path
+
+
+def test_a_baseline_reaches_the_test_seeds_only_trained_alike_and_with_a_falling_finite_loss(tmp_path):
+    falling = [1.0 / (1 + i) for i in range(100)]
+    run = _fake_run(tmp_path / "run", falling)
+    assert _trained_alike(run, _fake_run(tmp_path / "ok", falling)).returncode == 0
+    cases = {"other_data": (dict(data="d2"), "data_sha256 differs"),
+             "other_vision": (dict(vision="v2"), "vision_sha256 differs")}
+    for name, (kw, message) in cases.items():
+        out = _trained_alike(run, _fake_run(tmp_path / name, falling, **kw))
+        assert out.returncode != 0 and message in out.stderr
+    out = _trained_alike(run, _fake_run(tmp_path / "nan", falling[:50] + [float("nan")] + falling[51:]))
+    assert out.returncode != 0 and "non-finite: 1" in out.stderr
+    out = _trained_alike(run, _fake_run(tmp_path / "flat", [1.0] * 100))
+    assert out.returncode != 0 and "not trained" in out.stderr
