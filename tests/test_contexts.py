@@ -90,3 +90,14 @@ def test_an_expert_keeping_no_frames_renders_none_and_runs_the_same_as_one_that_
         runs[keep] = run(world, 0.6)
     assert runs[True][1].pop("frame_recorder") == []  # the recorder's own (abstract-only) state
     assert_same(runs[True], runs[False])
+
+
+def test_a_learned_policy_runs_the_same_whether_or_not_its_frames_are_kept():
+    """``evaluate --video`` adds the 10 Hz recorder beside the policy's own renders: it must change only
+    what is kept (and the wall clock), never the rollout."""
+    runs = {}
+    for keep in (True, False):
+        world = build_world(scenario(commander="rolling", keep_frames=keep))
+        runs[keep] = run(world, SECONDS["rolling"])
+    assert runs[True][1].pop("frame_recorder") == []
+    assert_same(runs[True], runs[False])
