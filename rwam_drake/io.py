@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from functools import lru_cache
 from pathlib import Path
 from typing import Callable
 
@@ -192,8 +193,10 @@ def cpu_name(cpuinfo: str | None = None) -> str:
     return f"{fields['model name']} ({detail})" if detail else fields["model name"]
 
 
+@lru_cache(maxsize=1)
 def code_version() -> str:
-    """The git commit of this checkout (``-dirty`` with uncommitted changes to tracked files), or the version."""
+    """The git commit of this checkout (``-dirty`` with uncommitted changes to tracked files), or the version.
+    Read once per process: the code a process runs is what it imported, whatever the checkout becomes later."""
     import subprocess
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True,

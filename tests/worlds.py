@@ -9,7 +9,7 @@ def scenario(task="plate_stack", seed=0, commander="expert", camera=False, untra
     learned = commander in LEARNED_POLICIES
     config = commander_for(commander, untrained=untrained is not False) if learned else commander_for(commander)
     return Scenario(task=task, seed=seed, commander=config,
-                    world=WorldConfig(**{"camera": camera or learned, "keep_frames": False, **world_kw}))
+                    world=WorldConfig(**(dict(camera=camera or learned, keep_frames=False) | world_kw)))
 
 
 class PlannedPlates(PlateStack):
