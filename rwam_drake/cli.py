@@ -176,11 +176,14 @@ def set_threads(n: int) -> None:
 
 
 def add_time_step_arg(p: argparse.ArgumentParser) -> None:
-    """--time-step-ms (default: ``WorldConfig.time_step_s``)."""
-    from rwam_drake.scenario import WorldConfig
-    default_ms = 1000 * WorldConfig().time_step_s
-    p.add_argument("--time-step-ms", type=time_step_ms, default=default_ms,
-                   help=f"plant (SAP) time step in ms (default {default_ms:g})")
+    """--time-step-ms (default None: each task's own step, ``Task.plant_time_step_s``)."""
+    p.add_argument("--time-step-ms", type=time_step_ms, default=None,
+                   help="plant (SAP) time step in ms (default: the task's, 10; bead_pour 5)")
+
+
+def time_step_s(args) -> float | None:
+    """``--time-step-ms`` in seconds, or None (each task's own step)."""
+    return None if args.time_step_ms is None else args.time_step_ms / 1000
 
 
 def window_set(text: str) -> tuple[int, ...]:

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import rwam_drake  # noqa: F401  (LCM_DEFAULT_URL before pydrake)
 from rwam_drake.cli import (add_threads_arg, add_time_step_arg, add_workers_arg, parse_tasks, positive_int,
-                            positive_seconds, set_threads, shard_arg)
+                            positive_seconds, set_threads, shard_arg, time_step_s)
 from rwam_drake.workers import run_jobs
 
 
@@ -47,7 +47,7 @@ def plan_episodes(tasks: list[str], episodes: int, seed_start: int) -> list[tupl
 class DemoSettings:
     """What every demonstration of one collection shares (picklable: it goes to the worker processes,
     where each episode's Scenario is built; pydrake's configs do not pickle)."""
-    time_step_s: float
+    time_step_s: float | None  # None: each task's own
     duration_s: float | None = None
     threads: int = 1
     perturb_rad: tuple = (0.0, 0.0, 0.0)
@@ -63,7 +63,7 @@ class DemoSettings:
                                           layout_shift_m=self.layout_shift_m)
         commander = ExpertLatentConfig(perturbation=perturbation, codec_dir=self.codec_dir, plan_labels=self.plan_labels)
         return Scenario(task=task, seed=seed, commander=commander,
-                        world=WorldConfig(keep_frames=True, plant=plant_config(self.time_step_s)))
+                        world=WorldConfig(keep_frames=True, plant=plant_config(task, self.time_step_s)))
 
 
 def collect_episode(root: str, pos: int, task: str, seed: int, settings: DemoSettings) -> dict:
@@ -101,7 +101,7 @@ def run_shard(args, root: Path, plan) -> None:
     todo = [e for e in plan if e[0] % shard_n == shard_i and e[0] not in done]
     print(f"[collect] {root}: {len(plan)} planned, {len(done)} already staged, {len(todo)} to run "
           f"(shard {shard_i}/{shard_n})", flush=True)
-    step_s = args.time_step_ms / 1000
+    step_s = time_step_s(args)
     bar = progress_bar(not args.no_progress, total=len(todo), unit="episode", desc="collect")
 
     def report(rec):
@@ -165,10 +165,13 @@ def main(argv=None) -> int:
         codec_sha256 = codec_weights_digest(args.codec)
     except FileNotFoundError as e:
         p.error(f"--codec: {e}")
+    from rwam_drake.scenario import PHYSICS_VERSION, plant_config
+    steps = {t: plant_config(t, time_step_s(args)).time_step for t in tasks}
     try:
         dataset.init_collection(root, plan, keep_failed=args.keep_failed, perturb_rad=args.perturb,
                                 codec_sha256=codec_sha256, layout_shift_m=args.layout_shift,
-                                plan_labels=args.plan_labels)
+                                plan_labels=args.plan_labels,
+                                physics={"version": PHYSICS_VERSION, "time_step_s": steps})
     except ValueError as e:
         p.error(str(e))
     t0 = time.perf_counter()

@@ -146,10 +146,12 @@ def writer_lock(root, shard: tuple[int, int] = (0, 1)):
 
 def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = False,
                     perturb_rad: tuple = (0.0, 0.0, 0.0), layout_scale: float = 1.0,
-                    codec_sha256: str | None = None, layout_shift_m: float = 0.0, plan_labels: bool = False) -> None:
+                    codec_sha256: str | None = None, layout_shift_m: float = 0.0, plan_labels: bool = False,
+                    physics: dict | None = None) -> None:
     """Create ``root`` for ``plan`` [(position, task, seed)], or check that an existing collection there
-    has the same plan, motion perturbation (``perturb_rad``, ``layout_shift_m``), labels, layout scale and
-    codec (a resumed run must not mix them).
+    has the same plan, motion perturbation (``perturb_rad``, ``layout_shift_m``), labels, layout scale,
+    codec and physics (``{"version": scenario.PHYSICS_VERSION, "time_step_s": ...}``): a resumed run must
+    not mix them.
     ``codec_sha256``: the digest of the codec the expert acted through (what the actions are made with)."""
     root = Path(root)
     rec = {"plan": [list(e) for e in plan], "keep_failed": bool(keep_failed),
@@ -164,21 +166,20 @@ def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = 
         rec["layout_scale"] = float(layout_scale)
     if codec_sha256 is not None:
         rec["codec_sha256"] = codec_sha256
+    if physics is not None:
+        rec["physics"] = dict(physics)
     with _locked(root):
         path = root / COLLECTION
         if path.exists():
             old = json.loads(path.read_text())
+            keys = ("perturb_rad", "layout_shift_m", "plan_targets", "codec_sha256", "physics")
             if (old["plan"] != rec["plan"] or old["keep_failed"] != rec["keep_failed"]
-                    or old.get("perturb_rad") != rec.get("perturb_rad")
-                    or old.get("layout_shift_m") != rec.get("layout_shift_m")
-                    or old.get("plan_targets") != rec.get("plan_targets")
                     or old.get("layout_scale", 1.0) != rec.get("layout_scale", 1.0)
-                    or old.get("codec_sha256") != rec.get("codec_sha256")):
+                    or any(old.get(k) != rec.get(k) for k in keys)):
                 codec = old.get("codec_sha256")
+                shown = ", ".join(f"{k}={old.get(k)}" for k in keys if k != "codec_sha256")
                 raise ValueError(f"{root}: holds a collection with another plan ({len(old['plan'])} episodes, "
-                                 f"keep_failed={old['keep_failed']}, perturb_rad={old.get('perturb_rad')}, "
-                                 f"layout_shift_m={old.get('layout_shift_m')}, plan_targets={old.get('plan_targets')}, "
-                                 f"layout_scale={old.get('layout_scale', 1.0)}, "
+                                 f"keep_failed={old['keep_failed']}, {shown}, layout_scale={old.get('layout_scale', 1.0)}, "
                                  f"codec_sha256={codec[:12] + '...' if codec else None}); "
                                  f"choose another --out, or resume with the same options")
             return

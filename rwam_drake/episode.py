@@ -175,7 +175,7 @@ def demonstration(ep: Episode) -> Demonstration:
                          names, np.asarray(positions, np.float32), on_plan, commands, plan_targets)
 
 
-def judged_episode(task: str, seed: int, policy: str, time_step_s: float, duration_s, offset_m, progress: bool,
+def judged_episode(task: str, seed: int, policy: str, time_step_s: float | None, duration_s, offset_m, progress: bool,
                    threads: int, layout_scale: float = 1.0, grip_slack_m: float = 0.0, grip_yaw_rad: float = 0.0):
     """One judged episode of a scripted expert (``expert`` or ``expert_latent``) -> (its result line, its JSON
     row): the job that ``tools.expert_eval`` and ``experiments.grasp_tolerance`` run in workers."""
@@ -184,6 +184,6 @@ def judged_episode(task: str, seed: int, policy: str, time_step_s: float, durati
     set_torch_threads(threads)
     commander = commander_for(policy, plan_offset_m=list(offset_m), grip_slack_m=grip_slack_m, grip_yaw_rad=grip_yaw_rad)
     scenario = Scenario(task=task, seed=seed, commander=commander, layout_scale=layout_scale,
-                        world=WorldConfig(keep_frames=False, plant=plant_config(time_step_s)))
+                        world=WorldConfig(keep_frames=False, plant=plant_config(task, time_step_s)))
     result = run_episode(scenario, duration_s, progress=progress).result
     return f"{result.line()} rtf={result.realtime_factor:.2f}", result.to_json()

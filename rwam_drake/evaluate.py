@@ -25,7 +25,7 @@ from pathlib import Path
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
 from rwam_drake.cli import (add_async_arg, add_frozen_parts_args, add_threads_arg, add_time_step_arg, add_window_args,
-                            add_workers_arg, latency_ms, parse_tasks, positive_int, shard_arg, window_set)
+                            add_workers_arg, latency_ms, parse_tasks, positive_int, shard_arg, time_step_s, window_set)
 from rwam_drake.evaluation import METHOD_CHOICES, PAPER_STEP_BUDGET
 
 def evaluation_latency(text: str):
@@ -103,7 +103,7 @@ def config_from_args(p: argparse.ArgumentParser, args):
                      workers=args.workers, video=args.rollouts if args.video_failures else args.video,
                      latency=args.latency, asynchronous=args.asynchronous, align_async=args.align_async,
                      window=args.window, num_steps=args.num_steps, threads=args.threads,
-                     time_step_s=args.time_step_ms / 1000, progress=not args.no_progress, shard=args.shard,
+                     time_step_s=time_step_s(args), progress=not args.no_progress, shard=args.shard,
                      imagination=args.imagination, codec_dir=args.codec, vision_dir=args.vision)
     try:
         return cfg.validate()

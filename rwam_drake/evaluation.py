@@ -62,7 +62,7 @@ class EvalConfig:
     window: int | None = None
     num_steps: int | None = None
     threads: int = 1
-    time_step_s: float = 0.005
+    time_step_s: float | None = None  # None: each task's own plant step
     progress: bool = True
     shard: tuple[int, int] = (0, 1)  # (I, N): run the plan's rollouts i with i % N == I (a cluster job array)
     imagination: str = "carried"  # "still": Rolling-WAM's carried video replaced by the still world (a diagnostic)
@@ -146,7 +146,8 @@ def checkpoint_digest(checkpoint) -> str | None:
 def run_settings(policy: dict, time_step_s: float) -> dict:
     """The settings a rollout ran under, as asked (a checkpoint path made absolute, and the digest of what
     it holds): a rerun into the same folder must ask the same, or it would mix records of different runs."""
-    out = dict(policy, time_step_s=float(time_step_s))
+    from rwam_drake.scenario import PHYSICS_VERSION
+    out = dict(policy, time_step_s=float(time_step_s), physics=PHYSICS_VERSION)
     for key in ("checkpoint", "codec_dir", "vision_dir"):
         if out.get(key) is not None:
             out[key] = str(Path(out[key]).resolve())
@@ -158,7 +159,7 @@ def run_settings(policy: dict, time_step_s: float) -> dict:
 # settings records kept that no run asks any more, at the value they always had then
 RETIRED_SETTINGS = {"noise_scale": 1.0}
 # settings added since records began, at the value every record without them ran with
-ADDED_SETTINGS = {"imagination": "carried", "codec_dir": None, "vision_dir": None}
+ADDED_SETTINGS = {"imagination": "carried", "codec_dir": None, "vision_dir": None, "physics": 1}
 
 
 def mismatched_setting(record: dict, asked: dict):
@@ -195,7 +196,7 @@ def rollout(out: str, method: str, task: str, seed: int, policy: dict, video: bo
     from rwam_drake.scenario import ExpertConfig
     cfg = PolicyConfig(method=method, **policy) if method != EXPERT else ExpertConfig()
     scenario = Scenario(task=task, seed=seed, commander=cfg,
-                        world=WorldConfig(keep_frames=video, plant=plant_config(time_step_s)))
+                        world=WorldConfig(keep_frames=video, plant=plant_config(task, time_step_s)))
     ep = run_episode(scenario, progress=False)
     r = ep.result
     rec = {"method": method, "task": task, "seed": seed, "success": r.success, "end_reason": r.reason,
@@ -294,14 +295,16 @@ def _record_path(out: Path, m: str, t: str, s: int) -> Path:
 
 def _jobs(cfg: EvalConfig, ckpts: dict, out: Path, plan) -> list[tuple]:
     """The rollouts still to run, after checking every finished one against this run's settings."""
+    from rwam_drake.scenario import plant_config
     todo = []
     for m, t, s in plan:
-        job = (str(out), m, t, s, cfg.policy_fields(m, ckpts.get(m)), cfg.video > 0, cfg.time_step_s, cfg.threads)
+        step = plant_config(t, cfg.time_step_s).time_step  # each task's own, unless asked
+        job = (str(out), m, t, s, cfg.policy_fields(m, ckpts.get(m)), cfg.video > 0, step, cfg.threads)
         path = _record_path(out, m, t, s)
         if not path.exists():
             todo.append(job)
             continue
-        bad = mismatched_setting(json.loads(path.read_text()), run_settings(job[4], cfg.time_step_s))
+        bad = mismatched_setting(json.loads(path.read_text()), run_settings(job[4], step))
         if bad:
             raise SettingsMismatch(f"{path} was run with {bad[0]}={bad[1]!r}, this run asks {bad[0]}={bad[2]!r}: "
                                    f"give another output folder, or the same settings to resume")

@@ -155,12 +155,14 @@ def progress_bar(enabled: bool = True, iterable=None, **tqdm_kwargs):
     return tqdm(iterable, disable=None if enabled else True, **tqdm_kwargs)
 
 
-def load_typed_yaml(schema, text: str, source: str):
-    """``schema`` from YAML through Drake's ``yaml_load_typed``: unknown fields, wrong types and bad YAML
-    become one ValueError naming ``source``."""
+def load_typed_yaml(schema, text: str, source: str, defaults=None):
+    """``schema`` from YAML through Drake's ``yaml_load_typed`` (fields it leaves out from ``defaults``, where
+    given): unknown fields, wrong types and bad YAML become one ValueError naming ``source``."""
     from pydrake.common.yaml import yaml_load_typed
     from yaml import YAMLError  # the parser pydrake's loader uses
     try:
+        if defaults is not None:
+            return yaml_load_typed(schema=schema, data=text, defaults=defaults)
         return yaml_load_typed(schema=schema, data=text)
     except (RuntimeError, ValueError, TypeError, YAMLError) as e:
         raise ValueError(f"{source}: {e}") from None

@@ -29,11 +29,26 @@ POLICIES = ("expert", "expert_latent", "replay") + METHODS  # who drives the rob
 LEARNED_POLICIES = METHODS                       # the learned ones: Rolling-WAM and its baselines
 
 
-def plant_config(time_step_s: float = 0.005) -> MultibodyPlantConfig:
-    """The plant's config: SAP (the implicit PD gains need it) at ``time_step_s``. 5 ms: the plant's cost is
-    per step and the grasps hold at this step; it divides the 100 Hz layer's, the 50 Hz decoder's and the
-    10 Hz camera/policy periods, so every update falls on a plant step."""
-    return MultibodyPlantConfig(time_step=time_step_s, discrete_contact_approximation="sap")
+# The scenes' physics, numbered: raise it at every change that moves a rollout (plant defaults, contact
+# properties). Evaluation records and collections carry it, so that a resume never mixes two physics.
+# 1: every task at 5 ms and Drake's near-rigid threshold; 2: each task's own plant (Task.plant_time_step_s):
+# plate_stack and doll_place at 10 ms and 0.1, bead_pour as before (thirty-ninth session).
+PHYSICS_VERSION = 2
+
+
+def plant_config(task, time_step_s: float | None = None) -> MultibodyPlantConfig:
+    """The plant of ``task`` (a task name or ``Task``): SAP (the implicit PD gains need it) at the task's step
+    and near-rigid threshold (``Task.plant_time_step_s``: 10 ms, bead_pour 5 ms), or at ``time_step_s``. Each
+    step divides the 100 Hz layer's, the 50 Hz decoder's and the 10 Hz camera/policy periods, so every update
+    falls on a plant step."""
+    if isinstance(task, str):
+        from rwam_drake.tasks import TASKS
+        if task not in TASKS:
+            raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(sorted(TASKS))}")
+        task = TASKS[task]
+    step = task.plant_time_step_s if time_step_s is None else float(time_step_s)
+    return MultibodyPlantConfig(time_step=step, discrete_contact_approximation="sap",
+                                sap_near_rigid_threshold=task.sap_near_rigid_threshold)
 
 
 def head_camera_config() -> CameraConfig:
@@ -48,17 +63,13 @@ def head_camera_config() -> CameraConfig:
 class WorldConfig:
     """The station: Drake's own configs for the plant, the head camera and the Meshcat visualization (as
     Drake's ``examples/hardware_sim`` scenarios compose them), and what to keep."""
-    plant: MultibodyPlantConfig = field(default_factory=plant_config)
+    plant: MultibodyPlantConfig | None = None  # None: the task's (``plant_config(task)``)
     camera: bool = True          # the head camera (a learned policy needs it)
     head_camera: CameraConfig = field(default_factory=head_camera_config)
     keep_frames: bool = True     # keep the head-camera frames (e.g. for --video)
     weld_pelvis: bool = False    # debugging only: never the default
     meshcat: bool = False        # serve a Meshcat view on 127.0.0.1, drawn as ``visualization`` says
     visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
-
-    @property
-    def time_step_s(self) -> float:
-        return self.plant.time_step
 
     @property
     def camera_period_s(self) -> float:
@@ -70,10 +81,10 @@ class WorldConfig:
 
     def validate(self) -> None:
         """Raise a ValueError naming the field that cannot work."""
-        step = self.plant.time_step
+        step = 0.01 if self.plant is None else self.plant.time_step
         if not (isinstance(step, (int, float)) and math.isfinite(step) and 0.0 < step <= 0.01):
             raise ValueError(f"scenario field 'world.plant.time_step' must lie in (0, 0.01] s, got {step!r}")
-        if self.plant.discrete_contact_approximation != "sap":
+        if self.plant is not None and self.plant.discrete_contact_approximation != "sap":
             raise ValueError(f"scenario field 'world.plant.discrete_contact_approximation' must be 'sap' (the "
                              f"actuators' implicit PD gains need it), got {self.plant.discrete_contact_approximation!r}")
         cam = self.head_camera
@@ -296,6 +307,18 @@ def commander_for(name: str, **fields) -> Commander:
     return types[name](**fields)
 
 
+def _written_plant(text: str) -> dict | None:
+    """The ``world.plant`` mapping as a scenario file writes it, or None."""
+    import yaml
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return None
+    world = raw.get("world") if isinstance(raw, dict) else None
+    plant = world.get("plant") if isinstance(world, dict) else None
+    return plant if isinstance(plant, dict) else None
+
+
 def _refuse_old_format(text: str, source: str) -> None:
     """A scenario written before the commander was typed (``commander: rolling`` beside ``policy:``) names
     the new form instead of failing on a field it cannot place."""
@@ -312,7 +335,7 @@ def _refuse_old_format(text: str, source: str) -> None:
         raise ValueError(f"{source}: an older scenario format ({', '.join(old) or 'commander: ' + str(raw.get('commander'))}"
                          f"): the commander is now a typed config, e.g. 'commander: !PolicyConfig {{method: rolling, "
                          f"checkpoint: weights/policy}}' or '!ExpertLatentConfig {{perturbation: ...}}', and the plant's "
-                         f"step is 'world: {{plant: {{time_step: 0.005}}}}' (docs/integration.md)")
+                         f"step is 'world: {{plant: {{time_step: 0.01}}}}' (docs/integration.md)")
 
 
 @dataclass
@@ -344,6 +367,14 @@ class Scenario:
                              f"layouts), got {ls!r}")
         return self
 
+    def plant(self) -> MultibodyPlantConfig:
+        """The plant this scenario runs: ``world.plant``, or the task's where that is None."""
+        return self.world.plant if self.world.plant is not None else plant_config(self.task)
+
+    @property
+    def time_step_s(self) -> float:
+        return self.plant().time_step
+
     @property
     def name(self) -> str:
         """The commander's policy name (one of ``POLICIES``)."""
@@ -364,7 +395,17 @@ class Scenario:
         if not text.strip():
             raise ValueError(f"{source}: the scenario is empty (expected YAML fields such as 'task: plate_stack')")
         _refuse_old_format(text, source)
-        return load_typed_yaml(cls, text, source)
+        scenario = load_typed_yaml(cls, text, source)
+        plant = _written_plant(text)
+        if plant is not None and scenario.world.plant is not None:
+            # the fields the file leaves out take the task's plant, not Drake's defaults
+            import yaml
+            try:
+                task_plant = plant_config(scenario.task)
+            except ValueError as e:
+                raise ValueError(f"{source}: scenario field 'task': {e}") from None
+            scenario.world.plant = load_typed_yaml(MultibodyPlantConfig, yaml.safe_dump(plant), source, task_plant)
+        return scenario
 
     def save(self, path) -> Path:
         from rwam_drake.io import atomic_write_text

@@ -24,7 +24,7 @@ import sys
 
 import rwam_drake  # noqa: F401  (sets LCM_DEFAULT_URL before pydrake loads)
 from rwam_drake.cli import (add_frozen_parts_args, add_latency_arg, seed_int, add_threads_arg, add_window_args, add_time_step_arg, positive_seconds, set_threads,
-                            shipped_checkpoint)
+                            shipped_checkpoint, time_step_s)
 from rwam_drake.io import checkpoint_method, shipped_policy
 from rwam_drake.scenario import LEARNED_POLICIES, POLICIES, PolicyConfig, Scenario, WorldConfig, commander_for, plant_config
 
@@ -126,6 +126,7 @@ def scenario_file(parser: argparse.ArgumentParser, args, given: set) -> Scenario
     if "meshcat" in given:
         scenario.world.meshcat = args.meshcat
     if "time_step_ms" in given:
+        scenario.world.plant = scenario.plant()  # the file's plant, or the task's: only the step changes
         scenario.world.plant.time_step = args.time_step_ms / 1000
     if args.video is not None:
         if not scenario.world.camera:
@@ -173,7 +174,7 @@ def scenario_from_args(parser: argparse.ArgumentParser, args, given: set = froze
                                  instruction=args.instruction, window=args.window, num_steps=args.num_steps,
                                  codec_dir=args.codec, vision_dir=args.vision)
     world = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat,
-                        plant=plant_config(args.time_step_ms / 1000))
+                        plant=plant_config(args.task, time_step_s(args)))
     return Scenario(task=args.task, seed=args.seed, commander=commander, world=world)
 
 
@@ -216,7 +217,7 @@ def main(argv=None) -> int:
         write_mp4(args.video, world.recorder.frames(ep.context))
     if args.json:
         payload = result.to_json()
-        payload["time_step_ms"] = 1000 * scenario.world.time_step_s
+        payload["time_step_ms"] = 1000 * scenario.time_step_s
         payload["scenario"] = scenario.to_yaml()
         payload.update(ep.digests)
         atomic_write_json(args.json, payload)

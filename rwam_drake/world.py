@@ -27,7 +27,7 @@ from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 from pydrake.systems.sensors import RgbdSensor
 
 from rwam_drake import g1, robots
-from rwam_drake.scenario import POLICIES, Scenario, WorldConfig
+from rwam_drake.scenario import POLICIES, Scenario, WorldConfig, plant_config
 from rwam_drake.systems.camera import FrameRecorder, add_head_camera
 from rwam_drake.systems.whole_body import WholeBodyLayer
 from rwam_drake.tasks import make_task
@@ -268,7 +268,8 @@ def build_world(scenario: Scenario, task: Task | None = None) -> World:
     config: WorldConfig = scenario.world
     task = make_task(scenario.task, scenario.seed, scenario.layout_scale) if task is None else task
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(config.plant, builder)
+    plant_cfg = config.plant if config.plant is not None else plant_config(task)
+    plant, scene_graph = AddMultibodyPlant(plant_cfg, builder)
     instance = robots.add_g1(plant, scene_graph, weld_pelvis=config.weld_pelvis)
     task.add_to_plant(plant)
     plant.Finalize()

@@ -121,6 +121,11 @@ def test_a_layout_shifted_collection_records_the_true_plans_joint_targets_as_its
     with pytest.raises(SystemExit):  # a resume must not mix shifted and unshifted episodes
         collect.main(argv[:-4] + ["--out", str(root)])
     assert "layout_shift_m=0.015" in capsys.readouterr().err
+    from rwam_drake.scenario import PHYSICS_VERSION
+    assert coll["physics"] == {"version": PHYSICS_VERSION, "time_step_s": {"doll_place": 0.01}}
+    with pytest.raises(SystemExit):  # ... nor two plant steps
+        collect.main(argv + ["--time-step-ms", "4"])
+    assert "physics={'version'" in capsys.readouterr().err
 
 
 def test_plan_labels_record_the_plans_joint_targets_without_perturbing_the_motion(tmp_path, capsys):

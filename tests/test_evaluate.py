@@ -140,7 +140,9 @@ def test_a_rerun_with_other_settings_is_refused_rather_than_mixed_into_the_recor
     args = ["--tasks", "doll_place", "--rollouts", "1", "--untrained", "--out", str(out), "--no-progress"]
     assert evaluate.main(args) == 0
     rec = json.loads((out / "rollouts" / "rolling_doll_place_seed000.json").read_text())
-    assert rec["settings"]["time_step_s"] == 0.005 and rec["settings"]["window"] is None
+    from rwam_drake.scenario import PHYSICS_VERSION
+    assert rec["settings"]["time_step_s"] == 0.01 and rec["settings"]["window"] is None
+    assert rec["settings"]["physics"] == PHYSICS_VERSION
     for extra, field in ((["--window", "3"], "window"),
                          (["--latency", "40"], "latency_ms"), (["--time-step-ms", "2"], "time_step_s")):
         with pytest.raises(SystemExit) as e:
@@ -157,6 +159,9 @@ def test_a_record_is_checked_on_every_setting_it_was_run_with():
     assert evaluation.mismatched_setting({"settings": dict(asked, window=3)}, asked) == ("window", 3, None)
     assert evaluation.mismatched_setting({"settings": asked}, dict(asked, align_async=True)) == ("align_async", None, True)
     assert evaluation.mismatched_setting({"seed": 0}, asked)[0] == "settings"  # a record of unknown settings
+    before = {k: v for k, v in asked.items() if k != "physics"}  # recorded before the field: physics 1
+    assert evaluation.mismatched_setting({"settings": before}, asked) == ("physics", 1, asked["physics"])
+    assert evaluation.mismatched_setting({"settings": before}, dict(asked, physics=1)) is None
 
 
 def test_a_resumed_evaluation_knows_its_checkpoint_by_content_not_by_path(tmp_path):

@@ -16,7 +16,7 @@ from rwam_drake.scenario import (ExpertConfig, ExpertLatentConfig, MotionPerturb
 def test_a_scenario_round_trips_through_yaml_and_a_file(tmp_path):
     s = Scenario(task="bead_pour", seed=7,
                  commander=PolicyConfig(method="joint", untrained=True, latency_ms="measured", instruction="pour it"),
-                 world=WorldConfig(plant=plant_config(0.002), keep_frames=False))
+                 world=WorldConfig(plant=plant_config("bead_pour", 0.002), keep_frames=False))
     assert Scenario.from_yaml(s.to_yaml()) == s
     p = Scenario(commander=ExpertLatentConfig(perturbation=MotionPerturbation(arms_rad=0.03, legs_rad=0.01, seed=4)))
     assert Scenario.from_yaml(p.to_yaml()) == p
@@ -113,8 +113,10 @@ def test_simulate_runs_a_saved_scenario_and_records_it(tmp_path, capsys):
 
 
 def test_the_world_is_drakes_own_configs_and_a_bad_one_names_its_field(tmp_path):
-    w = Scenario().world
-    assert (w.plant.time_step, w.plant.discrete_contact_approximation) == (0.005, "sap")
+    s = Scenario()
+    w, plant = s.world, s.plant()
+    assert w.plant is None  # the task's own plant
+    assert (plant.time_step, plant.discrete_contact_approximation, plant.sap_near_rigid_threshold) == (0.01, "sap", 0.1)
     assert (w.head_camera.width, w.head_camera.height, w.camera_period_s) == (320, 224, 0.1)
     for text, needle in (("world: {plant: {time_step: -1}}", "world.plant.time_step"),
                          ("world: {plant: {discrete_contact_approximation: lagged}}", "sap"),
@@ -167,7 +169,7 @@ def test_progress_bars_stay_silent_when_stderr_is_not_a_terminal():
 def test_flags_beside_a_scenario_file_override_it_even_back_to_their_defaults(tmp_path, capsys):
     path, js = tmp_path / "run.yaml", tmp_path / "out.json"
     Scenario(task="doll_place", seed=3, commander=PolicyConfig(method="rolling", untrained=True, latency_ms=30.0),
-             world=WorldConfig(plant=plant_config(0.002))).save(path)
+             world=WorldConfig(plant=plant_config("doll_place", 0.002))).save(path)
     assert simulate.main(["--scenario", str(path), "--seed", "0", "--latency", "none", "--time-step-ms", "5",
                           "--policy", "joint", "--duration", "0.2", "--json", str(js), "--no-progress"]) == 0
     ran = Scenario.from_yaml(json.loads(js.read_text())["scenario"])
@@ -180,3 +182,18 @@ def test_a_scenario_in_the_older_format_names_the_new_one():
                  "expert_plan_offset_m: [0, 0, 0.01]"):
         with pytest.raises(ValueError, match="older scenario format.*PolicyConfig"):
             Scenario.from_yaml(text)
+
+
+def test_each_task_has_its_own_plant_and_a_file_that_sets_part_of_one_keeps_the_rest():
+    """bead_pour keeps the 5 ms step at Drake's near-rigid threshold its expert was built at; the others step
+    at 10 ms (docs/results/physics_step_probe). A file's partial plant is merged onto its task's."""
+    steps = {t: Scenario(task=t).time_step_s for t in ("plate_stack", "doll_place", "bead_pour")}
+    assert steps == {"plate_stack": 0.01, "doll_place": 0.01, "bead_pour": 0.005}
+    assert plant_config("bead_pour").sap_near_rigid_threshold == 1.0
+    assert plant_config("bead_pour", 0.002).time_step == 0.002
+    s = Scenario.from_yaml("task: plate_stack\nworld: {plant: {time_step: 0.004}}")
+    assert (s.time_step_s, s.plant().discrete_contact_approximation, s.plant().sap_near_rigid_threshold) == (0.004, "sap", 0.1)
+    b = Scenario.from_yaml("task: bead_pour\nworld: {plant: {time_step: 0.004}}")
+    assert b.plant().sap_near_rigid_threshold == 1.0
+    with pytest.raises(ValueError, match="unknown task 'cup_stack'"):
+        plant_config("cup_stack")

@@ -39,7 +39,7 @@ def test_smoke_episode_writes_video_and_json_and_prints_the_result_line(tmp_path
     data = json.loads(js.read_text())
     assert {"task", "seed", "success", "reason", "sim_s", "wall_s", "realtime_factor"} <= set(data)
     assert data["reason"] == "timeout" and data["realtime_factor"] > 0
-    assert data["time_step_ms"] == 1000 * WorldConfig().time_step_s
+    assert data["time_step_ms"] == 10.0  # plate_stack's own plant step
     frames = read_mp4(video)
     assert len(frames) == 10 and frames[0].shape == (224, 320, 3)  # the frames of the decisions at 0, 0.1, ..., 0.9 s
     # a real rendering: the brown table fills the middle of the view, not a blank image
@@ -65,12 +65,14 @@ def test_bad_arguments_exit_2_listing_valid_choices(argv, needle, capsys):
     assert needle in capsys.readouterr().err
 
 
-def test_every_periodic_update_falls_on_a_plant_step():
+@pytest.mark.parametrize("task", ["plate_stack", "bead_pour"])
+def test_every_periodic_update_falls_on_a_plant_step(task):
     """The whole-body layer (100 Hz), the decoder (50 Hz) and the camera/policy (10 Hz) periods are whole
-    multiples of the default plant step, so no command changes between two plant steps."""
+    multiples of each task's default plant step, so no command changes between two plant steps."""
     from rwam_drake.world import build_world
-    world = build_world(scenario(commander="rolling"))
+    world = build_world(scenario(task, commander="rolling"))
     step = world.plant.time_step()
+    assert step == {"plate_stack": 0.01, "bead_pour": 0.005}[task]
     periods = {}
     for system in world.diagram.GetSystems():
         attr = system.GetUniquePeriodicDiscreteUpdateAttribute() if hasattr(system, "GetUniquePeriodicDiscreteUpdateAttribute") else None

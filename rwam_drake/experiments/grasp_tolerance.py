@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_threads_arg, add_time_step_arg, add_workers_arg, parse_seeds
+from rwam_drake.cli import add_threads_arg, add_time_step_arg, add_workers_arg, parse_seeds, time_step_s
 from rwam_drake.workers import run_jobs
 
 # x, y, z: the plan shifted along a world axis [mm]; w: each palm further out than planned at every
@@ -177,7 +177,8 @@ def main(argv=None) -> int:
                   f"success={row['success']} reason={row['reason']}")
         sys.stdout.flush()
 
-    step_s = args.time_step_ms / 1000
+    from rwam_drake.scenario import plant_config
+    step_s = time_step_s(args)
     run_jobs(probe, [(str(out), args.task, s, args.policy, v, step_s, args.threads) for v, s in todo],
              args.workers, report)
     bar.close()
@@ -185,7 +186,7 @@ def main(argv=None) -> int:
     summary = summarize(rows, args.axes)
     atomic_write_json(out / "tolerance.json", {
         "task": args.task, "policy": args.policy, "seeds": args.seeds, "offsets_mm": args.offsets_mm,
-        "time_step_ms": args.time_step_ms,
+        "time_step_ms": 1000 * plant_config(args.task, step_s).time_step,
         "summary": {a: {f"{v:+g}": c for v, c in cells.items()} for a, cells in summary.items()}, "episodes": rows})
     table = markdown(summary, args.task)
     atomic_write_text(out / "tolerance.md", table)

@@ -15,7 +15,7 @@ import pstats
 import sys
 
 import rwam_drake  # noqa: F401
-from rwam_drake.cli import add_latency_arg, add_threads_arg, add_time_step_arg, positive_seconds, set_threads
+from rwam_drake.cli import add_latency_arg, add_threads_arg, add_time_step_arg, positive_seconds, set_threads, time_step_s
 
 
 def run(scenario, seconds: float, profile: bool):
@@ -48,7 +48,7 @@ def main(argv=None) -> int:
                                  latency_ms=args.latency, asynchronous=args.asynchronous, align_async=args.align_async)
     scenario = Scenario(task="plate_stack", seed=0, commander=commander,
                         world=WorldConfig(keep_frames=False, weld_pelvis=args.weld_pelvis,
-                                          plant=plant_config(args.time_step_ms / 1000)))
+                                          plant=plant_config(args.task, time_step_s(args))))
     world, ctx, wall, _ = run(scenario, args.seconds, False)
     replans = [round(ms, 2) for ms in digests(world, ctx)["replan_compute_ms"]]
     periods = args.seconds / CONTROL_PERIOD_S
@@ -65,7 +65,7 @@ def main(argv=None) -> int:
     per = {k: round(1000 * v / periods, 2) for k, v in cum.items()}
     known = cum.get("policy_update", 0) + cum.get("decoder", 0) + cum.get("whole_body_update", 0) + cum.get("whole_body_feedforward", 0)
     per["rest_plant_and_framework"] = round(1000 * (wall_p - known) / periods, 2)
-    out = {"policy": args.policy, "sim_s": args.seconds, "weld_pelvis": args.weld_pelvis, "time_step_ms": args.time_step_ms,
+    out = {"policy": args.policy, "sim_s": args.seconds, "weld_pelvis": args.weld_pelvis, "time_step_ms": 1000 * plant_config(args.task, time_step_s(args)).time_step,
            "wall_s": round(wall, 2), "realtime_factor": round(args.seconds / wall, 3),
            "ms_per_control_period": round(1000 * wall / periods, 2), "replan_compute_ms": replans,
            "profiled_wall_s": round(wall_p, 2), "profiled_ms_per_period": per}

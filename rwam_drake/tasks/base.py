@@ -108,6 +108,11 @@ class Task(ABC):
     time_limit_s: float
     # success must hold this long (at the 10 Hz monitor) before an episode ends early as a success
     settle_s: float = 1.0
+    # The scene's plant (``scenario.plant_config``): SAP at this step and near-rigid threshold. 10 ms, at 0.1
+    # rather than Drake's 1.0: at 10 ms the default regularizes the palms' contacts so softly that a squeezed
+    # plate held off its centre turned in the grip (docs/results/physics_step_probe).
+    plant_time_step_s: float = 0.01
+    sap_near_rigid_threshold: float = 0.1
 
     def __init__(self, seed: int, layout_scale: float = 1.0):
         if isinstance(layout_scale, bool) or not isinstance(layout_scale, (int, float)) \

@@ -105,6 +105,11 @@ class BeadPour(Task):
     name = "bead_pour"
     time_limit_s = 32.0
     instructions = INSTRUCTIONS
+    # 5 ms at Drake's threshold, the physics its expert was built at: at 10 ms its glass jumped off the table
+    # (at 1e6 Pa), and with a softer glass the expert through the codec dropped the bottle in 2 of 5 episodes
+    # while each bottle that held it made the scripted expert fail 3 of 20 (docs/results/physics_step_probe)
+    plant_time_step_s = 0.005
+    sap_near_rigid_threshold = 1.0
 
     def sample_layout(self, rng):
         side = 1.0 if rng.uniform() < 0.5 else -1.0   # +1: bottle on the left (y > 0)

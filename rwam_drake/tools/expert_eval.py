@@ -16,7 +16,7 @@ import argparse
 
 import rwam_drake  # noqa: F401
 from rwam_drake.cli import (add_layout_scale_arg, add_threads_arg, add_time_step_arg, add_workers_arg, parse_seeds,
-                            positive_seconds)
+                            positive_seconds, time_step_s)
 from rwam_drake.workers import run_jobs
 
 
@@ -47,7 +47,7 @@ def main(argv=None) -> int:
     add_threads_arg(p)
     add_time_step_arg(p)
     args = p.parse_args(argv)
-    step_s = args.time_step_ms / 1000
+    step_s = time_step_s(args)
     job = (args.policy, step_s, args.duration, tuple(v / 1000 for v in args.plan_offset_mm))
 
     rows = []
@@ -62,7 +62,9 @@ def main(argv=None) -> int:
     rows.sort(key=lambda r: r["seed"])
     n_ok = sum(r["success"] for r in rows)
     sim, wall = sum(r["sim_s"] for r in rows), sum(r["wall_s"] for r in rows)
-    summary = {"task": args.task, "policy": args.policy, "time_step_ms": args.time_step_ms, "workers": args.workers,
+    from rwam_drake.scenario import plant_config
+    summary = {"task": args.task, "policy": args.policy, "time_step_ms": 1000 * plant_config(args.task, step_s).time_step,
+               "workers": args.workers,
                "plan_offset_mm": list(args.plan_offset_mm), "layout_scale": args.layout_scale,
                "seeds": args.seeds, "successes": n_ok, "episodes": len(rows),
                "success_rate": n_ok / max(len(rows), 1), "realtime_factor": sim / max(wall, 1e-9),
