@@ -7,8 +7,9 @@
 # the same recipe, --no-video, on plate_v5 + doll_bead_v2, as first trained), each scored on development
 # seeds 0-19 to check that the rebuild reproduces its record (a check, not a new choice), and then
 # scripts/issue36_final.sh runs the test seeds once. Retrained models are new models: their rounding (the
-# CPU, fp32 where it has no bf16 units) is recorded in their train_config.yaml. About 14 h on 2 AVX2 cores;
-# every step resumes or is skipped if rerun.
+# CPU, fp32 where it has no bf16 units) is recorded in their train_config.yaml, and they are collected and
+# evaluated at physics 2 (plate_stack and doll_place at 10 ms; the choice was made at physics 1). About 12 h on
+# 2 AVX2 cores; every step resumes or is skipped if rerun.
 #   bash scripts/issue36_rebuild.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
