@@ -11,5 +11,9 @@ import os
 
 # Nothing leaves loopback: any LCM object pydrake creates stays in-process.
 os.environ.setdefault("LCM_DEFAULT_URL", "memq://")
+# Deterministic: without it MKL's matmuls round by their buffers' memory alignment on some CPUs (an AVX2 EPYC:
+# the same joint-WAM cycle differed by 3e-5 between two runs in one process). STRICT keeps MKL's fastest
+# branch for the CPU; it is read when MKL starts, so this must come before torch's first product.
+os.environ.setdefault("MKL_CBWR", "AUTO,STRICT")
 
 __version__ = "0.1.0"

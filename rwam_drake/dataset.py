@@ -178,20 +178,22 @@ def init_collection(root, plan: list[tuple[int, str, int]], keep_failed: bool = 
                     or any(old.get(k) != rec.get(k) for k in keys)):
                 codec = old.get("codec_sha256")
                 shown = ", ".join(f"{k}={old.get(k)}" for k in keys if k != "codec_sha256")
-                raise ValueError(f"{root}: holds a collection with another plan ({len(old['plan'])} episodes, "
-                                 f"keep_failed={old['keep_failed']}, {shown}, layout_scale={old.get('layout_scale', 1.0)}, "
-                                 f"codec_sha256={codec[:12] + '...' if codec else None}); "
-                                 f"choose another --out, or resume with the same options")
+                raise ValueError(f"{root}: holds a collection with another plan ({len(old['plan'])} episodes, keep_failed="
+                                 f"{old['keep_failed']}, {shown}, layout_scale={old.get('layout_scale', 1.0)}, codec_sha256="
+                                 f"{codec[:12] + '...' if codec else None}); choose another --out, or resume with the same options")
             return
         atomic_write_json(path, {**rec, "episodes": []})
         (root / "staging").mkdir(exist_ok=True)
 
 
-def collection_codec(root) -> str | None:
-    """The digest of the codec a collection's expert acted through (``collect --codec``), or None where its
-    record names none (collected before it was recorded, or not by ``rwam_drake.collect``)."""
+PHYSICS_1 = {"version": 1, "time_step_s": None}  # what a collection that records no physics was made at
+
+
+def collection_field(root, key: str, default=None):
+    """A field of a collection's record (``codec_sha256``: the codec its expert acted through; ``physics``),
+    or ``default`` where the record has none (made before it was kept, or not by ``rwam_drake.collect``)."""
     path = Path(root) / COLLECTION
-    return json.loads(path.read_text()).get("codec_sha256") if path.is_file() else None
+    return json.loads(path.read_text()).get(key, default) if path.is_file() else default
 
 
 def staged_positions(root) -> set[int]:

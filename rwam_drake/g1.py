@@ -81,7 +81,7 @@ def action_size(action_space: str) -> int:
 # Head camera (RGB).
 IMAGE_WIDTH, IMAGE_HEIGHT = 320, 224
 
-# Rates. Each divides the next, and the default 5 ms plant step divides all of them.
+# Rates. Each divides the next, and every task's plant step (10 ms; bead_pour 5 ms) divides all of them.
 CONTROL_PERIOD_S = 0.1   # policy / expert decisions, camera, episode monitor (10 Hz)
 DECODER_PERIOD_S = 0.02  # motion-latent decoder (50 Hz); also the latency-aware policy's tick
 LAYER_PERIOD_S = 0.01    # whole-body layer (100 Hz)

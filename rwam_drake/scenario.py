@@ -308,10 +308,16 @@ def commander_for(name: str, **fields) -> Commander:
 
 
 def _written_plant(text: str) -> dict | None:
-    """The ``world.plant`` mapping as a scenario file writes it, or None."""
+    """The ``world.plant`` mapping as a scenario file writes it, or None (the commander's ``!Tag`` read as
+    a plain mapping: only the plant is wanted here)."""
     import yaml
+
+    class Untagged(yaml.SafeLoader):
+        pass
+    Untagged.add_multi_constructor("!", lambda loader, _tag, node: loader.construct_mapping(node)
+                                   if isinstance(node, yaml.MappingNode) else None)
     try:
-        raw = yaml.safe_load(text)
+        raw = yaml.load(text, Loader=Untagged)  # noqa: S506 (a SafeLoader)
     except yaml.YAMLError:
         return None
     world = raw.get("world") if isinstance(raw, dict) else None
@@ -374,6 +380,14 @@ class Scenario:
     @property
     def time_step_s(self) -> float:
         return self.plant().time_step
+
+    def resolved(self) -> "Scenario":
+        """A copy with the task's plant written in (``world.plant`` None otherwise follows the task, and the
+        code): what a record of a run keeps."""
+        import copy
+        out = copy.deepcopy(self)
+        out.world.plant = self.plant()
+        return out
 
     @property
     def name(self) -> str:

@@ -173,8 +173,9 @@ def scenario_from_args(parser: argparse.ArgumentParser, args, given: set = froze
                                  asynchronous=args.asynchronous, align_async=args.align_async,
                                  instruction=args.instruction, window=args.window, num_steps=args.num_steps,
                                  codec_dir=args.codec, vision_dir=args.vision)
-    world = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat,
-                        plant=plant_config(args.task, time_step_s(args)))
+    # no --time-step-ms: the plant is left to the task (None), so a saved scenario keeps following its task
+    plant = None if args.time_step_ms is None else plant_config(args.task, time_step_s(args))
+    world = WorldConfig(keep_frames=args.video is not None, meshcat=args.meshcat, plant=plant)
     return Scenario(task=args.task, seed=args.seed, commander=commander, world=world)
 
 
@@ -218,7 +219,7 @@ def main(argv=None) -> int:
     if args.json:
         payload = result.to_json()
         payload["time_step_ms"] = 1000 * scenario.time_step_s
-        payload["scenario"] = scenario.to_yaml()
+        payload["scenario"] = scenario.resolved().to_yaml()  # the plant it ran, written out
         payload.update(ep.digests)
         atomic_write_json(args.json, payload)
     line = result.line()

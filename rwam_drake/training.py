@@ -182,8 +182,20 @@ def load_data(cfg: TrainConfig, progress: bool) -> _Data:
         episodes += eps
         latents += frame_latents(root, eps, vision, vision_key, progress=progress)
         sources.append({"path": str(root), "sha256": dataset_digest(root), "episodes": len(eps),
-                        **({"tasks": list(tasks)} if tasks else {})})
+                        "physics": data_physics([root]), **({"tasks": list(tasks)} if tasks else {})})
+    data_physics([root for root, _ in specs])
     return _Data(episodes, latents, sources, vision_key, data_codec([root for root, _ in specs]))
+
+
+def data_physics(roots) -> int:
+    """The physics the demonstrations were collected at (``scenario.PHYSICS_VERSION``; 1 for a collection
+    that records none). Sources of different physics are refused: the same actions do other things there."""
+    from rwam_drake import dataset
+    per_root = {str(r): dataset.collection_field(r, "physics", dataset.PHYSICS_1)["version"] for r in roots}
+    if len(set(per_root.values())) > 1:
+        raise TrainError("--data: the sources were collected at different physics (scenario.PHYSICS_VERSION): "
+                         + ", ".join(f"{r}: {v}" for r, v in per_root.items()))
+    return next(iter(per_root.values()))
 
 
 def data_codec(roots) -> str:
@@ -195,7 +207,7 @@ def data_codec(roots) -> str:
     shipped = None
     per_root = {}
     for root in roots:
-        key = dataset.collection_codec(root)
+        key = dataset.collection_field(root, "codec_sha256")
         if key is None:
             shipped = shipped or codec_weights_digest()
             key = shipped
@@ -268,7 +280,8 @@ def run_metadata(cfg: TrainConfig, wcfg, data: _Data, windows_data, init, world:
     return {"method": cfg.method, "action_space": cfg.action_space, "window": W, "num_steps": wcfg.num_steps,
             "chunk_len": wcfg.chunk_len, "normalization": windows_data.norm.to_dict(),
             "dataset": {"path": ",".join(map(str, cfg.data)), "episodes": len(data.episodes),
-                        "frames": len(windows_data), "sha256": digest, **({} if single else {"sources": sources})},
+                        "frames": len(windows_data), "sha256": digest, "physics": sources[0]["physics"],
+                        **({} if single else {"sources": sources})},
             "vision_sha256": data.vision_key, "codec_sha256": data.codec_key, "seed": cfg.seed, "smooth_actions": 1, "ema": cfg.ema,
             "train_windows": None if cfg.windows is None else list(cfg.windows),
             "task_frames": windows_data.frames_per_task(), "task_weights": None,

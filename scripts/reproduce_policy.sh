@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Rebuild the shipped policy (weights/policy, rolling_jt_v1) from nothing, then its evaluation: the
+# Retrain the shipped policy's recipe (weights/policy, rolling_jt_v1) from nothing, then its evaluation: the
 # demonstrations (plate_stack, then doll_place and bead_pour: 50 each on training seeds 1000-1049), training
 # with TrainConfig's defaults (the shipped recipe), and 20 rollouts per task on evaluation seeds 0-19.
 # About 3.5 h on 2 CPU cores (collection 55 min, training about 105 min with 2 threads, evaluation 25 min).
-# Every step resumes if rerun. It does not overwrite weights/policy.
+# Every step resumes if rerun. It does not overwrite weights/policy. Since physics 2 (scenario.PHYSICS_VERSION:
+# plate_stack and doll_place at a 10 ms step) the demonstrations, and so the model, are not the shipped one's.
 #   bash scripts/reproduce_policy.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -242,7 +242,7 @@ def test_the_collection_records_the_codec_its_expert_acted_through_and_a_resume_
     import shutil
     from rwam_drake.codec import codec_weights_digest
     from rwam_drake.io import weights_dir
-    assert dataset.collection_codec(collected) == codec_weights_digest()  # the default: weights/codec
+    assert dataset.collection_field(collected, "codec_sha256") == codec_weights_digest()  # the default: weights/codec
     other = tmp_path / "codec"
     shutil.copytree(weights_dir("codec"), other)
     with open(other / "codec.safetensors", "ab") as f:

@@ -5,6 +5,7 @@ import json
 import pytest
 
 from rwam_drake.experiments import grasp_tolerance as gt
+from rwam_drake.scenario import PHYSICS_VERSION
 
 
 def test_each_axis_is_shifted_both_ways_by_each_magnitude_after_the_unshifted_plan():
@@ -19,7 +20,8 @@ def test_a_rerun_summarizes_the_rows_on_disk_per_axis_and_offset(tmp_path, capsy
     outcome = {(0.0, 0.0, 0.0): (True, True), (0.0, -5.0, 0.0): (True, True), (0.0, 5.0, 0.0): (True, False)}
     for v, results in outcome.items():
         for seed, ok in enumerate(results):
-            row = {"offset_mm": list(v), "seed": seed, "success": ok, "reason": "success" if ok else "timeout", "sim_s": 1.0}
+            row = {"offset_mm": list(v), "seed": seed, "success": ok, "reason": "success" if ok else "timeout", "sim_s": 1.0,
+                   "physics": PHYSICS_VERSION, "time_step_s": 0.01}
             (out / "episodes" / f"{gt._name(v, seed)}.json").write_text(json.dumps(row))
     assert gt.main(["--task", "plate_stack", "--axes", "y", "--offsets-mm", "5", "--seeds", "0-1",
                     "--out", str(out), "--no-progress"]) == 0
@@ -28,6 +30,10 @@ def test_a_rerun_summarizes_the_rows_on_disk_per_axis_and_offset(tmp_path, capsy
     assert res["summary"] == {"y": {"-5": [2, 2], "+0": [2, 2], "+5": [1, 2]}}
     assert "| y (mm) | 2/2 | 2/2 | 1/2 |" in (out / "tolerance.md").read_text()
     assert (out / "tolerance.png").stat().st_size > 1000
+    with pytest.raises(SystemExit):  # rows of another plant step are not summarized with them
+        gt.main(["--task", "plate_stack", "--axes", "y", "--offsets-mm", "5", "--seeds", "0-1", "--time-step-ms", "5",
+                 "--out", str(out), "--no-progress"])
+    assert "physics 2, step 0.01 s; this run asks 2, 0.005 s" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("argv, needle", [

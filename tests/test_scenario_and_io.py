@@ -96,12 +96,12 @@ def test_simulate_runs_a_saved_scenario_and_records_it(tmp_path, capsys):
     assert Scenario.load(path).seed == 4
     assert simulate.main(["--scenario", str(path), "--duration", "0.3", "--json", str(js), "--no-progress"]) == 0
     assert capsys.readouterr().out.strip().splitlines()[-1].split(" wall_s")[0] == first.split(" wall_s")[0]
-    assert Scenario.from_yaml(json.loads(js.read_text())["scenario"]) == Scenario.load(path)
+    assert Scenario.from_yaml(json.loads(js.read_text())["scenario"]) == Scenario.load(path).resolved()  # its plant written in
     # a flag beside the file overrides its field, and is checked as the file's fields are
     assert simulate.main(["--scenario", str(path), "--seed", "5", "--duration", "0.3", "--json", str(js),
                           "--no-progress"]) == 0
     ran = Scenario.from_yaml(json.loads(js.read_text())["scenario"])
-    assert ran.seed == 5 and ran.task == "plate_stack" and ran.world == Scenario.load(path).world
+    assert ran.seed == 5 and ran.task == "plate_stack" and ran.world == Scenario.load(path).resolved().world
     with pytest.raises(SystemExit):  # an override that cannot work names the field
         simulate.main(["--scenario", str(path), "--policy", "rolling", "--untrained", "--async", "--no-progress"])
     assert "commander.asynchronous" in capsys.readouterr().err
@@ -197,3 +197,6 @@ def test_each_task_has_its_own_plant_and_a_file_that_sets_part_of_one_keeps_the_
     assert b.plant().sap_near_rigid_threshold == 1.0
     with pytest.raises(ValueError, match="unknown task 'cup_stack'"):
         plant_config("cup_stack")
+    tagged = Scenario.from_yaml("task: plate_stack\ncommander: !PolicyConfig {method: rolling, untrained: true}\n"
+                                "world: {plant: {time_step: 0.004}}")
+    assert (tagged.time_step_s, tagged.plant().sap_near_rigid_threshold) == (0.004, 0.1)  # beside a tagged commander

@@ -633,6 +633,21 @@ def test_the_checkpoint_records_the_codec_its_demonstrations_were_made_with_and_
         training.data_codec([demos, other])
 
 
+def test_the_checkpoint_records_the_physics_its_demonstrations_were_collected_at_and_mixed_ones_are_refused(
+        trained, demos, tmp_path):
+    import shutil
+    from rwam_drake import dataset
+    from rwam_drake.scenario import PHYSICS_VERSION
+    assert json.loads((trained / "config.json").read_text())["extra"]["dataset"]["physics"] == PHYSICS_VERSION
+    older = tmp_path / "older"
+    shutil.copytree(demos, older)
+    record = json.loads((older / dataset.COLLECTION).read_text())
+    (older / dataset.COLLECTION).write_text(json.dumps({k: v for k, v in record.items() if k != "physics"}))
+    assert training.data_physics([older]) == 1  # collected before the record: physics 1
+    with pytest.raises(training.TrainError, match="different physics"):
+        training.data_physics([demos, older])
+
+
 class _Replayer:
     """A stand-in sampler whose chunk at frame k is one episode's own joint targets there (identity
     normalization): the episode named by the frame latent, by the state's first entry, or always the first."""

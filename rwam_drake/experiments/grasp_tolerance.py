@@ -56,13 +56,15 @@ def probe(out: str, task: str, seed: int, policy: str, offset, time_step_s: floa
     ``out/episodes/``."""
     from rwam_drake.episode import judged_episode
     from rwam_drake.io import atomic_write_json
+    from rwam_drake.scenario import PHYSICS_VERSION, plant_config
     from rwam_drake.tasks import make_task
     v = _vec(offset)
     _, row = judged_episode(task, seed, policy, time_step_s, None, tuple(x / 1000 for x in v[:3]), False, threads,
                             grip_slack_m=v[3] / 1000, grip_yaw_rad=float(np.deg2rad(v[4])))
     poses = {k: np.asarray(x) for k, x in row["final_object_poses"].items()}
     row = {"offset_mm": list(v[:3]), "seed": seed, "success": row["success"], "reason": row["reason"],
-           "sim_s": row["sim_s"], "progress": make_task(task, seed).progress(poses)}  # how far a failure got
+           "sim_s": row["sim_s"], "progress": make_task(task, seed).progress(poses),  # how far a failure got
+           "physics": PHYSICS_VERSION, "time_step_s": plant_config(task, time_step_s).time_step}
     if v[3] or v[4]:
         row.update(grip_slack_mm=v[3], grip_yaw_deg=v[4])
     atomic_write_json(Path(out) / "episodes" / f"{_name(v, seed)}.json", row)
@@ -167,6 +169,13 @@ def main(argv=None) -> int:
     plan = [(v, s) for v in offsets(args.offsets_mm, args.axes) for s in args.seeds]
     path = lambda v, s: out / "episodes" / f"{_name(v, s)}.json"  # noqa: E731
     todo = [job for job in plan if not path(*job).exists()]
+    from rwam_drake.scenario import PHYSICS_VERSION, plant_config
+    physics = (PHYSICS_VERSION, plant_config(args.task, time_step_s(args)).time_step)
+    for job in plan:  # a resume must not mix two physics (rows from before the fields: physics 1 at 5 ms)
+        row = json.loads(path(*job).read_text()) if path(*job).exists() else None
+        if row is not None and (row.get("physics", 1), row.get("time_step_s", 0.005)) != physics:
+            p.error(f"{path(*job)}: run at physics {row.get('physics', 1)}, step {row.get('time_step_s', 0.005)} s; "
+                    f"this run asks {physics[0]}, {physics[1]} s: choose another --out")
     print(f"[grasp_tolerance] {args.task}: {len(plan)} episodes ({len(plan) - len(todo)} already done) -> {out}",
           flush=True)
     bar = progress_bar(not args.no_progress, total=len(todo), unit="episode", desc="grasp_tolerance")
@@ -177,7 +186,6 @@ def main(argv=None) -> int:
                   f"success={row['success']} reason={row['reason']}")
         sys.stdout.flush()
 
-    from rwam_drake.scenario import plant_config
     step_s = time_step_s(args)
     run_jobs(probe, [(str(out), args.task, s, args.policy, v, step_s, args.threads) for v, s in todo],
              args.workers, report)

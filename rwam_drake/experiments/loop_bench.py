@@ -46,9 +46,9 @@ def main(argv=None) -> int:
     if args.policy in LEARNED_POLICIES:
         commander = PolicyConfig(method=args.policy, checkpoint=args.checkpoint, untrained=args.checkpoint is None,
                                  latency_ms=args.latency, asynchronous=args.asynchronous, align_async=args.align_async)
+    plant = plant_config("plate_stack", time_step_s(args))
     scenario = Scenario(task="plate_stack", seed=0, commander=commander,
-                        world=WorldConfig(keep_frames=False, weld_pelvis=args.weld_pelvis,
-                                          plant=plant_config(args.task, time_step_s(args))))
+                        world=WorldConfig(keep_frames=False, weld_pelvis=args.weld_pelvis, plant=plant))
     world, ctx, wall, _ = run(scenario, args.seconds, False)
     replans = [round(ms, 2) for ms in digests(world, ctx)["replan_compute_ms"]]
     periods = args.seconds / CONTROL_PERIOD_S
@@ -65,7 +65,7 @@ def main(argv=None) -> int:
     per = {k: round(1000 * v / periods, 2) for k, v in cum.items()}
     known = cum.get("policy_update", 0) + cum.get("decoder", 0) + cum.get("whole_body_update", 0) + cum.get("whole_body_feedforward", 0)
     per["rest_plant_and_framework"] = round(1000 * (wall_p - known) / periods, 2)
-    out = {"policy": args.policy, "sim_s": args.seconds, "weld_pelvis": args.weld_pelvis, "time_step_ms": 1000 * plant_config(args.task, time_step_s(args)).time_step,
+    out = {"policy": args.policy, "sim_s": args.seconds, "weld_pelvis": args.weld_pelvis, "time_step_ms": 1000 * plant.time_step,
            "wall_s": round(wall, 2), "realtime_factor": round(args.seconds / wall, 3),
            "ms_per_control_period": round(1000 * wall / periods, 2), "replan_compute_ms": replans,
            "profiled_wall_s": round(wall_p, 2), "profiled_ms_per_period": per}

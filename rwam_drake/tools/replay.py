@@ -23,12 +23,14 @@ def replay_episode(data: str, episode: int, smooth_actions: int, noise_std: floa
                    targets: bool = False) -> dict:
     from rwam_drake import dataset
     from rwam_drake.episode import run_episode
-    from rwam_drake.scenario import ReplayConfig, Scenario, WorldConfig
+    from rwam_drake.scenario import ReplayConfig, Scenario, WorldConfig, plant_config
     set_threads(threads)
     meta = dataset.load_episodes(data)[episode].meta
+    steps = dataset.collection_field(data, "physics", dataset.PHYSICS_1)["time_step_s"] or {}
+    plant = plant_config(meta["task_name"], steps.get(meta["task_name"], 0.005))  # the step it was recorded at
     scenario = Scenario(task=meta["task_name"], seed=int(meta["seed"]),
                         layout_scale=float(meta.get("layout_scale", 1.0)),  # the scene it was recorded in
-                        world=WorldConfig(camera=False, keep_frames=False),
+                        world=WorldConfig(camera=False, keep_frames=False, plant=plant),
                         commander=ReplayConfig(data=str(data), episode=episode, smooth_actions=smooth_actions,
                                                noise_std=noise_std, targets=targets))
     result = run_episode(scenario, progress=False).result
@@ -56,6 +58,11 @@ def main(argv=None) -> int:
         p.error("--targets plays the joint targets as recorded: drop --smooth-actions and --noise-std")
     from rwam_drake import dataset
     from rwam_drake.io import atomic_write_json
+    from rwam_drake.scenario import PHYSICS_VERSION
+    version = dataset.collection_field(args.data, "physics", dataset.PHYSICS_1)["version"]
+    if version != PHYSICS_VERSION:
+        p.error(f"--data {args.data}: collected at physics {version}, and this code runs physics {PHYSICS_VERSION} "
+                f"(scenario.PHYSICS_VERSION): its actions would not replay as recorded")
     try:
         n = len(dataset.load_episodes(args.data))
     except (FileNotFoundError, ValueError) as e:
