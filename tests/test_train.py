@@ -518,7 +518,7 @@ def test_data_dir_at_tasks_trains_on_those_tasks_only_and_records_the_choice(dem
     assert train.main(["--data", f"{demos}@bead_pour", "--out", str(run), "--steps", "2"] + TRAIN[:4] + TRAIN[6:]) == 0
     ds = json.loads((run / "config.json").read_text())["extra"]["dataset"]
     assert ds["episodes"] == 1
-    assert ds["sources"] == [{"path": str(demos), "sha256": ds["sources"][0]["sha256"], "episodes": 1, "tasks": ["bead_pour"]}]
+    assert ds["sources"] == [{"path": str(demos), "sha256": ds["sources"][0]["sha256"], "episodes": 1, "physics": 2, "tasks": ["bead_pour"]}]
     assert ds["sha256"] != ds["sources"][0]["sha256"]  # the task filter is part of the training set's digest
     with pytest.raises(SystemExit):  # a task the dataset does not hold: the error names what it holds
         train.main(["--data", f"{demos}@doll_place", "--out", str(tmp_path / "x")] + TRAIN)
