@@ -27,7 +27,7 @@ DOLL_MASS_RANGE = (0.08, 0.14)           # kg
 DOLL_MODULUS = 3e5                       # Pa: plush
 # Tet size of the compliant doll and box meshes. At 1 cm the box floor on the table and a squeeze gave
 # ~480 contact polygons, each a SAP constraint: the episode ran at 0.47x real time; at 4 cm, 0.78x
-# (issue 34, docs/results/probe_physics).
+# (issue 34, docs/results/physics_res4cm).
 COMPLIANT_RESOLUTION_M = 0.04
 
 BOX_INNER = (0.17, 0.21)                 # inner x, y size [m]

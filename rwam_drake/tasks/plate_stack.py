@@ -22,7 +22,7 @@ PLATE_RADIUS = 0.055
 PLATE_THICKNESS = 0.025
 PLATE_MASS = 0.15
 # Tet size of the compliant plates: 4 cm (2 cm before) halves the contact polygons of a plate on its
-# stand or on another plate, each a SAP constraint (issue 34, docs/results/probe_physics).
+# stand or on another plate, each a SAP constraint (issue 34, docs/results/physics_res4cm).
 PLATE_RESOLUTION_M = 0.04
 STAND_RADIUS = {"plate_left": 0.025, "plate_middle": 0.045, "plate_right": 0.025}  # the stack's base is wide
 # The middle plate (the base of the stack, never lifted) sits low; the two outer plates sit high, so
