@@ -170,11 +170,13 @@ def main(argv=None) -> int:
     path = lambda v, s: out / "episodes" / f"{_name(v, s)}.json"  # noqa: E731
     todo = [job for job in plan if not path(*job).exists()]
     from rwam_drake.scenario import PHYSICS_VERSION, plant_config
-    physics = (PHYSICS_VERSION, plant_config(args.task, time_step_s(args)).time_step)
-    for job in plan:  # a resume must not mix two physics (rows from before the fields: physics 1 at 5 ms)
-        row = json.loads(path(*job).read_text()) if path(*job).exists() else None
-        if row is not None and (row.get("physics", 1), row.get("time_step_s", 0.005)) != physics:
-            p.error(f"{path(*job)}: run at physics {row.get('physics', 1)}, step {row.get('time_step_s', 0.005)} s; "
+    step_s = time_step_s(args)
+    physics = (PHYSICS_VERSION, plant_config(args.task, step_s).time_step)
+    for job in (job for job in plan if job not in todo):  # a resume must not mix two physics
+        row = json.loads(path(*job).read_text())
+        ran = (row.get("physics", 1), row.get("time_step_s", 0.005))  # rows before the fields: physics 1, 5 ms
+        if ran != physics:
+            p.error(f"{path(*job)}: run at physics {ran[0]}, step {ran[1]} s; "
                     f"this run asks {physics[0]}, {physics[1]} s: choose another --out")
     print(f"[grasp_tolerance] {args.task}: {len(plan)} episodes ({len(plan) - len(todo)} already done) -> {out}",
           flush=True)
@@ -186,7 +188,6 @@ def main(argv=None) -> int:
                   f"success={row['success']} reason={row['reason']}")
         sys.stdout.flush()
 
-    step_s = time_step_s(args)
     run_jobs(probe, [(str(out), args.task, s, args.policy, v, step_s, args.threads) for v, s in todo],
              args.workers, report)
     bar.close()
@@ -194,7 +195,7 @@ def main(argv=None) -> int:
     summary = summarize(rows, args.axes)
     atomic_write_json(out / "tolerance.json", {
         "task": args.task, "policy": args.policy, "seeds": args.seeds, "offsets_mm": args.offsets_mm,
-        "time_step_ms": 1000 * plant_config(args.task, step_s).time_step,
+        "time_step_ms": 1000 * physics[1],
         "summary": {a: {f"{v:+g}": c for v, c in cells.items()} for a, cells in summary.items()}, "episodes": rows})
     table = markdown(summary, args.task)
     atomic_write_text(out / "tolerance.md", table)
